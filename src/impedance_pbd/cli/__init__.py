@@ -1,0 +1,77 @@
+"""The ``impedance-pbd`` command line.
+
+Each command lives in its own module ``impedance_pbd.cli._<name>`` that exposes
+``register(subparsers)``; the command's handler is stored as ``func`` on the
+parsed namespace.  Input errors (:class:`impedance_pbd.InputError`) become one
+line on standard error and exit status 2, without a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from impedance_pbd.errors import InputError
+
+__all__ = ["main", "build_parser"]
+
+# Modules that register sub-commands, in the order shown by --help.
+_COMMAND_MODULES = (
+    "demo",
+    "identify",
+    "plan",
+    "replay",
+    "reproduce",
+    "simulate",
+    "scenarios",
+)
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser whose usage errors are one line and exit status 2."""
+
+    def error(self, message: str) -> None:  # pragma: no cover - exercised via CLI tests
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Build the argument parser with every registered command."""
+    from impedance_pbd import __version__
+
+    parser = _Parser(
+        prog="impedance-pbd",
+        description="Teach a robot contact tasks from one demonstration.",
+    )
+    parser.add_argument("--version", action="version", version=f"impedance-pbd {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+    for name in _COMMAND_MODULES:
+        try:
+            mod = importlib.import_module(f"impedance_pbd.cli._{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"impedance_pbd.cli._{name}":
+                continue
+            raise
+        mod.register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        rc = args.func(args)
+    except InputError as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__
+        print(f"impedance-pbd: error: {msg}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("impedance-pbd: interrupted", file=sys.stderr)
+        return 130
+    return int(rc or 0)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,5 @@
+import sys
+
+from impedance_pbd.cli import main
+
+sys.exit(main())
