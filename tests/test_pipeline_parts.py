@@ -82,3 +82,48 @@ def test_plan_validation():
                    free_gains=p.free_gains, constrained_gains=p.constrained_gains)
     with pytest.raises(InputError):
         GainSet.diagonal((-1, 1, 1), (1, 1, 1), (0.1, 0.1))
+
+
+def test_contact_loss_counting():
+    from impedance_pbd.pipeline._evaluate import count_contact_losses
+
+    assert count_contact_losses(np.array([0, 1, 1, 1, 0], bool)) == 0  # final release
+    assert count_contact_losses(np.array([0, 1, 0, 1, 1, 0, 1], bool)) == 2
+    assert count_contact_losses(np.zeros(5, bool)) == 0
+
+
+def test_impact_stats_on_a_known_pulse():
+    from impedance_pbd.pipeline._evaluate import impact_stats
+
+    t = np.arange(3000) * 1e-3
+    f = np.where(t > 1.0, 10.0, 0.0)
+    # triangular impact of height 30 N above a 10 N level, 20 ms wide at half height
+    f = f + np.clip(30.0 * (1 - np.abs(t - 1.02) / 0.02), 0, None)
+    st = t > 1.5
+    s = impact_stats(t, f, st)
+    assert s.peak == pytest.approx(40.0, abs=0.1)
+    assert s.time == pytest.approx(1.02, abs=1e-3)
+    assert s.steady == pytest.approx(10.0)
+    assert s.duration == pytest.approx(0.02, abs=2e-3)
+
+
+def test_evaluate_replay_separates_tangent_and_normal_errors():
+    from impedance_pbd.pipeline._evaluate import evaluate_replay
+
+    t = np.arange(5000) * 1e-3
+    n = np.array([0.0, 0.0, -1.0])
+    xd = np.column_stack([0.4 + 0.01 * t, np.zeros_like(t), -0.45 * np.ones_like(t)])
+    fd = np.zeros((t.size, 3))
+    contact = (t > 1) & (t < 4)
+    fd[contact, 2] = 10.0  # force on the environment along -n (pressing along +z)
+    xr = xd + np.array([0.002, 0.0, 0.003])  # 2 mm tangent, 3 mm normal offset
+    fr = fd.copy()
+    fr[contact, 2] = 9.0
+    ev = evaluate_replay(t, xd, fd, xr, fr, n, (1.0, 4.0), controlled_axes=(0, 2))
+    assert ev.force_error.steady == pytest.approx(1.0)
+    assert ev.mean_force_demo == pytest.approx(10.0)
+    assert ev.mean_force_replay == pytest.approx(9.0)
+    # during contact only the tangent error counts; outside, both axes (sqrt(2^2+3^2) mm)
+    assert ev.position_error.steady == pytest.approx(0.002)
+    assert ev.position_error.max == pytest.approx(np.hypot(0.002, 0.003))
+    assert ev.contact_losses == 0

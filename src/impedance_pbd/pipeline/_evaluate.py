@@ -1,0 +1,210 @@
+"""Evaluation of a replay against its demonstration (thesis section 6.3.2).
+
+All metrics are computed from plain arrays, so they apply to a simulated
+replay and to a replay recorded on a real robot alike.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from impedance_pbd.errors import InputError
+
+__all__ = ["ErrorStats", "ImpactStats", "ReplayEvaluation", "evaluate_replay", "error_stats",
+           "impact_stats", "count_contact_losses"]
+
+
+@dataclass(frozen=True)
+class ErrorStats:
+    """Maximum, RMS and steady-state (mean over the steady window) of |error|."""
+
+    max: float
+    rms: float
+    steady: float
+
+
+@dataclass(frozen=True)
+class ImpactStats:
+    """The first force peak after contact is gained.
+
+    Attributes
+    ----------
+    time : float
+        Instant of the peak, s (NaN without contact).
+    peak : float
+        Peak normal force, N.
+    duration : float
+        Time the force stays above half-way between the steady force and the
+        peak (its full width at half height above the steady level), s.
+    steady : float
+        Median normal force over the steady window, N.
+    """
+
+    time: float
+    peak: float
+    duration: float
+    steady: float
+
+
+@dataclass(frozen=True)
+class ReplayEvaluation:
+    """Everything the report and ``summary.json`` say about one replay."""
+
+    position_error: ErrorStats  # m, along the unconstrained directions
+    force_error: ErrorStats  # N, along the constrained direction
+    impact: ImpactStats
+    contact_losses: int
+    contact_gained: float  # s, NaN if never
+    mean_force_demo: float  # N, steady window
+    mean_force_replay: float  # N, steady window
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def error_stats(err: np.ndarray, steady: np.ndarray) -> ErrorStats:
+    """Statistics of an error signal.
+
+    Parameters
+    ----------
+    err : array, shape (n,) or (n, d)
+        Error samples; vectors are reduced to their Euclidean norm.
+    steady : array of bool, shape (n,)
+        Samples of the steady window.
+    """
+    e = np.asarray(err, dtype=float)
+    if e.ndim == 2:
+        e = np.linalg.norm(e, axis=1)
+    e = np.abs(e)
+    if e.size == 0:
+        return ErrorStats(float("nan"), float("nan"), float("nan"))
+    st = float(np.mean(e[steady])) if np.any(steady) else float("nan")
+    return ErrorStats(float(e.max()), float(np.sqrt(np.mean(e**2))), st)
+
+
+def count_contact_losses(in_contact: np.ndarray) -> int:
+    """Number of transitions from contact to no contact, not counting a final release.
+
+    Parameters
+    ----------
+    in_contact : array of bool, shape (n,)
+        Contact state over the constrained phase of the demonstration.
+    """
+    c = np.asarray(in_contact, dtype=bool)
+    if c.size < 2:
+        return 0
+    first = np.argmax(c) if c.any() else c.size
+    c = c[first:]
+    losses = np.flatnonzero(c[:-1] & ~c[1:])
+    # a loss that is not followed by regaining contact is the final release
+    regained = [i for i in losses if c[i + 1:].any()]
+    return len(regained)
+
+
+def impact_stats(t: np.ndarray, force_n: np.ndarray, steady: np.ndarray,
+                 contact_threshold: float = 0.5) -> ImpactStats:
+    """Peak impact force and its duration (see :class:`ImpactStats`).
+
+    Parameters
+    ----------
+    t : array, shape (n,), s
+    force_n : array, shape (n,)
+        Normal force pushed into the surface, N (>= 0 in contact).
+    steady : array of bool, shape (n,)
+    contact_threshold : float
+        Force that marks contact, N.
+    """
+    f = np.asarray(force_n, dtype=float)
+    idx = np.flatnonzero(f > contact_threshold)
+    steady_f = float(np.median(f[steady])) if np.any(steady) else 0.0
+    if idx.size == 0:
+        return ImpactStats(float("nan"), 0.0, 0.0, steady_f)
+    i0 = idx[0]
+    # the first peak: maximum within 0.3 s after contact
+    win = (t >= t[i0]) & (t <= t[i0] + 0.3)
+    ip = int(np.flatnonzero(win)[np.argmax(f[win])])
+    peak = float(f[ip])
+    half = steady_f + 0.5 * (peak - steady_f)
+    lo = ip
+    while lo > 0 and f[lo - 1] > half:
+        lo -= 1
+    hi = ip
+    while hi < len(f) - 1 and f[hi + 1] > half:
+        hi += 1
+    dt = float(t[1] - t[0]) if len(t) > 1 else 0.0
+    return ImpactStats(float(t[ip]), peak, float(t[hi] - t[lo]) + dt, steady_f)
+
+
+def evaluate_replay(
+    t: np.ndarray,
+    position_demo: np.ndarray,
+    force_demo: np.ndarray,
+    position_replay: np.ndarray,
+    force_replay: np.ndarray,
+    normal: np.ndarray,
+    contact_interval: tuple[float, float],
+    controlled_axes: tuple[int, ...] = (0, 1, 2),
+    settle: float = 1.0,
+    contact_threshold: float = 0.5,
+) -> ReplayEvaluation:
+    """Compare a replay with its demonstration on a common time base.
+
+    Parameters
+    ----------
+    t : array, shape (n,), s
+    position_demo, position_replay : array, shape (n, 3), m
+    force_demo, force_replay : array, shape (n, 3)
+        Force applied to the environment, N.
+    normal : array, shape (3,)
+        Outward unit normal of the (demonstrated) surface.
+    contact_interval : (float, float)
+        Start and end of the demonstrated constrained phase, s.
+    controlled_axes : tuple of int
+        Axes that count (the 2-DOF arms control two).
+    settle : float
+        Time after contact start (and before its end) excluded from the
+        steady window, s.
+    contact_threshold : float
+        Force that marks contact for counting contact losses, N.
+
+    Returns
+    -------
+    ReplayEvaluation
+        Position errors are taken along the unconstrained (tangent) directions
+        during contact and along all controlled directions in free motion;
+        force errors along the normal during contact.
+    """
+    t = np.asarray(t, float)
+    n = np.asarray(normal, float)
+    n = n / np.linalg.norm(n)
+    for name, a in (("position_demo", position_demo), ("force_demo", force_demo),
+                    ("position_replay", position_replay), ("force_replay", force_replay)):
+        if np.asarray(a).shape != (t.size, 3):
+            raise InputError(f"{name} must have shape ({t.size}, 3), got {np.asarray(a).shape}")
+    sel = np.zeros(3)
+    sel[list(controlled_axes)] = 1.0
+    t0, t1 = contact_interval
+    contact = (t >= t0) & (t <= t1)
+    steady = (t >= t0 + settle) & (t <= t1 - settle)
+    P_t = np.eye(3) - np.outer(n, n)
+    dx = (np.asarray(position_replay) - np.asarray(position_demo)) * sel
+    dx = np.where(contact[:, None], dx @ P_t.T, dx)
+    # normal force pushed into the surface: the force on the environment along -n
+    fn_demo = -np.asarray(force_demo) @ n
+    fn_rep = -np.asarray(force_replay) @ n
+    ferr = np.where(contact, fn_rep - fn_demo, 0.0)
+    pos = error_stats(dx, steady)
+    frc = error_stats(ferr[contact], steady[contact])
+    imp = impact_stats(t, fn_rep, steady, contact_threshold)
+    in_c = fn_rep[contact] > contact_threshold
+    losses = count_contact_losses(in_c)
+    gained = float(t[np.argmax(fn_rep > contact_threshold)]) if np.any(
+        fn_rep > contact_threshold) else float("nan")
+    return ReplayEvaluation(
+        position_error=pos, force_error=frc, impact=imp, contact_losses=losses,
+        contact_gained=gained,
+        mean_force_demo=float(np.mean(fn_demo[steady])) if steady.any() else float("nan"),
+        mean_force_replay=float(np.mean(fn_rep[steady])) if steady.any() else float("nan"),
+    )
