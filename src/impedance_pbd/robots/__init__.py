@@ -4,6 +4,17 @@ Glossary (thesis notation): q link positions (rad), theta motor positions
 reflected to the link side (rad), K joint stiffness (N m/rad), B rotor inertia
 (kg m^2), M(q) link inertia, C(q, qd) Coriolis/centrifugal matrix, g(q) gravity
 torque, Lambda(q) forward kinematics, J(q) translational Jacobian (3x2).
+
+Every arm implements the :class:`Robot` interface (single configuration,
+plain numpy, SI): ``forward_kinematics(q) -> (3,)``, ``jacobian(q) -> (3, 2)``,
+``inverse_kinematics(x, branch=1, tol=1e-6) -> (2,)``, ``branch_of(q)``,
+``end_effector_rotation(q) -> (3, 3)``, ``mass_matrix(q) -> (2, 2)``,
+``coriolis_matrix(q, qd) -> (2, 2)`` (Spong's Christoffel convention),
+``velocity_product(q, qd) = C qd``, ``gravity(q) -> (2,)``,
+``gravity_jacobian(q) -> (2, 2)``, ``potential_energy(q)`` (J) and
+``cog_positions(q) -> (n_bodies, 3)``.  The compiled kernels in
+:mod:`impedance_pbd.robots._kernels` are the simulator's versions of the same
+models (``arm.arm_id``, ``arm.kernel_params()``).
 """
 
 from impedance_pbd.robots._base import Robot
