@@ -7,6 +7,11 @@ DH ``A_i = Rot_z(theta_i) Trans_z(d_i) Trans_x(a_i) Rot_x(alpha_i)``: joint i
 rotates about z_{i-1}, so each revolute joint sits at the previous DH frame
 and the constant part ``Trans_z(d) Trans_x(a) Rot_x(alpha)`` of its row is the
 placement of the next joint (or of the link body) in the joint frame.
+
+Finding: the printed (B.16)/(B.17) agree with Pinocchio to round-off,
+including the products-of-inertia terms when ``I2xy`` etc. are read as the
+entries of the inertia tensor (SPEC 3.2's sympy check confirmed); the
+library therefore implements them as printed.
 """
 
 import math
