@@ -1,0 +1,208 @@
+"""Plain-Python/numpy reference of the recursive estimator (the test oracle).
+
+A direct transcription of SPEC 2.11 with the thesis's formulas
+(:mod:`._regression`, :mod:`._uncertainty`): ``numpy.linalg.solve``
+instead of the kernel's Cholesky factorisation, the full history of the
+models instead of a ring buffer, and a binary search (``searchsorted``) for
+kappa instead of a monotone pointer.  Slow; for small tests only.
+It does not apply the kernel's pivot floor, so use it with persistently
+exciting data.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from impedance_pbd.perception._params import EstimatorParams
+from impedance_pbd.perception._regression import model_output, regressor_I
+from impedance_pbd.perception._uncertainty import (
+    forgetting_distance,
+    mismatch_measure,
+    parameter_uncertainty,
+    rls_update,
+    weighted_ls,
+)
+
+__all__ = ["recursive_reference"]
+
+
+def recursive_reference(
+    t: np.ndarray, position: np.ndarray, force: np.ndarray, params: EstimatorParams
+) -> dict[str, object]:
+    """Run the reference estimator.
+
+    Parameters
+    ----------
+    t : array, shape (n_samples,)
+    position, force : array, shape (n_samples, 3)
+    params : EstimatorParams
+
+    Returns
+    -------
+    dict
+        ``theta_I, sigma_I`` (n_samples, n, d), ``e, du, speed`` (n_samples,),
+        ``kappa`` (n_samples,), ``phi, phi_hat, position`` (n_samples, d),
+        ``contact`` (n_samples,), ``events`` list of
+        ``(onset, detection, kind)`` with kind "model"/"contact"/"release".
+    """
+    prm = params
+    ax = list(prm.axes)
+    pr = np.asarray(position, float)[:, ax]
+    fr = np.asarray(force, float)[:, ax]
+    N = len(t)
+    d = prm.n_axes
+    n = prm.n_regressors
+    ts = prm.sample_time
+    W = prm.kappa_window_samples
+
+    out_theta = np.full((N, n, d), np.nan)
+    out_sigma = np.full((N, n, d), np.nan)
+    out_e = np.full(N, np.nan)
+    out_du = np.full(N, np.nan)
+    out_speed = np.full(N, np.nan)
+    out_kappa = np.full(N, -1, dtype=np.int64)
+    out_phi = np.full((N, d), np.nan)
+    out_phihat = np.full((N, d), np.nan)
+    out_pos = np.zeros((N, d))
+    out_contact = np.zeros(N, dtype=bool)
+    events: list[tuple[int, int, str]] = []
+
+    def fresh():
+        return prm.reset_eps * np.eye(n), np.zeros((n, d)), prm.reset_eps * np.eye(d)
+
+    R, Q, F = fresh()
+    ucum = np.zeros(N)
+    models: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    i0 = 2
+    u_reset = 0.0
+    k_run = None
+    a_v = 2.0 * prm.B_v / ts - prm.K_v
+    b_v = 2.0 * prm.B_v / ts + prm.K_v
+    p = np.zeros((N, d))
+    dpv = np.zeros(d)
+    # threshold-detector state
+    contact = False
+    pending = None  # [detection index, min value, min index]
+    last_floor = -1
+    last_boundary = -1
+    floor_vals: list[float] = []
+
+    for k in range(N):
+        f_k = fr[k]
+        # 1. virtual soft finger (3.6)-(3.7), Tustin
+        dpv = f_k / prm.K_v if k == 0 else (f_k + fr[k - 1] + a_v * dpv) / b_v
+        p[k] = pr[k] + dpv
+        out_pos[k] = p[k]
+        if k >= 1:
+            du = forgetting_distance(p[k], p[k - 1], prm.X_H, prm.T_H, ts)
+            out_du[k] = du
+            out_speed[k] = np.linalg.norm(p[k] - p[k - 1]) / ts
+            ucum[k] = ucum[k - 1] + du
+        detected = False
+        if k >= 2:
+            r = 2.0 ** (-out_du[k])
+            phi = model_output(f_k, fr[k - 1], fr[k - 2])
+            psi = regressor_I(p[k], p[k - 1], p[k - 2], ts)
+            R, Q, F = rls_update(R, Q, F, psi, phi, r)
+            theta, S = weighted_ls(R, Q, F, prm.damping)
+            Rd = R + prm.damping * np.diag(np.diag(R))
+            r_inv_diag = np.diag(np.linalg.inv(Rd))
+            out_theta[k] = theta
+            out_sigma[k] = parameter_uncertainty(
+                r_inv_diag, np.maximum(np.diag(S), 0.0) + prm.residual_floor, prm.A
+            )
+            out_phi[k] = phi
+            out_phihat[k] = theta.T @ psi
+            # 7. referential past instant (3.36): largest j < k with U_k - U_j >= U
+            lo = max(i0, k - W)
+            kappa = -1
+            if k - 1 >= lo:
+                cand = np.arange(lo, k)
+                ok = ucum[k] - ucum[cand] >= prm.U
+                j = int(np.searchsorted(-ok.astype(int), 0, side="left")) - 1  # last True
+                if j >= 0:
+                    kappa = int(cand[j])
+            e = np.nan
+            if kappa >= 0 and ucum[kappa] - u_reset >= prm.reset_margin:
+                th_k, R_k, S_k = models[kappa]
+                e = mismatch_measure(phi, psi, th_k, R_k, S_k, prm.A)
+                out_kappa[k] = kappa
+            out_e[k] = e
+            if prm.detector == "model":
+                if e > 1.0:
+                    if k_run is None:
+                        k_run = k
+                    if k_run <= kappa + 1:
+                        events.append((kappa, k, "model"))
+                        detected = True
+                else:
+                    k_run = None
+        # Method 1: force threshold with boundaries at the noise floor
+        nf = float(np.linalg.norm(f_k))
+        if prm.detector == "model":
+            contact = nf > prm.force_threshold
+        else:
+            thr = prm.force_threshold
+            if prm.noise_floor is not None:
+                level = prm.noise_floor
+            elif floor_vals:
+                level = float(np.mean(floor_vals) + prm.noise_floor_sigmas * np.std(floor_vals))
+            else:
+                level = 0.0
+            level = min(level, thr)
+            if k == 0:
+                contact = nf > thr
+            elif contact and not nf > thr:
+                contact = False
+                pending = [k, nf, k]
+                detected = True
+            if not contact:
+                if pending is not None:
+                    if nf <= level:
+                        events.append((k - 1, pending[0], "release"))
+                        last_boundary = k - 1
+                        pending = None
+                    elif nf < pending[1]:
+                        pending[1:] = [nf, k]
+                if nf > thr and k > 0:
+                    if pending is not None:
+                        events.append((pending[2], pending[0], "release"))
+                        last_boundary = pending[2]
+                        pending = None
+                    onset = max(last_floor, last_boundary, 0)
+                    events.append((onset, k, "contact"))
+                    contact = True
+                    detected = True
+                elif not nf > thr:
+                    if nf <= level:
+                        last_floor = k
+                    if prm.noise_floor is None and pending is None and (
+                        len(floor_vals) < prm.noise_floor_warmup or nf <= level
+                    ):
+                        floor_vals.append(nf)
+        out_contact[k] = contact
+        if detected:
+            R, Q, F = fresh()
+            i0 = k + 1
+            u_reset = ucum[k]
+            k_run = None
+        elif k >= 2 and k >= i0:
+            models[k] = (
+                out_theta[k].copy(),
+                R + prm.damping * np.diag(np.diag(R)),
+                S + prm.residual_floor * np.eye(d),
+            )
+            models.pop(k - W, None)
+    return {
+        "theta_I": out_theta,
+        "sigma_I": out_sigma,
+        "e": out_e,
+        "du": out_du,
+        "speed": out_speed,
+        "kappa": out_kappa,
+        "phi": out_phi,
+        "phi_hat": out_phihat,
+        "position": out_pos,
+        "contact": out_contact,
+        "events": events,
+    }

@@ -1,0 +1,178 @@
+"""Tustin regression of the local linear model (thesis (3.5), (3.8)-(3.18)).
+
+Plain numpy functions that read like the thesis's equations.  The compiled
+estimator (:mod:`._kernel`) implements the same formulas sample by sample.
+
+Layout of the parameter matrices (``d`` identified components, ``n = 1 + 3d``):
+
+* ``Theta_I = [c^T; K^T; B^T; M^T]``, shape ``(n, d)`` (3.18).  Row ``1 + a``,
+  column ``b`` of the K block is ``dF_b/dp_a`` (SPEC 2.3 index convention).
+* ``Theta = T Theta_I`` (3.16) with ``T = blockdiag(4, T_1 kron I_d)`` (3.17).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "tustin_block",
+    "tustin_matrix",
+    "tustin_matrix_inverse",
+    "model_output",
+    "regressor",
+    "regressor_I",
+    "theta_from_theta_I",
+    "theta_I_from_theta",
+    "split_theta_I",
+    "join_theta_I",
+]
+
+
+def tustin_block(sample_time: float) -> np.ndarray:
+    """The 3x3 matrix ``T_1`` of (3.12).
+
+    Parameters
+    ----------
+    sample_time : float
+        ``T_s``, s.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        ``[L_1 L_2 L_3]^T = (T_1 kron I) [K B M]^T`` (3.11).
+    """
+    ts = float(sample_time)
+    return np.array(
+        [
+            [1.0, 2.0 / ts, 4.0 / ts**2],
+            [2.0, 0.0, -8.0 / ts**2],
+            [1.0, -2.0 / ts, 4.0 / ts**2],
+        ]
+    )
+
+
+def tustin_matrix(n_axes: int, sample_time: float) -> np.ndarray:
+    """The matrix ``T = blockdiag(4, T_1 kron I_d)`` of (3.17).
+
+    Returns
+    -------
+    ndarray, shape (1 + 3 d, 1 + 3 d)
+    """
+    d = int(n_axes)
+    n = 1 + 3 * d
+    T = np.zeros((n, n))
+    T[0, 0] = 4.0
+    T[1:, 1:] = np.kron(tustin_block(sample_time), np.eye(d))
+    return T
+
+
+def tustin_matrix_inverse(n_axes: int, sample_time: float) -> np.ndarray:
+    """Closed-form ``T^{-1} = blockdiag(1/4, T_1^{-1} kron I_d)`` (SPEC 2.3).
+
+    Returns
+    -------
+    ndarray, shape (1 + 3 d, 1 + 3 d)
+    """
+    ts = float(sample_time)
+    t1inv = np.array(
+        [
+            [0.25, 0.25, 0.25],
+            [ts / 4.0, 0.0, -ts / 4.0],
+            [ts**2 / 16.0, -(ts**2) / 16.0, ts**2 / 16.0],
+        ]
+    )
+    d = int(n_axes)
+    n = 1 + 3 * d
+    Ti = np.zeros((n, n))
+    Ti[0, 0] = 0.25
+    Ti[1:, 1:] = np.kron(t1inv, np.eye(d))
+    return Ti
+
+
+def model_output(f_k: np.ndarray, f_k1: np.ndarray, f_k2: np.ndarray) -> np.ndarray:
+    """Model output ``phi_k = f_k + 2 f_{k-1} + f_{k-2}`` (3.14), N."""
+    return np.asarray(f_k) + 2.0 * np.asarray(f_k1) + np.asarray(f_k2)
+
+
+def regressor(p_k: np.ndarray, p_k1: np.ndarray, p_k2: np.ndarray) -> np.ndarray:
+    """Raw regression vector ``psi_k = [1, p_k, p_{k-1}, p_{k-2}]`` (3.15).
+
+    Parameters
+    ----------
+    p_k, p_k1, p_k2 : array, shape (d,)
+        VSF positions at k, k-1, k-2, m.
+
+    Returns
+    -------
+    ndarray, shape (1 + 3 d,)
+    """
+    return np.concatenate([[1.0], p_k, p_k1, p_k2])
+
+
+def regressor_I(
+    p_k: np.ndarray, p_k1: np.ndarray, p_k2: np.ndarray, sample_time: float
+) -> np.ndarray:
+    """Well-conditioned regression vector ``psi_I,k = T^T psi_k`` (SPEC 2.3 NOTE).
+
+    ``psi_I = [4, p_k + 2p_{k-1} + p_{k-2}, (2/T_s)(p_k - p_{k-2}),
+    (4/T_s^2)(p_k - 2p_{k-1} + p_{k-2})]`` so that
+    ``Theta^T psi = Theta_I^T psi_I``.
+
+    Returns
+    -------
+    ndarray, shape (1 + 3 d,)
+    """
+    p_k = np.asarray(p_k, dtype=float)
+    p_k1 = np.asarray(p_k1, dtype=float)
+    p_k2 = np.asarray(p_k2, dtype=float)
+    ts = float(sample_time)
+    return np.concatenate(
+        [
+            [4.0],
+            p_k + 2.0 * p_k1 + p_k2,
+            (2.0 / ts) * (p_k - p_k2),
+            (4.0 / ts**2) * (p_k - 2.0 * p_k1 + p_k2),
+        ]
+    )
+
+
+def theta_from_theta_I(theta_I: np.ndarray, sample_time: float) -> np.ndarray:
+    """``Theta = T Theta_I`` (3.16); works on ``(..., n, d)`` stacks."""
+    theta_I = np.asarray(theta_I, dtype=float)
+    d = theta_I.shape[-1]
+    return tustin_matrix(d, sample_time) @ theta_I
+
+
+def theta_I_from_theta(theta: np.ndarray, sample_time: float) -> np.ndarray:
+    """``Theta_I = T^{-1} Theta``: recover ``[c^T; K^T; B^T; M^T]`` (SPEC 2.3).
+
+    Equivalent to ``c^T = theta_0/4``, ``K^T = (Th_1+Th_2+Th_3)/4``,
+    ``B^T = T_s (Th_1-Th_3)/4``, ``M^T = T_s^2 (Th_1-Th_2+Th_3)/16``.
+    """
+    theta = np.asarray(theta, dtype=float)
+    d = theta.shape[-1]
+    return tustin_matrix_inverse(d, sample_time) @ theta
+
+
+def split_theta_I(
+    theta_I: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Split ``Theta_I`` (..., 1 + 3d, d) into c (..., d), K, B, M (..., d, d).
+
+    The returned K, B, M keep the ``Theta_I`` layout (row = position
+    component a, column = force component b), i.e. they are ``K^T`` etc. in
+    the notation ``f = c + K p + ...`` of (3.5).
+    """
+    theta_I = np.asarray(theta_I)
+    d = theta_I.shape[-1]
+    c = theta_I[..., 0, :]
+    K = theta_I[..., 1 : 1 + d, :]
+    B = theta_I[..., 1 + d : 1 + 2 * d, :]
+    M = theta_I[..., 1 + 2 * d : 1 + 3 * d, :]
+    return c, K, B, M
+
+
+def join_theta_I(c: np.ndarray, K: np.ndarray, B: np.ndarray, M: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`split_theta_I`: stack ``[c; K; B; M]`` (Theta_I layout)."""
+    c = np.asarray(c, dtype=float)
+    return np.concatenate([c[..., None, :], K, B, M], axis=-2)
