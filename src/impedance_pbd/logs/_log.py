@@ -137,8 +137,11 @@ class DemonstrationLog:
 
     @property
     def sample_time(self) -> float:
-        """Median sample interval, s."""
-        return float(np.median(np.diff(self.t)))
+        """Mean sample interval ``(t[-1] - t[0]) / (n - 1)``, rounded to 12 digits, s.
+
+        (Validation guarantees every interval is within 1 % of the median.)
+        """
+        return float(f"{(self.t[-1] - self.t[0]) / (self.n_samples - 1):.12g}")
 
     @property
     def duration(self) -> float:

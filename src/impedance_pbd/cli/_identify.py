@@ -1,0 +1,178 @@
+"""``impedance-pbd identify LOG --out DIR``: impedance perception of a demonstration log.
+
+Writes ``DIR/identification.json`` (parameters, discontinuities, segments with
+batch estimates, normal, surface point, stiffness along the normal and the
+designed ``K_x``), ``DIR/recursive.csv`` (per-sample recursive estimates and
+uncertainties, optionally decimated) and the thesis's figures as PNG.  Every
+output is staged and moved into ``DIR`` only when all of it has been written;
+on bad input nothing is written and the exit status is 2.
+
+Defaults are the thesis's experiments (Chapter 6): components x and z,
+A = 0.5, U = 0.1, K_v = 700 N/m, B_v = 10 N s/m, X_H = 0.02 m, T_H = 1 s,
+force-threshold detection at 0.5 N (App. F.3), k_f = 200 N/m, k_p = 2000 N/m.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+
+__all__ = ["register", "handler"]
+
+
+def _positive(option: str):
+    def conv(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{option}: expected a positive number, got {text!r}"
+            ) from None
+        if not (math.isfinite(v) and v > 0):
+            raise argparse.ArgumentTypeError(f"{option}: expected a positive number, got {text!r}")
+        return v
+
+    return conv
+
+
+def _non_negative(option: str):
+    def conv(text: str) -> float:
+        try:
+            v = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{option}: expected a non-negative number, got {text!r}"
+            ) from None
+        if not (math.isfinite(v) and v >= 0):
+            raise argparse.ArgumentTypeError(
+                f"{option}: expected a non-negative number, got {text!r}"
+            )
+        return v
+
+    return conv
+
+
+def _positive_int(option: str):
+    def conv(text: str) -> int:
+        try:
+            v = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"{option}: expected a positive integer, got {text!r}"
+            ) from None
+        if v < 1:
+            raise argparse.ArgumentTypeError(f"{option}: expected a positive integer, got {text!r}")
+        return v
+
+    return conv
+
+
+def _axes(text: str) -> str:
+    from impedance_pbd.errors import InputError
+    from impedance_pbd.perception import parse_axes
+
+    try:
+        parse_axes(text, "--axes")
+    except InputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
+def register(subparsers) -> None:
+    """Add the ``identify`` command."""
+    p = subparsers.add_parser(
+        "identify",
+        help="identify contact impedance, discontinuities and contact normal from a log",
+        description=(
+            "Impedance perception (thesis Section 3.3) of a demonstration log with columns "
+            "t,x,y,z,fx,fy,fz (CSV, CSV.gz or Parquet; force applied to the environment). "
+            "Defaults are the thesis's experiments."
+        ),
+    )
+    p.add_argument("log", metavar="LOG", help="demonstration log (.csv, .csv.gz, .parquet)")
+    p.add_argument("--out", metavar="DIR", required=True, help="output directory")
+    p.add_argument("--axes", type=_axes, default="xz",
+                   help="identified components, e.g. xz (default; the thesis's experiments) or xy")
+    p.add_argument("--detector", choices=("model", "threshold"), default="threshold",
+                   help="discontinuity detector: force threshold (default) or model mismatch")
+    p.add_argument("--force-threshold", type=_positive("--force-threshold"), default=0.5,
+                   metavar="N", help="contact threshold on the force norm, N (default 0.5)")
+    p.add_argument("--noise-floor", type=_non_negative("--noise-floor"), default=None,
+                   metavar="N", help="no-contact force level, N (default: estimated)")
+    p.add_argument("--kv", type=_positive("--kv"), default=700.0, help="VSF stiffness K_v, N/m")
+    p.add_argument("--bv", type=_positive("--bv"), default=10.0, help="VSF damping B_v, N s/m")
+    p.add_argument("--xh", type=_positive("--xh"), default=0.02,
+                   help="half-life of forgetting in space X_H, m")
+    p.add_argument("--th", type=_positive("--th"), default=1.0,
+                   help="half-life of forgetting in time T_H, s")
+    p.add_argument("--a", type=_positive("--a"), default=0.5,
+                   help="confidence-ellipsoid size A (0.5 experiments, 0.1 simulation)")
+    p.add_argument("--u", type=_positive("--u"), default=0.1,
+                   help="look-back distance U of the model-mismatch test")
+    p.add_argument("--kf", type=_positive("--kf"), default=200.0,
+                   help="controller stiffness along the normal k_f, N/m")
+    p.add_argument("--kp", type=_positive("--kp"), default=2000.0,
+                   help="controller stiffness across the normal k_p, N/m")
+    p.add_argument("--damping", type=_non_negative("--damping"), default=0.0,
+                   help="Levenberg-Marquardt damping of the least-squares solve (default 0)")
+    p.add_argument("--reset-margin", type=_non_negative("--reset-margin"), default=0.5,
+                   help="post-reset margin of the model-mismatch test (forgetting scale)")
+    p.add_argument("--kappa-window", type=_positive("--kappa-window"), default=10.0,
+                   metavar="S", help="longest stored look-back for kappa, s")
+    p.add_argument("--decimate", type=_positive_int("--decimate"), default=1, metavar="N",
+                   help="write every N-th sample to recursive.csv (default 1)")
+    p.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
+    p.set_defaults(func=handler)
+
+
+def handler(args: argparse.Namespace) -> int:
+    """Run the identification and write the outputs (atomically)."""
+    from impedance_pbd._io import staged_dir, write_json
+    from impedance_pbd.logs import read_log, write_table
+    from impedance_pbd.perception import EstimatorParams, identify
+
+    def say(msg: str) -> None:
+        print(msg, file=sys.stdout, flush=True)
+
+    log = read_log(args.log)
+    ts = log.sample_time
+    say(f"read {args.log}: {log.n_samples} samples, T_s = {ts * 1e3:.6g} ms, "
+        f"{log.duration:.3f} s")
+    params = EstimatorParams(
+        axes=args.axes,
+        K_v=args.kv,
+        B_v=args.bv,
+        X_H=args.xh,
+        T_H=args.th,
+        A=args.a,
+        U=args.u,
+        sample_time=ts,
+        detector=args.detector,
+        force_threshold=args.force_threshold,
+        noise_floor=args.noise_floor,
+        damping=args.damping,
+        reset_margin=args.reset_margin,
+        max_kappa_window=max(args.kappa_window, 2 * ts),
+    )
+    say(f"identifying axes {params.axis_names} with the {params.detector} detector ...")
+    ident = identify(log, params, k_f=args.kf, k_p=args.kp, decimation=args.decimate)
+    n_c = len(ident.contact_segments)
+    say(f"found {len(ident.discontinuities)} discontinuities, {len(ident.segments)} segments "
+        f"({n_c} in contact)")
+    for s in ident.contact_segments:
+        if s.apparent_stiffness is not None:
+            say(f"  contact {s.start_time:.3f}-{s.end_time:.3f} s: k_app = "
+                f"{s.apparent_stiffness:.4g} N/m, normal = "
+                f"[{', '.join(f'{v:.3f}' for v in s.normal)}]")
+    with staged_dir(args.out) as stage:
+        write_json(stage / "identification.json", ident.to_dict())
+        write_table(ident.recursive.columns(), stage / "recursive.csv")
+        n_fig = 0
+        if not args.no_figures:
+            from impedance_pbd.report._perception_figures import write_perception_figures
+
+            n_fig = len(write_perception_figures(ident, stage))
+    say(f"wrote {args.out}/identification.json, recursive.csv"
+        + (f" and {n_fig} figures" if n_fig else ""))
+    return 0
