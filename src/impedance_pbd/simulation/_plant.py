@@ -1,0 +1,142 @@
+"""Flexible-joint plant (SPEC 3.1, (4.1)-(4.5)): options beyond the robot model.
+
+The robot (:mod:`impedance_pbd.robots`) carries the joint stiffness ``K`` and
+the reflected rotor inertia ``B``; this module adds what the thesis's
+simulations leave out, each off by default: joint damping ``D`` (4.5), motor
+friction ``tau_f`` (viscous, Coulomb with a smooth sign, Stribeck) and motor
+torque saturation, plus the virtual hand (a spring-damper at the end-effector).
+
+Flat kernel layout (PLANT_NPARAM): 0-1 K (N m/rad), 2-3 B (kg m^2),
+4-5 D (N m s/rad), 6-7 viscous (N m s/rad), 8-9 Coulomb (N m), 10-11 Stribeck
+static (N m), 12-13 Stribeck velocity (rad/s), 14-15 Coulomb smoothing
+velocity (rad/s), 16-17 torque limit (N m, inf = none), 18 hand enabled,
+19-27 hand stiffness K_h (3x3 row-major, N/m), 28-36 hand damping D_h (N s/m).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from impedance_pbd.errors import InputError
+
+__all__ = ["MotorFriction", "FlexibleJointPlant", "HandGuide", "friction_torque",
+           "PLANT_NPARAM"]
+
+PLANT_NPARAM = 37
+
+
+def _vec2(name: str, value, positive: bool = False, allow_inf: bool = False) -> np.ndarray:
+    a = np.asarray(value, dtype=np.float64)
+    if a.ndim == 0:
+        a = np.full(2, float(a))
+    if a.shape != (2,):
+        raise InputError(f"{name}: expected 1 or 2 numbers, got {value!r}")
+    if np.any(np.isnan(a)) or (not allow_inf and not np.all(np.isfinite(a))):
+        raise InputError(f"{name}: expected finite numbers, got {value!r}")
+    if np.any(a < 0.0) or (positive and np.any(a <= 0.0)):
+        raise InputError(f"{name}: expected numbers {'>' if positive else '>='} 0, "
+                         f"got {value!r}")
+    return a
+
+
+@dataclass(frozen=True)
+class MotorFriction:
+    """Motor-side friction ``tau_f`` of (4.2), per joint.
+
+    ``tau_f = f_v theta_dot + (f_c + (f_s - f_c) exp(-(theta_dot/v_s)^2))
+    tanh(theta_dot / v_c)``: viscous, Coulomb with a smooth sign (``tanh``) and
+    the Stribeck rise to the static level ``f_s`` at low speed (``f_s = 0``
+    disables it).  All zero by default (the thesis's simulations).
+    """
+
+    viscous: np.ndarray = field(default_factory=lambda: np.zeros(2))  # N m s/rad
+    coulomb: np.ndarray = field(default_factory=lambda: np.zeros(2))  # N m
+    static: np.ndarray = field(default_factory=lambda: np.zeros(2))  # N m, Stribeck f_s
+    stribeck_velocity: np.ndarray = field(
+        default_factory=lambda: np.full(2, 0.01))  # rad/s, v_s
+    smoothing_velocity: np.ndarray = field(
+        default_factory=lambda: np.full(2, 1e-3))  # rad/s, v_c
+
+    def __post_init__(self) -> None:
+        for name in ("viscous", "coulomb", "static"):
+            object.__setattr__(self, name, _vec2(name, getattr(self, name)))
+        for name in ("stribeck_velocity", "smoothing_velocity"):
+            object.__setattr__(self, name, _vec2(name, getattr(self, name), positive=True))
+
+    @property
+    def active(self) -> bool:
+        """True when any friction coefficient is non-zero."""
+        return bool(np.any(self.viscous) or np.any(self.coulomb) or np.any(self.static))
+
+
+def friction_torque(friction: MotorFriction, thetad: np.ndarray) -> np.ndarray:
+    """Motor friction torque (N m), shape like ``thetad`` (rad/s), see :class:`MotorFriction`."""
+    w = np.asarray(thetad, dtype=np.float64)
+    fs = np.where(friction.static > 0.0, friction.static, friction.coulomb)
+    level = friction.coulomb + (fs - friction.coulomb) * np.exp(
+        -((w / friction.stribeck_velocity) ** 2))
+    return friction.viscous * w + level * np.tanh(w / friction.smoothing_velocity)
+
+
+@dataclass(frozen=True)
+class HandGuide:
+    """A virtual human hand: ``f_h = K_h (x_h - x) + D_h (xd_h - xd)`` on the end-effector.
+
+    The path ``x_h(t)`` is a reference input of the runner; the force enters the
+    link dynamics through ``J(q)^T`` like any external force (4.4).
+    """
+
+    stiffness: np.ndarray = field(default_factory=lambda: 300.0 * np.eye(3))  # N/m, K_h
+    damping: np.ndarray = field(default_factory=lambda: 20.0 * np.eye(3))  # N s/m, D_h
+
+    def __post_init__(self) -> None:
+        from impedance_pbd.control._gains import _matrix
+
+        object.__setattr__(self, "stiffness", _matrix("hand stiffness", self.stiffness, 3))
+        object.__setattr__(self, "damping", _matrix("hand damping", self.damping, 3))
+
+
+@dataclass(frozen=True)
+class FlexibleJointPlant:
+    """Plant options (joint damping, motor friction, torque limit); K, B come from the robot."""
+
+    joint_damping: np.ndarray = field(default_factory=lambda: np.zeros(2))  # N m s/rad, D (4.5)
+    friction: MotorFriction = field(default_factory=MotorFriction)
+    torque_limit: np.ndarray = field(
+        default_factory=lambda: np.full(2, np.inf))  # N m, |tau_m| <= limit
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "joint_damping", _vec2("joint_damping", self.joint_damping))
+        object.__setattr__(self, "torque_limit",
+                           _vec2("torque_limit", self.torque_limit, positive=True,
+                                 allow_inf=True))
+
+    def kernel_params(self, robot, hand: HandGuide | None = None) -> np.ndarray:
+        """Flat parameters (PLANT_NPARAM,) for ``robot`` (layout in the module docstring)."""
+        K = np.asarray(robot.joint_stiffness, dtype=np.float64)
+        B = np.asarray(robot.rotor_inertia, dtype=np.float64)
+        if K.shape != (2,) or np.any(~np.isfinite(K)) or np.any(K <= 0):
+            raise InputError(f"joint_stiffness: expected 2 numbers > 0, got {K.tolist()}")
+        if B.shape != (2,) or np.any(~np.isfinite(B)) or np.any(B <= 0):
+            raise InputError(f"rotor_inertia: expected 2 numbers > 0, got {B.tolist()}")
+        f = self.friction
+        v = np.concatenate([
+            K, B, self.joint_damping, f.viscous, f.coulomb,
+            np.where(f.static > 0.0, f.static, f.coulomb), f.stribeck_velocity,
+            f.smoothing_velocity, self.torque_limit,
+            [0.0 if hand is None else 1.0],
+            np.zeros(9) if hand is None else hand.stiffness.ravel(),
+            np.zeros(9) if hand is None else hand.damping.ravel(),
+        ])
+        assert v.shape == (PLANT_NPARAM,)  # internal layout invariant
+        return v
+
+
+def _finite(name: str, v: float) -> float:
+    v = float(v)
+    if not math.isfinite(v):
+        raise InputError(f"{name}: expected a finite number, got {v!r}")
+    return v
