@@ -388,20 +388,20 @@ def process(
                         fs[S_PENDMIN_T] = tk
                 if nf > thr and k > 0:
                     if ist[I_PENDING] == 1:
-                        n_ev = _emit(ev, n_ev, EV_LOSS, ist[I_PENDMIN], ist[I_PEND_DET],
-                                     fs[S_PENDMIN_T], fs[S_PEND_T])
+                        # back above the threshold before the force returned to the
+                        # no-contact level: contact was never lost (threshold chatter);
+                        # reset as the thesis does, but report no discontinuity
                         ist[I_PENDING] = 0
-                        ist[I_LASTB] = ist[I_PENDMIN]
-                        fs[S_LASTB_T] = fs[S_PENDMIN_T]
-                    onset = ist[I_LASTFLOOR]
-                    onset_t = fs[S_LASTFLOOR_T]
-                    if ist[I_LASTB] > onset:
-                        onset = ist[I_LASTB]
-                        onset_t = fs[S_LASTB_T]
-                    if onset < 0:
-                        onset = 0
-                        onset_t = fs[S_T0]
-                    n_ev = _emit(ev, n_ev, EV_GAIN, onset, k, onset_t, tk)
+                    else:
+                        onset = ist[I_LASTFLOOR]
+                        onset_t = fs[S_LASTFLOOR_T]
+                        if ist[I_LASTB] > onset:
+                            onset = ist[I_LASTB]
+                            onset_t = fs[S_LASTB_T]
+                        if onset < 0:
+                            onset = 0
+                            onset_t = fs[S_T0]
+                        n_ev = _emit(ev, n_ev, EV_GAIN, onset, k, onset_t, tk)
                     ist[I_CONTACT] = 1
                     detected = True
                 elif not (nf > thr):

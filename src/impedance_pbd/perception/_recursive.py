@@ -55,6 +55,14 @@ class Discontinuity(NamedTuple):
     provisional : bool
         True for a release whose force has not yet returned to the
         no-contact level (its onset is the smallest force so far).
+
+    Notes
+    -----
+    With the threshold detector a release is confirmed only when the force
+    norm returns to the no-contact level; if it rises above the threshold
+    again first (threshold chatter on a noisy ramp) contact was never lost and
+    no discontinuity is reported, although the estimator is reset at every
+    threshold crossing as in the thesis.
     """
 
     onset_index: int

@@ -166,11 +166,9 @@ def recursive_reference(
                         pending[1:] = [nf, k]
                 if nf > thr and k > 0:
                     if pending is not None:
-                        events.append((pending[2], pending[0], "release"))
-                        last_boundary = pending[2]
-                        pending = None
-                    onset = max(last_floor, last_boundary, 0)
-                    events.append((onset, k, "contact"))
+                        pending = None  # chatter: never back at the no-contact level
+                    else:
+                        events.append((max(last_floor, last_boundary, 0), k, "contact"))
                     contact = True
                     detected = True
                 elif not nf > thr:

@@ -61,6 +61,9 @@ class PlaneContactScenario:
         amplitude (sum of the component amplitudes), m.
     wipe_amplitude : float
         Amplitude of the tangential wiping motion, m.
+    free_motion_amplitude : float or None
+        Amplitude of the motion along the normal during free motion, m
+        (default a third of ``lift``).
     force_noise, position_noise : float
         Standard deviation of white measurement noise, N and m.
     seed : int
@@ -84,6 +87,7 @@ class PlaneContactScenario:
     mean_penetration: float = 2.0e-4
     penetration_amplitude: float = 1.2e-4
     wipe_amplitude: float = 0.04
+    free_motion_amplitude: float | None = None
     force_noise: float = 0.0
     position_noise: float = 0.0
     seed: int = 0
@@ -98,16 +102,19 @@ class PlaneContactScenario:
         w = 0.5 * (np.tanh(a) - np.tanh(b))
         dw = 0.5 * (1.0 / np.cosh(a) ** 2 - 1.0 / np.cosh(b) ** 2) / tau
         amp = self.penetration_amplitude
-        pen, dpen = _multisine(
+        osc, dosc = _multisine(
             tc, [0.5 * amp, 0.3 * amp, 0.2 * amp], [1.3, 3.7, 0.6], [0.0, 1.0, 2.0]
         )
-        pen = pen + self.mean_penetration
+        # the oscillation sets in only once the tip is well in contact (w^3)
+        pen = self.mean_penetration + osc * w**3
+        dpen = dosc * w**3 + 3.0 * osc * w**2 * dw
         h = self.lift * (1.0 - w) - pen * w
         dh = -self.lift * dw - dpen * w - pen * dw
         # free motion also moves along the normal (persistent excitation there)
-        fm, dfm = _multisine(tc, [0.006, 0.004], [0.9, 2.3], [0.3, 1.7])
-        h = h + fm * (1.0 - w) ** 2
-        dh = dh + dfm * (1.0 - w) ** 2 - 2.0 * fm * (1.0 - w) * dw
+        fa = 0.33 * self.lift if self.free_motion_amplitude is None else self.free_motion_amplitude
+        fm, dfm = _multisine(tc, [0.6 * fa, 0.4 * fa], [0.9, 2.3], [0.3, 1.7])
+        h = h + fm * (1.0 - w) ** 3
+        dh = dh + dfm * (1.0 - w) ** 3 - 3.0 * fm * (1.0 - w) ** 2 * dw
         return h, dh
 
     def _wipe(self, tc: np.ndarray) -> np.ndarray:
