@@ -1,0 +1,146 @@
+"""Simulated kinesthetic demonstration (thesis sections 6.1, 6.3.2).
+
+The arm runs in zero-gravity mode (its motors apply only the gravity
+compensation) and a virtual hand (:mod:`impedance_pbd.pipeline._hand`) guides
+the end-effector through free approach, contact (press and wipe) and free
+retreat.  The recorded log is what a real set-up records: the end-effector
+position from the motor encoders, ``Lambda(theta)`` (SPEC 3.3), quantised by
+the encoders, and the contact force from the F/T sensor with noise and bias.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from impedance_pbd.control import ControllerConfig, ImpedanceGains
+from impedance_pbd.errors import InputError
+from impedance_pbd.logs import DemonstrationLog
+from impedance_pbd.pipeline._build import axis_indices, task_environment, task_plant, task_robot
+from impedance_pbd.pipeline._hand import HandPath, human_path
+from impedance_pbd.pipeline._task import TaskScenario
+from impedance_pbd.signals import EncoderModel, ForceSensorModel
+from impedance_pbd.simulation import (
+    HandGuide,
+    InitialState,
+    ReferenceInputs,
+    SimResult,
+    SimulationSetup,
+    simulate,
+    track_cartesian,
+)
+
+__all__ = ["Demonstration", "demonstrate", "contact_interval"]
+
+
+@dataclass(frozen=True)
+class Demonstration:
+    """A simulated demonstration.
+
+    Attributes
+    ----------
+    log : DemonstrationLog
+        What the sensors recorded (positions ``Lambda(theta_measured)``, m;
+        force on the environment, N; extra columns ``q1, q2, theta1, theta2``).
+    sim : SimResult
+        The underlying simulation (true link positions and contact force).
+    hand : HandPath
+        The virtual hand's path.
+    contact : tuple of float
+        True instants (s) at which contact was gained and finally lost.
+    """
+
+    log: DemonstrationLog
+    sim: SimResult
+    hand: HandPath
+    contact: tuple[float, float]
+
+
+def contact_interval(t: np.ndarray, normal_force: np.ndarray, level: float = 0.0
+                     ) -> tuple[float, float]:
+    """First and last instant the normal force exceeds ``level`` (N); NaN if never."""
+    on = np.flatnonzero(np.asarray(normal_force) > level)
+    if on.size == 0:
+        return float("nan"), float("nan")
+    return float(t[on[0]]), float(t[on[-1]])
+
+
+def _complete(robot, axes_idx, points: np.ndarray, q_start: np.ndarray) -> np.ndarray:
+    """Fill the uncontrolled coordinate of ``points`` from the kinematics."""
+    zeros = np.zeros_like(points)
+    names = tuple("xyz"[i] for i in axes_idx)
+    lr = track_cartesian(robot, points, zeros, zeros, names, q_start)
+    return lr.x, lr.q
+
+
+def demonstrate(task: TaskScenario) -> Demonstration:
+    """Run the task's simulated kinesthetic demonstration.
+
+    Parameters
+    ----------
+    task : TaskScenario
+
+    Returns
+    -------
+    Demonstration
+
+    Raises
+    ------
+    InputError
+        If the hand path leaves the arm's workspace or never makes contact.
+    """
+    robot = task_robot(task)
+    idx = axis_indices(task.task.axes)
+    names = tuple(task.task.axes)
+    dt = task.task.time_step
+    d = task.demonstration
+    wp = np.array([d.start] + [w.position for w in d.waypoint], dtype=float)
+    dur = np.array([w.duration for w in d.waypoint], dtype=float)
+    hp = human_path(wp, dur, sample_time=dt, hold_start=d.hold, hold_end=d.hold,
+                    speed_variation=d.speed_variation, tremor_amplitude=d.tremor, seed=d.seed)
+    # initial configuration: the start point on the workspace (branch 1)
+    start = np.asarray(d.start, dtype=float)
+    radius = robot.workspace_radius
+    other = 3 - sum(idx)
+    rest = radius**2 - sum(start[i] ** 2 for i in idx)
+    if rest < 0:
+        raise InputError(f"{task.name}: [demonstration] start {list(d.start)} is out of reach "
+                         f"(workspace radius {radius:.4f} m)")
+    guess = start.copy()
+    # the uncontrolled coordinate follows from the kinematics; its sign from ``start``
+    guess[other] = np.copysign(np.sqrt(rest), start[other] if start[other] != 0 else -1.0)
+    q0 = robot.inverse_kinematics(guess, branch=1, tol=1e-6)
+    hand_pos = np.zeros_like(hp.position)
+    hand_pos[:, list(idx)] = hp.position[:, list(idx)]
+    hand_vel = np.zeros_like(hp.velocity)
+    hand_vel[:, list(idx)] = hp.velocity[:, list(idx)]
+    sel = np.zeros((3, 3))
+    sel[list(idx), list(idx)] = 1.0
+    hand = HandGuide(stiffness=d.hand_stiffness * sel, damping=d.hand_damping * sel)
+    controller = ControllerConfig(
+        law="gravity", gravity=d.gravity, axes=names,
+        free=ImpedanceGains(inertia_scaling=np.asarray(robot.rotor_inertia, dtype=float)))
+    setup = SimulationSetup(robot=robot, controller=controller,
+                            environment=task_environment(task), plant=task_plant(task),
+                            hand=hand, time_step=dt)
+    refs = ReferenceInputs(t=hp.t, hand_position=hand_pos, hand_velocity=hand_vel)
+    sim = simulate(setup, InitialState(q=q0), refs,
+                   metadata={"task": task.name, "stage": "demonstration"})
+    contact = contact_interval(sim.t, sim.normal_force)
+    if not np.isfinite(contact[0]):
+        raise InputError(f"{task.name}: the demonstration never touches the surface; move the "
+                         f"[[demonstration.waypoint]] positions through it")
+    s = task.sensors
+    theta = sim.theta
+    if s.encoder:
+        theta = EncoderModel(counts_per_rev=s.counts_per_rev).measure(theta)
+    position = np.array([robot.forward_kinematics(th) for th in theta])
+    force = ForceSensorModel(noise_std=s.force_noise, bias=tuple(s.force_bias),
+                             seed=s.seed).measure(sim.force)
+    log = DemonstrationLog(
+        t=sim.t.copy(), position=position, force=force,
+        extra={"q1": sim.q[:, 0], "q2": sim.q[:, 1], "theta1": theta[:, 0],
+               "theta2": theta[:, 1]},
+        source=f"{task.name} (simulated demonstration)")
+    return Demonstration(log=log, sim=sim, hand=hp, contact=contact)

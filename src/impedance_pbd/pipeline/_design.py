@@ -1,0 +1,163 @@
+"""Design a replay plan from a demonstration and its identification (appendix F.3).
+
+Per constrained segment: the contact normal ``n`` from the SVD of the batch
+stiffness (F.2), the stiffness ``K_x = k_f n n^T + k_p (I - n n^T)`` (F.3) and
+the setpoint ``x_ref = x_demo + n n^T F_demo / k_f`` (F.4), which lies inside
+the surface so that the replay presses with the demonstrated force (6.8).
+Free segments keep the demonstrated path with the free-motion gains.  As in
+the thesis (SPEC 5.4), positions are smoothed by a 2nd-order 20 Hz and forces
+by a 1st-order 5 Hz Butterworth filter run forward and backward (filtfilt),
+then everything is downsampled by 10.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from impedance_pbd.errors import InputError
+from impedance_pbd.logs import DemonstrationLog
+from impedance_pbd.perception import Identification
+from impedance_pbd.pipeline._plan import GainSet, ReplayPlan
+from impedance_pbd.signals import butter_lowpass, derivative, downsample
+
+__all__ = ["smooth_demonstration", "design_plan", "directional_matrix", "contact_spans"]
+
+
+def contact_spans(segments, merge_gap: float) -> list[list]:
+    """Group contact segments whose gaps are shorter than ``merge_gap`` (s)."""
+    spans: list[list] = []
+    for seg in sorted(segments, key=lambda s: s.start_time):
+        if spans and seg.start_time - spans[-1][-1].end_time <= merge_gap:
+            spans[-1].append(seg)
+        else:
+            spans.append([seg])
+    return spans
+
+
+def directional_matrix(normal: np.ndarray, along: float, across: float) -> np.ndarray:
+    """``along n n^T + across (I - n n^T)``, shape (3, 3)."""
+    n = np.asarray(normal, dtype=float)
+    n = n / np.linalg.norm(n)
+    P = np.outer(n, n)
+    return along * P + across * (np.eye(3) - P)
+
+
+def smooth_demonstration(log: DemonstrationLog, position_hz: float = 20.0,
+                         force_hz: float = 5.0) -> tuple[np.ndarray, np.ndarray]:
+    """Zero-phase smoothed positions (2nd order) and forces (1st order), SPEC 5.4.
+
+    Returns
+    -------
+    position : array, shape (n, 3), m
+    force : array, shape (n, 3), N
+    """
+    fs = 1.0 / log.sample_time
+    pos = butter_lowpass(log.position, position_hz, fs, order=2, zero_phase=True)
+    frc = butter_lowpass(log.force, force_hz, fs, order=1, zero_phase=True)
+    return pos, frc
+
+
+def design_plan(
+    log: DemonstrationLog,
+    identification: Identification,
+    free_gains: GainSet,
+    damping_normal: float,
+    damping_tangent: float,
+    constrained_inertia_scaling: np.ndarray,
+    k_f: float = 150.0,
+    k_p: float = 2000.0,
+    controlled_axes: tuple[int, ...] = (0, 2),
+    robot: str = "laboratory",
+    f_high: float = 2.5,
+    f_low: float = 0.5,
+    position_hz: float = 20.0,
+    force_hz: float = 5.0,
+    factor: int = 10,
+    merge_gap: float = 0.1,
+    min_contact: float = 0.2,
+) -> ReplayPlan:
+    """Build the replay plan.
+
+    Parameters
+    ----------
+    log : DemonstrationLog
+        The demonstration (1 kHz).
+    identification : Identification
+        Its identification (:func:`impedance_pbd.perception.identify`).
+    free_gains : GainSet
+        Gains of free motion.
+    damping_normal, damping_tangent : float
+        Constrained-motion damping along and across the normal, N s/m.
+    constrained_inertia_scaling : array, shape (2,)
+        B_theta of constrained motion, kg m^2.
+    k_f, k_p : float
+        Stiffness along and across the identified normal, N/m (F.3).
+    controlled_axes : tuple of int
+        Axes the controller acts on.
+    robot : str
+        Arm name recorded in the plan.
+    f_high, f_low : float
+        Force hysteresis, N.
+    position_hz, force_hz : float
+        Cut-offs of the smoothing filters, Hz.
+    factor : int
+        Downsampling factor.
+    merge_gap : float
+        Contact segments separated by less than this (s) -- the bounces of an
+        impact -- form one constrained span, designed with the normal of its
+        longest segment.
+    min_contact : float
+        Spans shorter than this (s) are brief touches, replayed as free motion.
+
+    Returns
+    -------
+    ReplayPlan
+
+    Raises
+    ------
+    InputError
+        If the identification found no constrained phase.
+    """
+    contacts = identification.contact_segments
+    if not contacts:
+        raise InputError(f"{log.source}: no constrained phase found (no segment in contact); "
+                         f"check --force-threshold or the log's force sign")
+    pos, frc = smooth_demonstration(log, position_hz, force_hz)
+    t = log.t
+    n = t.size
+    setpoint = pos.copy()
+    phase = np.zeros(n, dtype=int)
+    K = np.repeat(free_gains.stiffness[None], n, axis=0)
+    D = np.repeat(free_gains.damping[None], n, axis=0)
+    records = []
+    for span in contact_spans(contacts, merge_gap):
+        if span[-1].end_time - span[0].start_time < min_contact:
+            continue  # a touch, not a constrained phase: keep free-motion gains
+        best = max((s for s in span if s.normal is not None),
+                   key=lambda s: s.end_time - s.start_time, default=None)
+        if best is None:
+            continue
+        nrm = np.asarray(best.normal, dtype=float)
+        sl = slice(span[0].start_index, span[-1].end_index + 1)
+        P = np.outer(nrm, nrm)
+        setpoint[sl] = pos[sl] + frc[sl] @ P.T / k_f  # (F.4)
+        phase[sl] = 1
+        K[sl] = directional_matrix(nrm, k_f, k_p)  # (F.3)
+        D[sl] = directional_matrix(nrm, damping_normal, damping_tangent)
+        records.append({"start": float(span[0].start_time), "end": float(span[-1].end_time),
+                        "normal": nrm, "surface_point": np.asarray(best.surface_point, float),
+                        "segments": [int(s.index) for s in span]})
+    if not records:
+        raise InputError(f"{log.source}: no constrained phase of at least {min_contact} s "
+                         f"with an identified contact normal")
+    first = records[0]["normal"]
+    constrained = GainSet(directional_matrix(first, k_f, k_p),
+                          directional_matrix(first, damping_normal, damping_tangent),
+                          np.asarray(constrained_inertia_scaling, dtype=float))
+    velocity = derivative(setpoint, log.sample_time)
+    return ReplayPlan(
+        t=downsample(t, factor), setpoint=downsample(setpoint, factor),
+        setpoint_velocity=downsample(velocity, factor), phase=downsample(phase, factor),
+        stiffness=downsample(K, factor), damping=downsample(D, factor),
+        free_gains=free_gains, constrained_gains=constrained, f_high=f_high, f_low=f_low,
+        robot=robot, controlled_axes=tuple(controlled_axes), contacts=records)
