@@ -85,6 +85,12 @@ def test_synthetic_wall_model_mismatch_detections(wall):
         # detection no later than the U-distance + 50 ms
         assert disc.detection_time - t[k_true] <= _u_distance_time(du, k_true, U) + 0.05
         assert disc.detection_index > disc.onset_index
+        # the decision rule (3.41): e > 1 at every instant kappa_c + 1 .. k_c, with
+        # kappa_c the referential instant (3.36) of k_c
+        rec = ident.recursive
+        assert rec.kappa[disc.detection_index] == disc.onset_index
+        assert np.all(rec.e[disc.onset_index + 1 : disc.detection_index + 1] > 1.0)
+        assert not rec.e[disc.onset_index] > 1.0
     # free phases: bias and stiffness ~0 (SPEC 6.1)
     free = [s for s in ident.segments if not s.in_contact]
     assert len(free) == 2

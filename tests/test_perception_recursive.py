@@ -42,44 +42,59 @@ def _true_theta_I():
     return c, K, B, M, join_theta_I(c, K.T, B.T, M.T)
 
 
-def test_exact_discrete_model_recovers_theta():
+def _true_theta_I_d(d):
+    c, K, B, M, _ = _true_theta_I()
+    if d == 1:
+        c, K, B, M = c[1:], K[1:, 1:], B[1:, 1:], M[1:, 1:]
+    elif d == 3:
+        c = np.array([3.0, -300.0, 40.0])
+        K = np.array([[150.0, 20.0, 5.0], [20.0, 650.0, -10.0], [5.0, -10.0, 400.0]])
+        B = np.diag([4.0, 9.0, 6.0]) + 0.3
+        M = np.diag([0.2, 0.4, 0.3])
+    return c, K, B, M, join_theta_I(c, K.T, B.T, M.T)
+
+
+@pytest.mark.parametrize("axes_name", ["xy", "z", "xyz"])
+def test_exact_discrete_model_recovers_theta(axes_name):
     # forces generated exactly by the discrete model (3.13) from a persistently exciting
-    # (VSF) position: Theta recovered to 1e-6 relative (recursive and batch)
+    # (VSF) position: Theta recovered to 1e-6 relative (recursive and batch), d = 1, 2, 3
     rng = np.random.default_rng(10)
     n = 6000
-    t, p3 = _multisine_positions(n, 2, rng)
-    axes = [0, 1]
+    axes = ["xyz".index(a) for a in axes_name]
+    d = len(axes)
+    t, p3 = _multisine_positions(n, 3, rng)
     p = p3[:, axes]
-    c, K, B, M, theta_I = _true_theta_I()
-    phi = np.full((n, 2), np.nan)
+    c, K, B, M, theta_I = _true_theta_I_d(d)
+    phi = np.full((n, d), np.nan)
     for k in range(2, n):
         phi[k] = theta_I.T @ regressor_I(p[k], p[k - 1], p[k - 2], TS)
-    f = np.zeros((n, 2))
+    f = np.zeros((n, d))
     f[0] = c + K @ p[0]
     f[1] = c + K @ p[1]
     for k in range(2, n):
         f[k] = phi[k] - 2 * f[k - 1] - f[k - 2]  # (3.14) solved for f_k
     # remove the homogeneous solution (-1)^k (a + b k), which (3.14) maps to zero
     sgn = (-1.0) ** np.arange(n)
-    for j in range(2):
+    for j in range(d):
         b_, a_ = np.polyfit(np.arange(n), sgn * f[:, j], 1)
         f[:, j] -= sgn * (a_ + b_ * np.arange(n))
     assert np.abs(f).max() < 400.0  # a physically sensible force
     # the estimator adds the VSF to the real position: give it p_r = p - dp_v
     pr = p - virtual_soft_finger(f, 700.0, 10.0, TS)
-    pos = np.zeros((n, 3))
+    pos = np.full((n, 3), 0.3)
     pos[:, axes] = pr
-    pos[:, 2] = 0.3
     force = np.zeros((n, 3))
     force[:, axes] = f
-    prm = EstimatorParams(axes="xy", force_threshold=1e6)  # no contact changes: no resets
+    prm = EstimatorParams(axes=axes_name, force_threshold=1e6)  # no contact changes: no resets
     res = run_recursive(t, pos, force, prm)
     theta_true = theta_from_theta_I(theta_I, TS)
+    assert res.theta_I.shape == (n, 1 + 3 * d, d)
     for est in (res.theta_I[-1], batch_estimate(pos, force, prm).theta_I):
         err = np.linalg.norm(theta_from_theta_I(est, TS) - theta_true) / np.linalg.norm(theta_true)
         assert err < 1e-6
         # and every physical block to 1e-6 of its size
-        for blk in (slice(0, 1), slice(1, 3), slice(3, 5), slice(5, 7)):
+        for blk in (slice(0, 1), slice(1, 1 + d), slice(1 + d, 1 + 2 * d),
+                    slice(1 + 2 * d, 1 + 3 * d)):
             assert np.max(np.abs(est[blk] - theta_I[blk])) <= 1e-6 * np.max(np.abs(theta_I[blk]))
     assert not res.discontinuities
 

@@ -88,7 +88,7 @@ def _emit(ev, n_ev, kind, onset, det, onset_t, det_t):
 
 @njit(cache=True)
 def process(
-    t, pos, frc, i_start, i_end, dec,
+    t, pos, frc, axes, i_start, i_end, dec,
     cfg, fs, ist, hist, R, Q, F,
     ring_u, ring_t, ring_theta, ring_g, ring_ls,
     out_k, out_t, out_theta, out_sigma, out_e, out_du, out_speed,
@@ -97,9 +97,11 @@ def process(
 ):  # pragma: no cover - compiled; tested against the reference
     """Process samples ``i_start..i_end-1`` of the arrays; returns (i_next, o_next, n_events).
 
-    Stops early (after a sample) when the event buffer is nearly full.
+    ``pos`` and ``frc`` are the full (n, 3) base-frame arrays; ``axes`` selects
+    the identified components.  Stops early (after a sample) when the event
+    buffer is nearly full.
     """
-    d = pos.shape[1]
+    d = axes.shape[0]
     n = 1 + 3 * d
     K_v = cfg[C_KV]
     ts = cfg[C_TS]
@@ -148,7 +150,7 @@ def process(
         k = ist[I_K]
         tk = t[i]
         for j in range(d):
-            f[j] = frc[i, j]
+            f[j] = frc[i, axes[j]]
         # 1. virtual soft finger (3.6)-(3.7), Tustin (start at static equilibrium)
         if k == 0:
             for j in range(d):
@@ -157,7 +159,7 @@ def process(
             for j in range(d):
                 hist[H_DPV, j] = (f[j] + hist[H_F1, j] + va * hist[H_DPV, j]) / vb
         for j in range(d):
-            p[j] = pos[i, j] + hist[H_DPV, j]
+            p[j] = pos[i, axes[j]] + hist[H_DPV, j]
         # 3. speed-dependent forgetting (3.31)-(3.32)
         du = np.nan
         speed = np.nan

@@ -105,7 +105,13 @@ class EstimatorParams:
         Sampling time ``T_s``, s.  The data must be uniformly sampled with it.
     detector : {"threshold", "model"}
         Discontinuity detector: Method 1 (force-norm threshold) or Method 2
-        (model mismatch (3.36)-(3.41)).
+        (model mismatch (3.36)-(3.41), moving-kappa reading of SPEC 2.7).
+        Either resets ``R, Q, F`` at the detection instant.  The threshold
+        detector reports the contact onset where the force norm last left the
+        no-contact level before crossing the threshold, and the release where
+        it returned to that level; a release that rises above the threshold
+        again before reaching that level is threshold chatter, not a
+        discontinuity.
     force_threshold : float
         Contact threshold on the norm of the identified force components, N.
         Also used to mark segments as in contact (their median force norm
@@ -140,7 +146,10 @@ class EstimatorParams:
         After a reset the model-mismatch test is evaluated only with
         referential models at least this far (on the scale of forgetting)
         after the reset, so that the post-reset transient does not trigger
-        repeated detections (SPEC 2.7 NOTE).
+        repeated detections (SPEC 2.7 NOTE; not in the thesis).  The default
+        0.5 corresponds to the thesis's ~0.5 s post-reset transient at high
+        speed; a second discontinuity sooner than ``reset_margin + U`` after a
+        reset is not detected.
     max_kappa_window : float
         Longest look-back, s, that is stored for the search of kappa.  When
         kappa would lie further back (very slow motion) the test is skipped.

@@ -10,6 +10,7 @@ bit-identical estimates.  Memory is bounded by the kappa window
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -32,6 +33,7 @@ _KINDS = {kn.EV_MODEL: "model", kn.EV_GAIN: "contact", kn.EV_LOSS: "release"}
 
 # relative tolerance on the sample interval (same rule as the log reader)
 TIME_TOLERANCE = 0.01
+_CHUNK = 65536
 
 
 class Discontinuity(NamedTuple):
@@ -279,7 +281,8 @@ def parameter_names(axes: tuple[int, ...]) -> list[str]:
 
 
 def _check_series(name: str, arr: np.ndarray, n: int | None, ncol: int | None) -> np.ndarray:
-    a = np.asarray(arr, dtype=np.float64)
+    """Shape and finiteness check; returns a C-contiguous float64 view (copy only if needed)."""
+    a = np.ascontiguousarray(arr, dtype=np.float64)
     if ncol is None:
         if a.ndim != 1 or (n is not None and a.shape[0] != n):
             raise InputError(
@@ -290,11 +293,14 @@ def _check_series(name: str, arr: np.ndarray, n: int | None, ncol: int | None) -
             raise InputError(
                 f"{name}: expected shape ({n if n is not None else 'n'}, {ncol}), got {a.shape}"
             )
-    if not np.all(np.isfinite(a)):
-        bad = np.argwhere(~np.isfinite(a))[0]
-        raise InputError(
-            f"{name}: expected finite values, got {a[tuple(bad)]} at index {tuple(bad)}"
-        )
+    for s0 in range(0, a.shape[0], _CHUNK):
+        blk = a[s0 : s0 + _CHUNK]
+        if not np.isfinite(blk).all():
+            bad = np.argwhere(~np.isfinite(blk))[0]
+            bad[0] += s0
+            raise InputError(
+                f"{name}: expected finite values, got {a[tuple(bad)]} at index {tuple(bad)}"
+            )
     return a
 
 
@@ -367,6 +373,7 @@ class RecursiveEstimator:
         self._events: list[Discontinuity] = []
         self._t_last: float | None = None
         self._step_out = _alloc_outputs(1, n, d)
+        self._step_in = (np.zeros(1), np.zeros((1, 3)), np.zeros((1, 3)))
         self._ev = np.zeros((8, 5))
 
     # ------------------------------------------------------------ properties
@@ -401,20 +408,30 @@ class RecursiveEstimator:
 
     # ------------------------------------------------------------ internals
     def _check_time(self, t: np.ndarray) -> None:
+        """Uniform sampling with ``params.sample_time`` (checked in chunks)."""
         ts = self.params.sample_time
         prev = self._t_last
-        tt = t if prev is None else np.concatenate([[prev], t])
-        if len(tt) < 2:
-            return
-        dt = np.diff(tt)
-        bad = np.nonzero(~(np.abs(dt - ts) <= TIME_TOLERANCE * ts))[0]
-        if len(bad):
-            j = int(bad[0])
-            off = self.n_samples - (1 if prev is not None else 0)
-            raise InputError(
-                f"t: expected uniform sampling with sample_time {ts:g} s (params.sample_time), "
-                f"got a step of {dt[j]:.6g} s before sample {off + j + 1}"
-            )
+        n = len(t)
+        off = self.n_samples
+        for a in range(0, n, _CHUNK):
+            b = min(n, a + _CHUNK)
+            first = prev if a == 0 else t[a - 1]
+            if first is None:
+                seg = t[a:b]
+                base = off + a + 1
+            else:
+                seg = np.concatenate([[first], t[a:b]])
+                base = off + a
+            if len(seg) < 2:
+                continue
+            dt = np.diff(seg)
+            bad = np.nonzero(~(np.abs(dt - ts) <= TIME_TOLERANCE * ts))[0]
+            if len(bad):
+                j = int(bad[0])
+                raise InputError(
+                    f"t: expected uniform sampling with sample_time {ts:g} s "
+                    f"(params.sample_time), got a step of {dt[j]:.6g} s before sample {base + j}"
+                )
 
     def _collect_events(self, n_ev: int) -> tuple[Discontinuity, ...]:
         new = []
@@ -431,7 +448,7 @@ class RecursiveEstimator:
         (o_k, o_t, o_theta, o_sigma, o_e, o_du, o_speed, o_phi, o_phihat, o_kappa, o_contact,
          o_pos) = out
         return kn.process(
-            t, pos, frc, i_start, i_end, dec,
+            t, pos, frc, self._axes, i_start, i_end, dec,
             self._cfg, self._fs, self._is, self._hist, self._R, self._Q, self._F,
             self._ring_u, self._ring_t, self._ring_theta, self._ring_g, self._ring_ls,
             o_k, o_t, o_theta, o_sigma, o_e, o_du, o_speed, o_phi, o_phihat, o_kappa,
@@ -455,16 +472,34 @@ class RecursiveEstimator:
         -------
         StepOutput
         """
-        pos3 = _check_series("position", np.reshape(np.asarray(position, float), (1, -1)), 1, 3)
-        frc3 = _check_series("force", np.reshape(np.asarray(force, float), (1, -1)), 1, 3)
-        tt = _check_series("t", np.atleast_1d(np.asarray(t, float)), 1, None)
-        self._check_time(tt)
-        pos = np.ascontiguousarray(pos3[:, self._axes])
-        frc = np.ascontiguousarray(frc3[:, self._axes])
+        buf_t, buf_p, buf_f = self._step_in
+        if np.shape(position) != (3,):
+            raise InputError(f"position: expected shape (3,), got {np.shape(position)}")
+        if np.shape(force) != (3,):
+            raise InputError(f"force: expected shape (3,), got {np.shape(force)}")
+        try:
+            tf = float(t)
+            buf_p[0] = position
+            buf_f[0] = force
+        except (TypeError, ValueError):
+            raise InputError("t, position, force: expected numbers") from None
+        if not (math.isfinite(tf) and np.isfinite(buf_p).all() and np.isfinite(buf_f).all()):
+            raise InputError(
+                f"t, position, force: expected finite values, got {tf}, {list(buf_p[0])}, "
+                f"{list(buf_f[0])}"
+            )
+        prev = self._t_last
+        ts = self.params.sample_time
+        if prev is not None and not abs(tf - prev - ts) <= TIME_TOLERANCE * ts:
+            raise InputError(
+                f"t: expected uniform sampling with sample_time {ts:g} s (params.sample_time), "
+                f"got a step of {tf - prev:.6g} s before sample {self.n_samples}"
+            )
+        buf_t[0] = tf
         out = self._step_out
-        _, o_next, n_ev = self._call(tt, pos, frc, 0, 1, 1, out, 0)
-        self._t_last = float(tt[0])
-        events = self._collect_events(n_ev)
+        _, o_next, n_ev = self._call(buf_t, buf_p, buf_f, 0, 1, 1, out, 0)
+        self._t_last = tf
+        events = self._collect_events(n_ev) if n_ev else ()
         (o_k, o_t, o_theta, o_sigma, o_e, o_du, o_speed, o_phi, o_phihat, o_kappa, o_contact,
          o_pos) = out
         return StepOutput(
@@ -490,6 +525,8 @@ class RecursiveEstimator:
 
         Calling ``run`` on consecutive chunks of a log, or ``step`` on every
         sample, gives the same numbers bit for bit as one call on the whole log.
+        The input arrays are not copied (float64 input), so the memory is the
+        inputs, the kept outputs and the fixed estimator state.
 
         Parameters
         ----------
@@ -516,11 +553,9 @@ class RecursiveEstimator:
         dec = int(decimation)
         tt = _check_series("t", t, None, None)
         n = len(tt)
-        pos3 = _check_series("position", position, n, 3)
-        frc3 = _check_series("force", force, n, 3)
+        pos = _check_series("position", position, n, 3)
+        frc = _check_series("force", force, n, 3)
         self._check_time(tt)
-        pos = np.ascontiguousarray(pos3[:, self._axes])
-        frc = np.ascontiguousarray(frc3[:, self._axes])
         k0 = self.n_samples
         n_out = _count_kept(k0, n, dec)
         p = self.params
