@@ -1,1 +1,50 @@
-"""See the package docstring of impedance_pbd."""
+"""Scenario files (TOML) and the built-in scenarios of the thesis.
+
+A scenario describes one simulation: robot, plant options, environment,
+controller, references and optionally a virtual hand; the schema is in
+:mod:`impedance_pbd.scenarios._schema` (every key, unit and default) and the
+reusable validator in :mod:`impedance_pbd.scenarios._validate`.
+
+Functions
+---------
+builtin_names()             the built-in scenarios
+builtin_text(name)          a built-in scenario's TOML
+load_scenario(name_or_path) parse and validate (InputError naming file and key)
+parse_scenario(text, where)
+build_simulation(scenario)  -> (SimulationSetup, InitialState, ReferenceInputs)
+simulate_scenario(scenario) -> SimResult
+run_scenario(name_or_path)  load + simulate
+parse_table, spec           the validator, for other file sections
+"""
+
+from __future__ import annotations
+
+from impedance_pbd.scenarios._build import build_simulation, simulate_scenario, time_grid
+from impedance_pbd.scenarios._load import (
+    builtin_names,
+    builtin_text,
+    load_scenario,
+    parse_scenario,
+)
+from impedance_pbd.scenarios._schema import Scenario
+from impedance_pbd.scenarios._validate import parse_table, spec
+
+__all__ = [
+    "Scenario",
+    "build_simulation",
+    "builtin_names",
+    "builtin_text",
+    "load_scenario",
+    "parse_scenario",
+    "parse_table",
+    "run_scenario",
+    "simulate_scenario",
+    "spec",
+    "time_grid",
+]
+
+
+def run_scenario(source):
+    """Load (built-in name or path) and simulate a scenario; returns a SimResult."""
+    sc = source if isinstance(source, Scenario) else load_scenario(source)
+    return simulate_scenario(sc)

@@ -1,0 +1,208 @@
+"""Scenario -> simulator inputs, and the scenario runner."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from impedance_pbd.contact import CoulombFriction, Environment, HuntCrossley, KelvinVoigt, Plane
+from impedance_pbd.control import ControllerConfig, ImpedanceGains, Transition
+from impedance_pbd.errors import InputError
+from impedance_pbd.robots import get_robot
+from impedance_pbd.scenarios._schema import GainSpec, Scenario
+from impedance_pbd.simulation import (
+    FlexibleJointPlant,
+    HandGuide,
+    InitialState,
+    MotorFriction,
+    ReferenceInputs,
+    SimResult,
+    SimulationSetup,
+    motor_side_reference,
+    simulate,
+    track_cartesian,
+)
+from impedance_pbd.trajectory import point_to_point
+
+__all__ = ["build_simulation", "simulate_scenario", "time_grid", "cartesian_gain"]
+
+_AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
+
+
+def time_grid(duration: float, time_step: float) -> np.ndarray:
+    """``0, dt, ..., duration`` (duration rounded to whole steps), s."""
+    n = int(round(duration / time_step)) + 1
+    return np.arange(n, dtype=np.float64) * time_step
+
+
+def cartesian_gain(value, axes, name: str) -> np.ndarray:
+    """K_x or D_x (3, 3) from a scenario value.
+
+    A number is isotropic over ``axes``; a list of ``len(axes)`` numbers is the
+    diagonal over ``axes`` (a list of 3 the full diagonal); a nested list is the
+    full matrix.  Entries of uncontrolled axes are masked by the controller.
+    """
+    a = np.asarray(value, dtype=np.float64)
+    idx = [_AXIS_INDEX[s] for s in axes]
+    if a.ndim == 0:
+        m = np.zeros((3, 3))
+        m[idx, idx] = float(a)
+        return m
+    if a.ndim == 1:
+        m = np.zeros((3, 3))
+        if a.shape[0] == len(idx):
+            m[idx, idx] = a
+            return m
+        if a.shape[0] == 3:
+            return np.diag(a)
+        raise InputError(f"{name}: expected {len(idx)} numbers (one per controlled axis "
+                         f"{list(axes)}) or 3, got {a.shape[0]}")
+    if a.shape != (3, 3):
+        raise InputError(f"{name}: expected a 3x3 matrix, got shape {a.shape}")
+    return a
+
+
+def _gains(spec: GainSpec, axes, robot, where: str) -> ImpedanceGains:
+    b = robot.rotor_inertia if spec.inertia_scaling is None else spec.inertia_scaling
+    try:
+        return ImpedanceGains(
+            stiffness_x=cartesian_gain(spec.stiffness, axes, "stiffness"),
+            damping_x=cartesian_gain(spec.damping, axes, "damping"),
+            stiffness_theta=np.asarray(spec.joint_stiffness, dtype=np.float64),
+            damping_theta=np.asarray(spec.joint_damping, dtype=np.float64),
+            inertia_scaling=np.asarray(b, dtype=np.float64))
+    except InputError as exc:
+        raise InputError(f"{where} {exc}") from None
+
+
+def _robot(sc: Scenario):
+    robot = get_robot(sc.scenario.robot)
+    changes = {}
+    if sc.plant.joint_stiffness is not None:
+        changes["joint_stiffness"] = np.asarray(sc.plant.joint_stiffness, dtype=np.float64)
+    if sc.plant.rotor_inertia is not None:
+        changes["rotor_inertia"] = np.asarray(sc.plant.rotor_inertia, dtype=np.float64)
+    return dataclasses.replace(robot, **changes) if changes else robot
+
+
+def _environment(sc: Scenario) -> Environment:
+    e = sc.environment
+    if e is None or e.model == "none":
+        return Environment(law=None)
+    if e.model == "kelvin-voigt":
+        law = KelvinVoigt(e.stiffness, e.damping, e.unilateral)
+    else:
+        law = HuntCrossley(e.stiffness, e.damping, e.exponent, e.unilateral)
+    return Environment(Plane(np.array(e.point), np.array(e.normal)), law,
+                       CoulombFriction(e.friction, e.friction_velocity))
+
+
+def _controller(sc: Scenario, robot) -> ControllerConfig:
+    c = sc.controller
+    free = _gains(c.free, c.axes, robot, f"{sc.name}: [controller.free]")
+    con = (None if c.constrained is None
+           else _gains(c.constrained, c.axes, robot, f"{sc.name}: [controller.constrained]"))
+    tr = (None if c.transition is None
+          else Transition(c.transition.force_high, c.transition.force_low,
+                          c.transition.omega_n, c.transition.zeta))
+    return ControllerConfig(law=c.law, gravity=c.gravity, gravity_iterations=c.gravity_iterations,
+                            error_at=c.error_at, axes=c.axes, free=free, constrained=con,
+                            transition=tr, timing=c.timing, sample_time=c.sample_time)
+
+
+def _steps(t, initial, steps, shape, omega_n, zeta):
+    """Position, velocity, acceleration (n, d) of step setpoints."""
+    initial = np.asarray(initial, dtype=np.float64)
+    n, d = t.shape[0], initial.shape[0]
+    if not steps:
+        return np.tile(initial, (n, 1)), np.zeros((n, d)), np.zeros((n, d))
+    times = np.array([s.time for s in steps])
+    values = np.array([s.value for s in steps], dtype=np.float64)
+    if shape == "step":
+        pos = np.tile(initial, (n, 1))
+        for tk, v in zip(times, values, strict=True):
+            pos[t >= tk - 1e-12] = v
+        return pos, np.zeros((n, d)), np.zeros((n, d))
+    omegas = [omega_n if s.omega_n is None else s.omega_n for s in steps]
+    if all(w == omegas[0] for w in omegas):
+        tr = point_to_point(t, times, values, initial, omega_n=omegas[0], zeta=zeta)
+        return tr.position, tr.velocity, tr.acceleration
+    # Steps with their own filter speed: the filter is linear, so the response
+    # is the sum of the responses to each step's increment (superposition).
+    pos, vel, acc = np.tile(initial, (n, 1)), np.zeros((n, d)), np.zeros((n, d))
+    prev = initial
+    for tk, v, w in zip(times, values, omegas, strict=True):
+        tr = point_to_point(t, [tk], [v - prev], np.zeros(d), omega_n=w, zeta=zeta)
+        pos += tr.position
+        vel += tr.velocity
+        acc += tr.acceleration
+        prev = v
+    return pos, vel, acc
+
+
+def build_simulation(sc: Scenario):
+    """The simulator inputs of a scenario.
+
+    Returns
+    -------
+    (SimulationSetup, InitialState, ReferenceInputs)
+    """
+    robot = _robot(sc)
+    ctrl = _controller(sc, robot)
+    pl = sc.plant
+    plant = FlexibleJointPlant(
+        joint_damping=np.array(pl.joint_damping),
+        friction=MotorFriction(viscous=np.array(pl.viscous_friction),
+                               coulomb=np.array(pl.coulomb_friction),
+                               static=np.array(pl.static_friction),
+                               stribeck_velocity=np.array(pl.stribeck_velocity),
+                               smoothing_velocity=np.array(pl.friction_smoothing)),
+        torque_limit=np.array(pl.torque_limit))
+    hand = None
+    if sc.hand is not None:
+        hand = HandGuide(np.asarray(sc.hand.stiffness, dtype=np.float64),
+                         np.asarray(sc.hand.damping, dtype=np.float64))
+    setup = SimulationSetup(robot=robot, controller=ctrl, environment=_environment(sc),
+                            plant=plant, hand=hand, time_step=sc.scenario.time_step)
+    q0 = np.asarray(sc.initial.q, dtype=np.float64)
+    init = InitialState(q=q0, qd=np.asarray(sc.initial.qd), thetad=np.asarray(sc.initial.thetad),
+                        theta=None if sc.initial.theta is None else np.asarray(sc.initial.theta),
+                        phase=sc.initial.phase)
+    t = time_grid(sc.scenario.duration, sc.scenario.time_step)
+    rs = sc.reference
+    x0 = robot.forward_kinematics(q0)
+    if rs.space == "joint":
+        start = q0 if rs.initial is None else np.asarray(rs.initial, dtype=np.float64)
+        qd_, qdd_, qddd_ = _steps(t, start, rs.step, rs.shape, rs.omega_n, rs.zeta)
+        theta, thetad, thetadd = motor_side_reference(robot, qd_, qdd_, qddd_,
+                                                      offset=rs.motor_offset)
+        x_ref = np.array([robot.forward_kinematics(q) for q in qd_])
+        xd_ref = np.array([robot.jacobian(q) @ w for q, w in zip(qd_, qdd_, strict=True)])
+    else:
+        idx = [_AXIS_INDEX[a] for a in rs.axes]
+        start = x0[idx] if rs.initial is None else np.asarray(rs.initial, dtype=np.float64)
+        p, v, a = _steps(t, start, rs.step, rs.shape, rs.omega_n, rs.zeta)
+        P, V, A = (np.zeros((t.shape[0], 3)) for _ in range(3))
+        P[:, idx], V[:, idx], A[:, idx] = p, v, a
+        try:
+            lr = track_cartesian(robot, P, V, A, rs.axes, q0)
+        except InputError as exc:
+            raise InputError(f"{sc.name}: [reference] {exc}") from None
+        x_ref, xd_ref = lr.x, lr.xd
+        offset = rs.motor_offset and ctrl.error_at != "motor"
+        theta, thetad, thetadd = motor_side_reference(robot, lr.q, lr.qd, lr.qdd, offset=offset)
+    hp = hv = None
+    if sc.hand is not None:
+        hp, hv, _ = _steps(t, x0, sc.hand.step, "point-to-point", sc.hand.omega_n,
+                           sc.hand.zeta)
+    refs = ReferenceInputs(t=t, x=x_ref, xd=xd_ref, theta=theta, thetad=thetad,
+                           thetadd=thetadd, hand_position=hp, hand_velocity=hv)
+    return setup, init, refs
+
+
+def simulate_scenario(sc: Scenario) -> SimResult:
+    """Simulate a parsed scenario with the compiled simulator."""
+    setup, init, refs = build_simulation(sc)
+    return simulate(setup, init, refs, metadata={"scenario": sc.name,
+                                                 "description": sc.scenario.description})

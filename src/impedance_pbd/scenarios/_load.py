@@ -1,0 +1,54 @@
+"""Loading scenario files and the built-in scenarios shipped with the package."""
+
+from __future__ import annotations
+
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+from impedance_pbd.errors import InputError
+from impedance_pbd.scenarios._schema import Scenario
+from impedance_pbd.scenarios._validate import parse_table
+
+__all__ = ["builtin_names", "builtin_text", "parse_scenario", "load_scenario"]
+
+
+def _builtin_dir():
+    return resources.files("impedance_pbd.scenarios") / "builtin"
+
+
+def builtin_names() -> list[str]:
+    """Names of the built-in scenarios, sorted."""
+    return sorted(p.name[:-5] for p in _builtin_dir().iterdir() if p.name.endswith(".toml"))
+
+
+def builtin_text(name: str) -> str:
+    """The TOML text of a built-in scenario."""
+    if name not in builtin_names():
+        raise InputError(f"unknown scenario {name!r}; built-in scenarios: {builtin_names()}")
+    return (_builtin_dir() / f"{name}.toml").read_text(encoding="utf-8")
+
+
+def parse_scenario(text: str, where: str = "<string>") -> Scenario:
+    """Parse and validate scenario TOML text; ``where`` names the source in errors."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{where}: invalid TOML ({exc})") from None
+    return parse_table(Scenario, data, where)
+
+
+def load_scenario(source: str | Path) -> Scenario:
+    """A built-in scenario by name, or a scenario file by path."""
+    s = str(source)
+    if not s.endswith(".toml") and s in builtin_names():
+        return parse_scenario(builtin_text(s), f"{s}.toml")
+    path = Path(s)
+    if not path.is_file():
+        raise InputError(f"{s}: no such scenario file or built-in scenario "
+                         f"(built-in: {', '.join(builtin_names())})")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{s}: cannot read ({exc})") from None
+    return parse_scenario(text, path.name)

@@ -1,0 +1,288 @@
+"""The scenario file schema (TOML).  Every table is a frozen dataclass below;
+:func:`~impedance_pbd.scenarios._validate.parse_table` fills it and rejects
+unknown keys, wrong types and non-physical values with one line.
+
+Tables and keys (units in brackets; defaults in parentheses)::
+
+    [scenario]    name, description (""), robot ("simulation" | "laboratory"),
+                  duration [s], time_step [s] (0.001)
+    [initial]     q [rad] (2), qd [rad/s] ([0, 0]), theta [rad] (h(q), (4.14)),
+                  thetad ([0, 0]), phase (0)
+    [plant]       joint_stiffness [N m/rad] (robot's), rotor_inertia [kg m^2]
+                  (robot's), joint_damping [N m s/rad] (0), torque_limit [N m]
+                  (inf), viscous_friction, coulomb_friction, static_friction (0),
+                  stribeck_velocity (0.01), friction_smoothing (0.001)
+    [environment] model ("kelvin-voigt" | "hunt-crossley" | "none"), stiffness
+                  [N/m] (5e4), damping [N s/m] (25), exponent (1.5, Hunt-Crossley),
+                  unilateral (true), point [m] ([0, 0.49497, 0]), normal ([0, 1, 0],
+                  outward), friction (0, Coulomb mu), friction_velocity [m/s] (0.001)
+    [controller]  law ("cartesian" | "joint" | "joint-approximation" | "gravity"),
+                  gravity ("motor" | "plain" | "none"), gravity_iterations (5),
+                  error_at ("link" | "link-plain" | "motor"), axes (["x","y","z"]),
+                  timing ("continuous" | "sampled"), sample_time [s] (0.001)
+    [controller.free] / [controller.constrained]
+                  stiffness [N/m] (K_x), damping [N s/m] (D_x),
+                  joint_stiffness [N m/rad] (K_theta), joint_damping [N m s/rad]
+                  (D_theta), inertia_scaling [kg m^2] (B_theta, default B).
+                  A matrix is a number (isotropic), a list (diagonal; for K_x,
+                  D_x one entry per controlled axis, or 3) or a full matrix.
+    [controller.transition]  force_high [N] (2.5), force_low [N] (0),
+                  omega_n [rad/s] (30), zeta (1)       (SPEC 4.6)
+    [reference]   space ("cartesian" | "joint"), axes (["x","y"], specified
+                  Cartesian axes, the rest from the kinematics), shape
+                  ("point-to-point" (5.4) | "step"), omega_n [rad/s] (4), zeta (1),
+                  motor_offset (true: theta_ref = h(q_d) (4.14)), initial (start
+                  pose along the axes / joints), [[reference.step]] time [s], value,
+                  omega_n (optional, this step's filter speed)
+    [hand]        stiffness [N/m] (300), damping [N s/m] (20), omega_n (4),
+                  zeta (1), [[hand.step]] time [s], value [m] (3)   (hand path x_h)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from impedance_pbd.errors import InputError
+from impedance_pbd.scenarios._validate import spec
+
+__all__ = [
+    "ScenarioInfo",
+    "InitialSpec",
+    "PlantSpec",
+    "EnvironmentSpec",
+    "GainSpec",
+    "TransitionSpec",
+    "ControllerSpec",
+    "StepSpec",
+    "ReferenceSpec",
+    "HandSpec",
+    "Scenario",
+]
+
+_AXES = ("x", "y", "z")
+
+
+@dataclass(frozen=True)
+class ScenarioInfo:
+    """``[scenario]``."""
+
+    name: str = field(metadata=spec("str"))
+    duration: float = field(metadata=spec("float", minimum=0.0, exclusive_minimum=True,
+                                          unit="s"))
+    description: str = field(default="", metadata=spec("str"))
+    robot: str = field(default="simulation",
+                       metadata=spec("str", choices=("simulation", "laboratory")))
+    time_step: float = field(default=1e-3, metadata=spec("float", minimum=0.0,
+                                                         exclusive_minimum=True, unit="s"))
+
+    def __post_init__(self) -> None:
+        if self.time_step > self.duration:
+            raise InputError(f"time_step: expected <= duration ({self.duration} s), "
+                             f"got {self.time_step}")
+
+
+@dataclass(frozen=True)
+class InitialSpec:
+    """``[initial]``."""
+
+    q: tuple = field(metadata=spec("vector", length=2, unit="rad"))
+    qd: tuple = field(default=(0.0, 0.0), metadata=spec("vector", length=2, unit="rad/s"))
+    theta: tuple | None = field(default=None, metadata=spec("vector", length=2, unit="rad"))
+    thetad: tuple = field(default=(0.0, 0.0), metadata=spec("vector", length=2))
+    phase: int = field(default=0, metadata=spec("int", minimum=0, maximum=1))
+
+
+@dataclass(frozen=True)
+class PlantSpec:
+    """``[plant]`` (everything off by default, as in the thesis's simulations)."""
+
+    joint_stiffness: tuple | None = field(default=None, metadata=spec(
+        "vector", length=2, minimum=0.0, exclusive_minimum=True, scalar_ok=True,
+        unit="N m/rad"))
+    rotor_inertia: tuple | None = field(default=None, metadata=spec(
+        "vector", length=2, minimum=0.0, exclusive_minimum=True, scalar_ok=True,
+        unit="kg m^2"))
+    joint_damping: tuple = field(default=(0.0, 0.0), metadata=spec(
+        "vector", length=2, minimum=0.0, scalar_ok=True))
+    torque_limit: tuple = field(default=(float("inf"),) * 2, metadata=spec(
+        "vector", length=2, minimum=0.0, exclusive_minimum=True, allow_inf=True,
+        scalar_ok=True, unit="N m"))
+    viscous_friction: tuple = field(default=(0.0, 0.0), metadata=spec(
+        "vector", length=2, minimum=0.0, scalar_ok=True))
+    coulomb_friction: tuple = field(default=(0.0, 0.0), metadata=spec(
+        "vector", length=2, minimum=0.0, scalar_ok=True))
+    static_friction: tuple = field(default=(0.0, 0.0), metadata=spec(
+        "vector", length=2, minimum=0.0, scalar_ok=True))
+    stribeck_velocity: tuple = field(default=(0.01, 0.01), metadata=spec(
+        "vector", length=2, minimum=0.0, exclusive_minimum=True, scalar_ok=True))
+    friction_smoothing: tuple = field(default=(1e-3, 1e-3), metadata=spec(
+        "vector", length=2, minimum=0.0, exclusive_minimum=True, scalar_ok=True))
+
+
+@dataclass(frozen=True)
+class EnvironmentSpec:
+    """``[environment]`` (absent: free space)."""
+
+    model: str = field(default="kelvin-voigt", metadata=spec(
+        "str", choices=("kelvin-voigt", "hunt-crossley", "none")))
+    stiffness: float = field(default=5e4, metadata=spec("float", minimum=0.0, unit="N/m"))
+    damping: float = field(default=25.0, metadata=spec("float", minimum=0.0, unit="N s/m"))
+    exponent: float = field(default=1.5, metadata=spec("float", minimum=0.0,
+                                                       exclusive_minimum=True))
+    unilateral: bool = field(default=True, metadata=spec("bool"))
+    point: tuple = field(default=(0.0, 0.49497, 0.0), metadata=spec("vector", length=3,
+                                                                   unit="m"))
+    normal: tuple = field(default=(0.0, 1.0, 0.0), metadata=spec("vector", length=3))
+    friction: float = field(default=0.0, metadata=spec("float", minimum=0.0))
+    friction_velocity: float = field(default=1e-3, metadata=spec(
+        "float", minimum=0.0, exclusive_minimum=True, unit="m/s"))
+
+    def __post_init__(self) -> None:
+        if sum(v * v for v in self.normal) < 1e-24:
+            raise InputError(f"normal: expected a non-zero vector, got {list(self.normal)}")
+
+
+@dataclass(frozen=True)
+class GainSpec:
+    """``[controller.free]`` / ``[controller.constrained]``."""
+
+    stiffness: object = field(default=0.0, metadata=spec("matrix", minimum=0.0, unit="N/m"))
+    damping: object = field(default=0.0, metadata=spec("matrix", minimum=0.0, unit="N s/m"))
+    joint_stiffness: object = field(default=0.0, metadata=spec("matrix", minimum=0.0,
+                                                               size=2, unit="N m/rad"))
+    joint_damping: object = field(default=0.0, metadata=spec("matrix", minimum=0.0, size=2,
+                                                             unit="N m s/rad"))
+    inertia_scaling: tuple | None = field(default=None, metadata=spec(
+        "vector", length=2, minimum=0.0, exclusive_minimum=True, scalar_ok=True,
+        unit="kg m^2"))
+
+
+@dataclass(frozen=True)
+class TransitionSpec:
+    """``[controller.transition]`` (SPEC 4.6)."""
+
+    force_high: float = field(default=2.5, metadata=spec("float", minimum=0.0, unit="N"))
+    force_low: float = field(default=0.0, metadata=spec("float", minimum=0.0, unit="N"))
+    omega_n: float = field(default=30.0, metadata=spec("float", minimum=0.0,
+                                                       exclusive_minimum=True))
+    zeta: float = field(default=1.0, metadata=spec("float", minimum=0.0,
+                                                   exclusive_minimum=True))
+
+    def __post_init__(self) -> None:
+        if self.force_low > self.force_high:
+            raise InputError(f"force_low: expected <= force_high ({self.force_high}), "
+                             f"got {self.force_low}")
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """``[controller]``."""
+
+    law: str = field(default="cartesian", metadata=spec(
+        "str", choices=("cartesian", "joint", "joint-approximation", "gravity")))
+    gravity: str = field(default="motor", metadata=spec("str",
+                                                        choices=("motor", "plain", "none")))
+    gravity_iterations: int = field(default=5, metadata=spec("int", minimum=0, maximum=100))
+    error_at: str = field(default="link", metadata=spec(
+        "str", choices=("link", "link-plain", "motor")))
+    axes: tuple = field(default=_AXES, metadata=spec("strings", choices=_AXES))
+    timing: str = field(default="continuous", metadata=spec(
+        "str", choices=("continuous", "sampled")))
+    sample_time: float = field(default=1e-3, metadata=spec(
+        "float", minimum=0.0, exclusive_minimum=True, unit="s"))
+    free: GainSpec = field(default_factory=GainSpec, metadata=spec("table", sub=GainSpec))
+    constrained: GainSpec | None = field(default=None, metadata=spec("table", sub=GainSpec))
+    transition: TransitionSpec | None = field(default=None, metadata=spec(
+        "table", sub=TransitionSpec))
+
+    def __post_init__(self) -> None:
+        if len(set(self.axes)) != len(self.axes) or not self.axes:
+            raise InputError(f"axes: expected distinct axis names, got {list(self.axes)}")
+        if (self.constrained is None) != (self.transition is None):
+            raise InputError("constrained: [controller.constrained] and "
+                             "[controller.transition] go together; got only one")
+
+
+@dataclass(frozen=True)
+class StepSpec:
+    """``[[reference.step]]`` / ``[[hand.step]]``: the setpoint from ``time`` on."""
+
+    time: float = field(metadata=spec("float", minimum=0.0, unit="s"))
+    value: tuple = field(metadata=spec("vector"))
+    omega_n: float | None = field(default=None, metadata=spec(
+        "float", minimum=0.0, exclusive_minimum=True, unit="rad/s",
+        doc="filter speed of this step (default: the table's omega_n)"))
+
+
+@dataclass(frozen=True)
+class ReferenceSpec:
+    """``[reference]``."""
+
+    space: str = field(default="cartesian", metadata=spec("str",
+                                                          choices=("cartesian", "joint")))
+    axes: tuple = field(default=("x", "y"), metadata=spec("strings", choices=_AXES))
+    shape: str = field(default="point-to-point", metadata=spec(
+        "str", choices=("point-to-point", "step")))
+    omega_n: float = field(default=4.0, metadata=spec("float", minimum=0.0,
+                                                      exclusive_minimum=True))
+    zeta: float = field(default=1.0, metadata=spec("float", minimum=0.0,
+                                                   exclusive_minimum=True))
+    motor_offset: bool = field(default=True, metadata=spec("bool"))
+    initial: tuple | None = field(default=None, metadata=spec("vector"))
+    step: tuple = field(default=(), metadata=spec("tables", sub=StepSpec))
+
+    def __post_init__(self) -> None:
+        d = 2 if self.space == "joint" else len(self.axes)
+        if self.space == "cartesian" and (len(set(self.axes)) != len(self.axes)
+                                          or len(self.axes) < 2):
+            raise InputError(f"axes: expected 2 or 3 distinct axes, got {list(self.axes)}")
+        if self.initial is not None and len(self.initial) != d:
+            raise InputError(f"initial: expected {d} numbers, got {len(self.initial)}")
+        for i, s in enumerate(self.step):
+            if len(s.value) != d:
+                raise InputError(f"step[{i}].value: expected {d} numbers "
+                                 f"({'joints' if d == 2 and self.space == 'joint' else 'axes '}"
+                                 f"{'' if self.space == 'joint' else list(self.axes)}), "
+                                 f"got {len(s.value)}")
+        times = [s.time for s in self.step]
+        if any(b <= a for a, b in zip(times, times[1:], strict=False)):
+            raise InputError(f"step: expected strictly increasing times, got {times}")
+
+
+@dataclass(frozen=True)
+class HandSpec:
+    """``[hand]``: a virtual hand guiding the tip along filtered steps."""
+
+    stiffness: object = field(default=300.0, metadata=spec("matrix", minimum=0.0, size=3))
+    damping: object = field(default=20.0, metadata=spec("matrix", minimum=0.0, size=3))
+    omega_n: float = field(default=4.0, metadata=spec("float", minimum=0.0,
+                                                      exclusive_minimum=True))
+    zeta: float = field(default=1.0, metadata=spec("float", minimum=0.0,
+                                                   exclusive_minimum=True))
+    step: tuple = field(default=(), metadata=spec("tables", sub=StepSpec))
+
+    def __post_init__(self) -> None:
+        for i, s in enumerate(self.step):
+            if len(s.value) != 3:
+                raise InputError(f"step[{i}].value: expected 3 numbers, got {len(s.value)}")
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A whole scenario file (top-level tables)."""
+
+    scenario: ScenarioInfo = field(metadata=spec("table", sub=ScenarioInfo))
+    initial: InitialSpec = field(metadata=spec("table", sub=InitialSpec))
+    controller: ControllerSpec = field(default_factory=ControllerSpec,
+                                       metadata=spec("table", sub=ControllerSpec))
+    reference: ReferenceSpec = field(default_factory=ReferenceSpec,
+                                     metadata=spec("table", sub=ReferenceSpec))
+    plant: PlantSpec = field(default_factory=PlantSpec, metadata=spec("table", sub=PlantSpec))
+    environment: EnvironmentSpec | None = field(default=None, metadata=spec(
+        "table", sub=EnvironmentSpec))
+    hand: HandSpec | None = field(default=None, metadata=spec("table", sub=HandSpec))
+
+    @property
+    def name(self) -> str:
+        """The scenario's name."""
+        return self.scenario.name
