@@ -111,7 +111,8 @@ def test_bad_logs_exit_2_with_one_line_and_write_nothing(tmp_path, capsys):
 def test_bad_options_exit_2_naming_the_option(demo_csv, tmp_path, capsys):
     for opt, val in [("--kv", "-700"), ("--bv", "0"), ("--xh", "nan"), ("--th", "-1"),
                      ("--a", "0"), ("--u", "abc"), ("--kf", "-1"), ("--kp", "0"),
-                     ("--force-threshold", "-0.5"), ("--decimate", "0"), ("--axes", "xw")]:
+                     ("--force-threshold", "-0.5"), ("--decimate", "0"), ("--axes", "xw"),
+                     ("--noise-floor", "0.6")]:  # must lie below the 0.5 N threshold
         out = tmp_path / f"out{opt}"
         assert _run(["identify", demo_csv, "--out", out, opt, val]) == 2
         err = capsys.readouterr().err.strip()

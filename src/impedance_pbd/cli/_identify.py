@@ -20,6 +20,13 @@ import sys
 
 __all__ = ["register", "handler"]
 
+_OPTION_OF_FIELD = {
+    "axes": "--axes", "K_v": "--kv", "B_v": "--bv", "X_H": "--xh", "T_H": "--th", "A": "--a",
+    "U": "--u", "detector": "--detector", "force_threshold": "--force-threshold",
+    "noise_floor": "--noise-floor", "damping": "--damping", "reset_margin": "--reset-margin",
+    "max_kappa_window": "--kappa-window",
+}
+
 
 def _positive(option: str):
     def conv(text: str) -> float:
@@ -129,6 +136,7 @@ def register(subparsers) -> None:
 def handler(args: argparse.Namespace) -> int:
     """Run the identification and write the outputs (atomically)."""
     from impedance_pbd._io import staged_dir, write_json
+    from impedance_pbd.errors import InputError
     from impedance_pbd.logs import read_log, write_table
     from impedance_pbd.perception import EstimatorParams, identify
 
@@ -139,22 +147,28 @@ def handler(args: argparse.Namespace) -> int:
     ts = log.sample_time
     say(f"read {args.log}: {log.n_samples} samples, T_s = {ts * 1e3:.6g} ms, "
         f"{log.duration:.3f} s")
-    params = EstimatorParams(
-        axes=args.axes,
-        K_v=args.kv,
-        B_v=args.bv,
-        X_H=args.xh,
-        T_H=args.th,
-        A=args.a,
-        U=args.u,
-        sample_time=ts,
-        detector=args.detector,
-        force_threshold=args.force_threshold,
-        noise_floor=args.noise_floor,
-        damping=args.damping,
-        reset_margin=args.reset_margin,
-        max_kappa_window=max(args.kappa_window, 2 * ts),
-    )
+    try:
+        params = EstimatorParams(
+            axes=args.axes,
+            K_v=args.kv,
+            B_v=args.bv,
+            X_H=args.xh,
+            T_H=args.th,
+            A=args.a,
+            U=args.u,
+            sample_time=ts,
+            detector=args.detector,
+            force_threshold=args.force_threshold,
+            noise_floor=args.noise_floor,
+            damping=args.damping,
+            reset_margin=args.reset_margin,
+            max_kappa_window=max(args.kappa_window, 2 * ts),
+        )
+    except InputError as exc:  # name the command-line option, not the dataclass field
+        msg = str(exc)
+        for field, option in _OPTION_OF_FIELD.items():
+            msg = msg.replace(f"EstimatorParams.{field}:", f"{option}:")
+        raise InputError(msg) from None
     say(f"identifying axes {params.axis_names} with the {params.detector} detector ...")
     ident = identify(log, params, k_f=args.kf, k_p=args.kp, decimation=args.decimate)
     n_c = len(ident.contact_segments)
