@@ -177,6 +177,7 @@ def build_simulation(sc: Scenario):
         qd_, qdd_, qddd_ = _steps(t, start, rs.step, rs.shape, rs.omega_n, rs.zeta)
         theta, thetad, thetadd = motor_side_reference(robot, qd_, qdd_, qddd_,
                                                       offset=rs.motor_offset)
+        q_ref = qd_
         x_ref = np.array([robot.forward_kinematics(q) for q in qd_])
         xd_ref = np.array([robot.jacobian(q) @ w for q, w in zip(qd_, qdd_, strict=True)])
     else:
@@ -189,7 +190,7 @@ def build_simulation(sc: Scenario):
             lr = track_cartesian(robot, P, V, A, rs.axes, q0)
         except InputError as exc:
             raise InputError(f"{sc.name}: [reference] {exc}") from None
-        x_ref, xd_ref = lr.x, lr.xd
+        x_ref, xd_ref, q_ref = lr.x, lr.xd, lr.q
         offset = rs.motor_offset and ctrl.error_at != "motor"
         theta, thetad, thetadd = motor_side_reference(robot, lr.q, lr.qd, lr.qdd, offset=offset)
     hp = hv = None
@@ -197,7 +198,7 @@ def build_simulation(sc: Scenario):
         hp, hv, _ = _steps(t, x0, sc.hand.step, "point-to-point", sc.hand.omega_n,
                            sc.hand.zeta)
     refs = ReferenceInputs(t=t, x=x_ref, xd=xd_ref, theta=theta, thetad=thetad,
-                           thetadd=thetadd, hand_position=hp, hand_velocity=hv)
+                           thetadd=thetadd, hand_position=hp, hand_velocity=hv, q=q_ref)
     return setup, init, refs
 
 

@@ -42,6 +42,7 @@ _SIGNALS: dict[str, tuple[str, ...] | None] = {
     "thetad_ref": _JOINT,
     "thetadd_ref": _JOINT,
     "hand_position": _AXIS,
+    "q_ref": _JOINT,
 }
 
 
@@ -67,6 +68,7 @@ class SimResult:
     x_ref, xd_ref : (n, 3) Cartesian reference, m, m/s
     theta_ref, thetad_ref, thetadd_ref : (n, 2) motor-side reference
     hand_position : (n, 3) hand path x_h, m (zeros without a hand)
+    q_ref : (n, 2) desired link trajectory q_d (rad; zeros if not given), recorded only
     metadata : dict
         Scenario name, robot, controller settings (JSON-able).
     """
@@ -91,6 +93,7 @@ class SimResult:
     thetad_ref: np.ndarray
     thetadd_ref: np.ndarray
     hand_position: np.ndarray
+    q_ref: np.ndarray
     metadata: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -107,6 +110,11 @@ class SimResult:
     def position_error(self) -> np.ndarray:
         """Link-side Cartesian error ``Lambda(q) - x_ref``, (n, 3), m."""
         return self.x - self.x_ref
+
+    @property
+    def joint_error(self) -> np.ndarray:
+        """Link-side joint error ``q - q_ref``, (n, 2), rad."""
+        return self.q - self.q_ref
 
     def columns(self) -> dict[str, np.ndarray]:
         """Flat named columns (n,) in file order (see the module docstring)."""

@@ -141,6 +141,8 @@ class ReferenceInputs:
         Path of the virtual hand x_h(t) (m, m/s).
     schedule, constrained_schedule : GainSchedule or None
         Time-varying free / constrained gains.
+    q : array, shape (n_samples, 2) or None
+        Desired link trajectory q_d, rad (recorded in the result only).
     """
 
     t: np.ndarray
@@ -153,6 +155,7 @@ class ReferenceInputs:
     hand_velocity: np.ndarray | None = None
     schedule: GainSchedule | None = None
     constrained_schedule: GainSchedule | None = None
+    q: np.ndarray | None = None
 
 
 def _series(name: str, value, n: int, d: int) -> np.ndarray:
@@ -243,6 +246,7 @@ def pack_inputs(setup: SimulationSetup, initial: InitialState, refs: ReferenceIn
         "dt": dt,
         "n": n,
         "t0": float(t[0]),
+        "q_ref": _series("q", refs.q, n, 2),
     }
 
 
@@ -273,7 +277,7 @@ def unpack_output(out: np.ndarray, packed: dict, metadata: dict) -> SimResult:
         hand_force=out[:, 23:26].copy(), phase=out[:, 26].copy(), gain_blend=out[:, 27].copy(),
         x_ref=r[:, 0:3].copy(), xd_ref=r[:, 3:6].copy(), theta_ref=r[:, 6:8].copy(),
         thetad_ref=r[:, 8:10].copy(), thetadd_ref=r[:, 10:12].copy(),
-        hand_position=r[:, 12:15].copy(), metadata=metadata)
+        hand_position=r[:, 12:15].copy(), q_ref=packed["q_ref"].copy(), metadata=metadata)
 
 
 def simulate(setup: SimulationSetup, initial: InitialState, refs: ReferenceInputs,

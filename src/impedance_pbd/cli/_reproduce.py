@@ -1,0 +1,85 @@
+"""``impedance-pbd reproduce [NAME ...] --out DIR``: the thesis's simulations.
+
+For every named built-in thesis scenario (default: all of them) writes
+``DIR/NAME/result.json`` (each figure the thesis reports beside the obtained
+one, with units, criterion and verdict) and the PNG figures laid out like the
+thesis's (``fig_5_9.png`` ...).  ``--data csv|parquet`` also writes the
+simulated time series.  Outputs are staged and moved into place only when
+complete.  Exit status 0 when every criterion holds, 1 otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+__all__ = ["register", "handler"]
+
+
+def register(subparsers) -> None:
+    """Add the ``reproduce`` command."""
+    from impedance_pbd.scenarios._reproduce import THESIS_SCENARIOS
+
+    p = subparsers.add_parser(
+        "reproduce",
+        help="run the thesis's simulations (sections 5.1, 5.2) and compare with its figures",
+        description="Reproduce the thesis's simulation results. Scenarios: "
+                    + ", ".join(THESIS_SCENARIOS) + ".",
+    )
+    p.add_argument("names", nargs="*", metavar="NAME",
+                   help="thesis scenarios to run (default: all)")
+    p.add_argument("--out", metavar="DIR", required=True, help="output directory")
+    p.add_argument("--data", choices=("none", "csv", "parquet"), default="none",
+                   help="also write the simulated time series (default: none)")
+    p.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
+    p.set_defaults(func=handler)
+
+
+def handler(args: argparse.Namespace) -> int:
+    """Run the scenarios and write the outputs."""
+    from impedance_pbd._io import staged_dir, write_json
+    from impedance_pbd.errors import InputError
+    from impedance_pbd.scenarios._reproduce import THESIS_SCENARIOS, reproduce
+
+    names = list(args.names) or list(THESIS_SCENARIOS)
+    bad = [n for n in names if n not in THESIS_SCENARIOS]
+    if bad:
+        raise InputError(f"NAME: unknown thesis scenario {bad[0]!r}; expected one of "
+                         f"{list(THESIS_SCENARIOS)}")
+    all_ok = True
+    with staged_dir(args.out) as stage:
+        for name in names:
+            print(f"{name}: simulating ...", flush=True)
+            rep = reproduce(name)
+            d = stage / name
+            d.mkdir(parents=True, exist_ok=True)
+            files = []
+            if not args.no_figures:
+                from impedance_pbd.report._sim_figures import write_reproduction_figures
+
+                files = [p.name for p in write_reproduction_figures(rep, d)]
+            if args.data != "none":
+                for label, run in rep.runs.items():
+                    fn = f"{label}.{args.data}"
+                    (run.to_csv if args.data == "csv" else run.to_parquet)(d / fn)
+                    files.append(fn)
+            summary = dict(rep.summary)
+            summary["files"] = sorted(files)
+            write_json(d / "result.json", summary)
+            all_ok &= bool(rep.summary["passed"])
+            for key, q in rep.summary["quantities"].items():
+                if "thesis" in q or "ok" in q:
+                    verdict = "" if "ok" not in q else ("  ok" if q["ok"] else "  FAILED")
+                    thesis = f" (thesis {q['thesis']})" if "thesis" in q else ""
+                    print(f"  {key}: {_fmt(q['obtained'])} {q['unit']}{thesis}{verdict}",
+                          flush=True)
+    print(f"wrote {args.out}: {', '.join(names)}", file=sys.stdout, flush=True)
+    return 0 if all_ok else 1
+
+
+def _fmt(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    if isinstance(v, list):
+        return "[" + ", ".join(_fmt(x) for x in v) + "]"
+    return str(v)

@@ -1,0 +1,78 @@
+"""``impedance-pbd simulate FILE.toml --out DIR``: run any scenario file.
+
+Writes ``DIR/simulation.csv`` and/or ``DIR/simulation.parquet`` (the time
+series, columns named in :mod:`impedance_pbd.simulation._result`),
+``DIR/summary.json`` (maximum errors, final state, contact intervals) and
+overview figures.  A built-in scenario name works too.  On bad input (an
+unknown key, a wrong type, a non-physical value) the message names the file
+and the key, nothing is written and the exit status is 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+__all__ = ["register", "handler", "summarize"]
+
+
+def register(subparsers) -> None:
+    """Add the ``simulate`` command."""
+    p = subparsers.add_parser(
+        "simulate", help="simulate a scenario file (TOML)",
+        description="Simulate a scenario file (see 'impedance-pbd scenarios show NAME' for "
+                    "examples).")
+    p.add_argument("scenario", metavar="FILE.toml", help="scenario file or built-in name")
+    p.add_argument("--out", metavar="DIR", required=True, help="output directory")
+    p.add_argument("--format", choices=("csv", "parquet", "both"), default="both",
+                   help="time-series file format (default: both)")
+    p.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
+    p.set_defaults(func=handler)
+
+
+def summarize(result) -> dict:
+    """Key figures of a simulation (JSON-able)."""
+    e = result.x - result.x_ref
+    out = {
+        "scenario": result.metadata.get("scenario"),
+        "samples": result.n_samples,
+        "duration_s": float(result.t[-1] - result.t[0]),
+        "max_abs_position_error_m": np.abs(e).max(0),
+        "final_position_error_m": e[-1],
+        "final_position_m": result.x[-1],
+        "final_force_on_environment_N": result.force[-1],
+        "max_normal_force_N": float(result.normal_force.max()),
+        "contact_intervals_s": [list(v) for v in result.contact_intervals(0.0)],
+        "max_abs_motor_torque_Nm": np.abs(result.motor_torque).max(0),
+        "metadata": result.metadata,
+    }
+    if np.any(result.q_ref != 0):
+        out["max_abs_joint_error_rad"] = np.abs(result.q - result.q_ref).max(0)
+    return out
+
+
+def handler(args: argparse.Namespace) -> int:
+    """Load, simulate, write."""
+    from impedance_pbd._io import staged_dir, write_json
+    from impedance_pbd.scenarios import load_scenario, simulate_scenario
+
+    sc = load_scenario(args.scenario)
+    print(f"{sc.name}: simulating {sc.scenario.duration:g} s at "
+          f"{sc.scenario.time_step * 1e3:g} ms ...", flush=True)
+    r = simulate_scenario(sc)
+    with staged_dir(args.out) as stage:
+        if args.format in ("csv", "both"):
+            r.to_csv(stage / "simulation.csv")
+        if args.format in ("parquet", "both"):
+            r.to_parquet(stage / "simulation.parquet")
+        write_json(stage / "summary.json", summarize(r))
+        if not args.no_figures:
+            from impedance_pbd.report._sim_figures import plot_result_overview
+
+            plot_result_overview(r, stage)
+    e = np.abs(r.x - r.x_ref).max(0)
+    print(f"max |x - x_ref| = [{', '.join(f'{v:.4g}' for v in e)}] m, final force = "
+          f"[{', '.join(f'{v:.4g}' for v in r.force[-1])}] N", flush=True)
+    print(f"wrote {args.out}", flush=True)
+    return 0

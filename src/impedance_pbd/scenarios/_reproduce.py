@@ -1,0 +1,276 @@
+"""Reproduction of the thesis's simulations (sections 5.1 and 5.2).
+
+:func:`reproduce` runs a built-in thesis scenario (plus the variants it must
+be compared with) and returns the figures the thesis reports beside the ones
+obtained, each with its unit, the criterion it is judged by and whether it
+holds.  No files are written here: the CLI (``impedance-pbd reproduce``)
+writes ``result.json`` and the figures.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from impedance_pbd.control import (
+    ControlReference,
+    apparent_stiffness,
+    exact_equilibrium,
+    steady_state_directional,
+)
+from impedance_pbd.errors import InputError
+from impedance_pbd.scenarios._build import build_simulation
+from impedance_pbd.scenarios._load import load_scenario
+from impedance_pbd.simulation import SimResult, simulate
+
+__all__ = ["THESIS_SCENARIOS", "Reproduction", "reproduce", "quantity"]
+
+THESIS_SCENARIOS = (
+    "thesis-5.1",
+    "thesis-5.2-setpoint",
+    "thesis-5.2-cartesian",
+    "thesis-5.2-joint-approx",
+    "thesis-5.2-press",
+    "thesis-5.2-slide",
+)
+
+
+@dataclass(frozen=True)
+class Reproduction:
+    """Outcome of one reproduced scenario.
+
+    Attributes
+    ----------
+    name : str
+    summary : dict
+        JSON-able: ``quantities`` (name -> thesis, obtained, unit, criterion,
+        ok), ``notes``, ``figures`` (the thesis figures reproduced), ``passed``.
+    runs : dict of SimResult
+        The main run under key ``"main"`` and any variants.
+    """
+
+    name: str
+    summary: dict[str, Any]
+    runs: dict[str, SimResult] = field(default_factory=dict)
+
+
+def quantity(obtained, unit: str, thesis=None, criterion: str = "", ok: bool | None = None,
+             note: str = "") -> dict[str, Any]:
+    """One reported quantity (JSON-able)."""
+    q: dict[str, Any] = {"obtained": obtained, "unit": unit}
+    if thesis is not None:
+        q["thesis"] = thesis
+    if criterion:
+        q["criterion"] = criterion
+    if ok is not None:
+        q["ok"] = bool(ok)
+    if note:
+        q["note"] = note
+    return q
+
+
+def _factor_two(obtained: float, thesis: float) -> bool:
+    return 0.5 * thesis <= obtained <= 2.0 * thesis
+
+
+def _run(sc, controller_changes=None, reference_changes=None, label="main"):
+    setup, init, refs = build_simulation(sc if reference_changes is None else dataclasses.replace(
+        sc, reference=dataclasses.replace(sc.reference, **reference_changes)))
+    if controller_changes:
+        setup = dataclasses.replace(setup, controller=dataclasses.replace(setup.controller,
+                                                                            **controller_changes))
+    r = simulate(setup, init, refs, metadata={"scenario": sc.name, "variant": label})
+    return setup, r
+
+
+def _steps_summary(sc) -> list[dict[str, Any]]:
+    rs = sc.reference
+    return [{"time": s.time, "value": list(s.value),
+             "omega_n": rs.omega_n if s.omega_n is None else s.omega_n} for s in rs.step]
+
+
+def _rest_mask(r: SimResult, last: float) -> np.ndarray:
+    return r.t >= r.t[-1] - last
+
+
+def _setpoint(sc) -> Reproduction:
+    setup, main = _run(sc)
+    _, plain = _run(sc, {"gravity": "plain"}, label="plain g(theta), theta_ref = h(q_d)")
+    _, plain_raw = _run(sc, {"gravity": "plain"}, {"motor_offset": False},
+                        label="plain g(theta), theta_ref = q_d")
+    qd = np.asarray(sc.reference.step[-1].value)
+    e_main = np.abs(main.q[-1] - qd)
+    e_plain = np.abs(plain.q[-1] - qd)
+    e_raw = np.abs(plain_raw.q[-1] - qd)
+    quantities = {
+        "final_link_error_motor_side_compensation": quantity(
+            e_main.tolist(), "rad", thesis="-> 0 (fig. 5.9)",
+            criterion="max < 1e-6 rad", ok=e_main.max() < 1e-6),
+        "final_link_error_plain_gravity_h_qd": quantity(
+            e_plain.tolist(), "rad", criterion="visibly non-zero: max > 1e-5 rad",
+            ok=e_plain.max() > 1e-5,
+            note="g(theta) instead of g(q_bar(theta)), reference still theta_ref = h(q_d)"),
+        "final_link_error_plain_gravity_no_offset": quantity(
+            e_raw.tolist(), "rad", criterion="visibly non-zero: max > 1e-4 rad",
+            ok=e_raw.max() > 1e-4,
+            note="g(theta) and theta_ref = q_d (stiffness unknown, as in the experiments): "
+                 "the link sags by about K^-1 g(q_d)"),
+    }
+    return Reproduction(sc.name, {"quantities": quantities, "figures": ["5.9"],
+                                  "steps": _steps_summary(sc)},
+                        {"main": main, "plain": plain, "plain_no_offset": plain_raw})
+
+
+def _tracking(sc, joint: bool) -> Reproduction:
+    setup, r = _run(sc)
+    emax = np.abs(r.x - r.x_ref).max(0)
+    rest = np.abs(r.x - r.x_ref)[_rest_mask(r, 0.5)].max(0)
+    thesis_x = [0.00058, 0.000414, 0.00116] if joint else [0.000584, 0.000413, 0.00116]
+    quantities: dict[str, Any] = {}
+    for i, ax in enumerate("xyz"):
+        quantities[f"max_abs_error_{ax}"] = quantity(
+            float(emax[i]), "m", thesis=thesis_x[i], criterion="within a factor of 2",
+            ok=_factor_two(float(emax[i]), thesis_x[i]))
+    if joint:
+        ej = np.abs(r.q - r.q_ref).max(0)
+        for i, th in enumerate([0.000738, 0.00166]):
+            quantities[f"max_abs_joint_error_{i + 1}"] = quantity(
+                float(ej[i]), "rad", thesis=th, criterion="within a factor of 2",
+                ok=_factor_two(float(ej[i]), th))
+    quantities["rest_error_last_0.5s"] = quantity(
+        rest.tolist(), "m", thesis="-> 0 at rest", criterion="max < 1e-6 m", ok=rest.max() < 1e-6)
+    notes = ["The thesis does not give its waypoints; the moves in 'steps' were chosen to "
+             "look like its figures (x, y specified, z from the kinematics)."]
+    figs = ["5.13", "5.14", "5.15"] if joint else ["5.10", "5.11", "5.12"]
+    return Reproduction(sc.name, {"quantities": quantities, "figures": figs, "notes": notes,
+                                  "steps": _steps_summary(sc)}, {"main": r})
+
+
+def _contact(sc) -> Reproduction:
+    setup, r = _run(sc)
+    env = setup.environment
+    k_E = env.law.stiffness
+    n = env.plane.normal
+    xE = env.plane.point
+    gains, _ = setup.controller.gain_sets()
+    k_f = float(n @ gains.stiffness_x @ n)
+    P = np.eye(3) - np.outer(n, n)
+    k_p = float(np.trace(P @ gains.stiffness_x @ P))  # the one tangential controlled axis
+    x_ref = r.x_ref[-1]
+    ref = ControlReference(x=x_ref, theta=r.theta_ref[-1])
+    eq = exact_equilibrium(setup.robot, setup.controller, ref, env, r.q[-1], r.theta[-1])
+    f_sim = float(r.force[-1] @ -n)  # normal force on the environment (into it)
+    f_eq = float(eq.force @ -n)
+    # closed forms (4.50)-(4.51) in the controlled axes
+    x_cf, fvec_cf = steady_state_directional(x_ref, xE, n, k_E, k_f, k_p)
+    f_cf = float(np.linalg.norm(fvec_cf))
+    axes_idx = [{"x": 0, "y": 1, "z": 2}[a] for a in setup.controller.axes]
+    dx_eq = float(np.abs(r.x[-1] - eq.x)[axes_idx].max())
+    dx_cf = float(np.abs(r.x[-1] - x_cf)[axes_idx].max())
+    settle = float(np.ptp(r.normal_force[_rest_mask(r, 0.2)]))
+    design = k_f * float(n @ (xE - x_ref))  # (6.8): k_f (x_E - x_ref) along -n
+    quantities = {
+        "rest_force": quantity(f_sim, "N", thesis="10 N commanded (9.99 N by (4.51))"),
+        "rest_force_vs_exact_equilibrium": quantity(
+            abs(f_sim - f_eq) / f_eq, "relative", criterion="< 1e-3 (0.1 %)",
+            ok=abs(f_sim - f_eq) / f_eq < 1e-3,
+            note=f"exact equilibrium of (4.35)-(4.36) by a root finder: {f_eq:.6f} N"),
+        "rest_position_vs_exact_equilibrium": quantity(
+            dx_eq, "m", criterion="< 1e-4 m (0.1 % of the 0.1 m setpoint offset)",
+            ok=dx_eq < 1e-4),
+        "rest_force_vs_closed_form_4_51": quantity(
+            abs(f_sim - f_cf) / f_cf, "relative", criterion="under about 1 %",
+            ok=abs(f_sim - f_cf) / f_cf < 0.01,
+            note=f"(4.51): {f_cf:.6f} N; the closed forms assume q = theta (SPEC 4.5)"),
+        "rest_position_vs_closed_form_4_50": quantity(dx_cf, "m"),
+        "rest_force_error_vs_design_10N": quantity(f_sim - abs(design), "N",
+                                                   thesis="small, non-zero (figs. 5.18/5.21)"),
+        "rest_tangential_position_error": quantity(
+            float(np.abs(P @ (r.x[-1] - x_ref))[axes_idx].max()), "m",
+            thesis="small, non-zero (figs. 5.18/5.21)"),
+        "force_variation_last_0.2s": quantity(settle, "N", note="at rest if small"),
+        "apparent_stiffness": quantity(float(apparent_stiffness(k_E, k_f)), "N/m",
+                                       note="k_E k_f/(k_E + k_f), (4.51)"),
+    }
+    if sc.name == "thesis-5.2-press":
+        # SPEC 4.5: independently computed equilibria for the start pose
+        # q = (pi/4, -0.38028): 9.98595 N with Lambda(theta), 9.98622 N with
+        # Lambda(q_bar(theta)) and plain J(q_bar).
+        for mode, spec_value in (("motor", 9.98595), ("link-plain", 9.98622)):
+            cfg = dataclasses.replace(setup.controller, error_at=mode)
+            th_ref = r.q_ref[-1] if mode == "motor" else r.theta_ref[-1]
+            e2 = exact_equilibrium(setup.robot, cfg, ControlReference(x=x_ref, theta=th_ref),
+                                   env, r.q[-1], r.theta[-1])
+            f2 = float(e2.force @ -n)
+            quantities[f"exact_equilibrium_error_at_{mode}"] = quantity(
+                f2, "N", thesis=spec_value, criterion="SPEC 4.5 independent value, 1e-4 rel",
+                ok=abs(f2 - spec_value) / spec_value < 1e-4)
+    notes = ["Time step 0.5 ms: with B_theta = 0.0796 and D_xx = 1000 N s/m the fastest "
+             "closed-loop mode lies outside the Dormand-Prince stability interval at 1 ms "
+             "(see the scenario file)."]
+    figs = ["5.16", "5.17", "5.18"] if sc.name.endswith("press") else ["5.19", "5.20", "5.21"]
+    return Reproduction(sc.name, {"quantities": quantities, "figures": figs, "notes": notes,
+                                  "steps": _steps_summary(sc),
+                                  "exact_equilibrium": {"q": eq.q, "theta": eq.theta, "x": eq.x,
+                                                        "force": eq.force}},
+                        {"main": r})
+
+
+def _identification_demo(sc) -> Reproduction:
+    setup, r = _run(sc)
+    iv = r.contact_intervals(0.0)
+    on, off = (iv[0][0], iv[-1][1]) if iv else (float("nan"), float("nan"))
+    switches = r.t[1:][np.diff(r.phase) != 0]
+    quantities = {
+        "contact_gained": quantity(on, "s", thesis=1.96, criterion="within 0.05 s",
+                                   ok=abs(on - 1.96) <= 0.05),
+        "contact_lost": quantity(off, "s", thesis=8.03, criterion="within 0.05 s",
+                                 ok=abs(off - 8.03) <= 0.05),
+        "contact_intervals": quantity([list(v) for v in iv], "s",
+                                      criterion="one interval (no bouncing)", ok=len(iv) == 1),
+        "phase_switch_times": quantity(switches.tolist(), "s"),
+        "max_normal_force": quantity(float(r.normal_force.max()), "N"),
+        "force_in_x_z": quantity(float(np.abs(r.force[:, [0, 2]]).max()), "N", thesis=0.0,
+                                 criterion="exactly 0 (no friction modelled)",
+                                 ok=float(np.abs(r.force[:, [0, 2]]).max()) == 0.0),
+    }
+    return Reproduction(sc.name, {"quantities": quantities, "figures": ["5.2", "5.3"],
+                                  "steps": _steps_summary(sc),
+                                  "notes": ["The identification of section 5.1 runs on this "
+                                            "simulation (impedance-pbd identify / demo)."]},
+                        {"main": r})
+
+
+def reproduce(name: str) -> Reproduction:
+    """Run a thesis scenario and compare with the thesis.
+
+    Parameters
+    ----------
+    name : str
+        One of :data:`THESIS_SCENARIOS`.
+
+    Returns
+    -------
+    Reproduction
+    """
+    if name not in THESIS_SCENARIOS:
+        raise InputError(f"unknown thesis scenario {name!r}; expected one of "
+                         f"{list(THESIS_SCENARIOS)}")
+    sc = load_scenario(name)
+    if name == "thesis-5.1":
+        rep = _identification_demo(sc)
+    elif name == "thesis-5.2-setpoint":
+        rep = _setpoint(sc)
+    elif name in ("thesis-5.2-cartesian", "thesis-5.2-joint-approx"):
+        rep = _tracking(sc, joint=name.endswith("joint-approx"))
+    else:
+        rep = _contact(sc)
+    oks = [q["ok"] for q in rep.summary["quantities"].values() if "ok" in q]
+    rep.summary["passed"] = all(oks)
+    rep.summary["scenario"] = name
+    rep.summary["description"] = sc.scenario.description
+    return rep
+
