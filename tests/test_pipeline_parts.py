@@ -87,9 +87,12 @@ def test_plan_validation():
 def test_contact_loss_counting():
     from impedance_pbd.pipeline._evaluate import count_contact_losses
 
-    assert count_contact_losses(np.array([0, 1, 1, 1, 0], bool)) == 0  # final release
-    assert count_contact_losses(np.array([0, 1, 0, 1, 1, 0, 1], bool)) == 2
-    assert count_contact_losses(np.zeros(5, bool)) == 0
+    # hysteresis 2.5 N / 0.5 N (thesis Fig. 4.4)
+    assert count_contact_losses(np.array([0, 3, 5, 4, 0.0])) == 0  # final release only
+    assert count_contact_losses(np.array([0, 3, 0.2, 3, 4, 0.1, 3.0])) == 2
+    assert count_contact_losses(np.array([0, 3, 1.0, 3, 4, 0.0])) == 0  # stayed above f_low
+    assert count_contact_losses(np.array([0, 1, 0, 2, 0, 4.0])) == 0  # touches below f_high
+    assert count_contact_losses(np.zeros(5)) == 0
 
 
 def test_impact_stats_on_a_known_pulse():

@@ -23,6 +23,20 @@ from impedance_pbd.signals import butter_lowpass, derivative, downsample
 __all__ = ["smooth_demonstration", "design_plan", "directional_matrix", "contact_spans"]
 
 
+def _ramp(t: np.ndarray, ramp_in: float, ramp_out: float) -> np.ndarray:
+    """Minimum-jerk fade-in/out weight over ``t`` (one span), 1 in the middle."""
+    from impedance_pbd.pipeline._hand import minimum_jerk
+
+    w = np.ones_like(t)
+    if t.size < 2:
+        return w
+    if ramp_in > 0:
+        w = np.minimum(w, minimum_jerk((t - t[0]) / ramp_in)[0])
+    if ramp_out > 0:
+        w = np.minimum(w, minimum_jerk((t[-1] - t) / ramp_out)[0])
+    return w
+
+
 def contact_spans(segments, merge_gap: float) -> list[list]:
     """Group contact segments whose gaps are shorter than ``merge_gap`` (s)."""
     spans: list[list] = []
@@ -75,6 +89,8 @@ def design_plan(
     factor: int = 10,
     merge_gap: float = 0.1,
     min_contact: float = 0.2,
+    ramp: float = 0.2,
+    ramp_out: float = 0.03,
 ) -> ReplayPlan:
     """Build the replay plan.
 
@@ -108,6 +124,19 @@ def design_plan(
         longest segment.
     min_contact : float
         Spans shorter than this (s) are brief touches, replayed as free motion.
+    ramp, ramp_out : float
+        The setpoint offset of (F.4) is faded in over the first ``ramp`` and
+        out over the last ``ramp_out`` seconds of each constrained span by a
+        minimum-jerk blend (0 = the thesis's literal design).  Beyond the
+        thesis: without the fade-in the zero-phase filtered demonstrated force
+        makes the setpoint jump into the surface while the free-motion gains
+        are still active (the thesis's replay saw a 31 N impact;
+        recommendation 7.2 item 11 asks for smoother force setpoints).  The
+        fade-out is short and ends where the demonstrated normal force last
+        exceeds ``f_high``: once the replayed force falls below f_low the free
+        gains return, and any offset left inside the surface then pushes with
+        k_free instead of k_f (4000 vs 150 N/m for C8: f_low k_free / k_f =
+        13 N > f_high), which re-enters contact and chatters.
 
     Returns
     -------
@@ -140,7 +169,16 @@ def design_plan(
         nrm = np.asarray(best.normal, dtype=float)
         sl = slice(span[0].start_index, span[-1].end_index + 1)
         P = np.outer(nrm, nrm)
-        setpoint[sl] = pos[sl] + frc[sl] @ P.T / k_f  # (F.4)
+        # the (F.4) offset acts while the demonstrated normal force is above f_high:
+        # after its last crossing the setpoint returns to the demonstrated path, so
+        # that the free gains, back below f_low, find no offset inside the surface
+        fn = -(frc[sl] @ nrm)
+        strong = np.flatnonzero(fn >= f_high)
+        w = np.zeros(fn.size)
+        if strong.size:
+            last = strong[-1]
+            w[:last + 1] = _ramp(t[sl][:last + 1], ramp, ramp_out)
+        setpoint[sl] = pos[sl] + w[:, None] * (frc[sl] @ P.T) / k_f  # (F.4), ramped
         phase[sl] = 1
         K[sl] = directional_matrix(nrm, k_f, k_p)  # (F.3)
         D[sl] = directional_matrix(nrm, damping_normal, damping_tangent)
@@ -154,7 +192,11 @@ def design_plan(
     constrained = GainSet(directional_matrix(first, k_f, k_p),
                           directional_matrix(first, damping_normal, damping_tangent),
                           np.asarray(constrained_inertia_scaling, dtype=float))
-    velocity = derivative(setpoint, log.sample_time)
+    # The velocity reference is that of the demonstrated motion only.  The (F.4)
+    # offset n n^T F / k_f encodes a force, not a motion: the surface stops the
+    # tip, so feeding its rate forward would turn D_x (xd - xd_ref) into a
+    # force-rate term that amplifies the demonstrated force's ripple.
+    velocity = derivative(pos, log.sample_time)
     return ReplayPlan(
         t=downsample(t, factor), setpoint=downsample(setpoint, factor),
         setpoint_velocity=downsample(velocity, factor), phase=downsample(phase, factor),

@@ -84,23 +84,37 @@ def error_stats(err: np.ndarray, steady: np.ndarray) -> ErrorStats:
     return ErrorStats(float(e.max()), float(np.sqrt(np.mean(e**2))), st)
 
 
-def count_contact_losses(in_contact: np.ndarray) -> int:
-    """Number of transitions from contact to no contact, not counting a final release.
+def count_contact_losses(normal_force: np.ndarray, f_high: float = 2.5,
+                         f_low: float = 0.5) -> int:
+    """Number of times established contact was lost and regained (chattering).
+
+    Contact is established when the normal force exceeds ``f_high`` and lost
+    when it falls to ``f_low`` or below -- the force hysteresis of the
+    contact-transition control (thesis Fig. 4.4).  A loss counts when contact is
+    established again afterwards, so the final release does not count, nor
+    does a light touch that never reached ``f_high``.
 
     Parameters
     ----------
-    in_contact : array of bool, shape (n,)
-        Contact state over the constrained phase of the demonstration.
+    normal_force : array, shape (n,)
+        Normal force pushed into the surface over the constrained phase, N.
+    f_high, f_low : float
+        Hysteresis thresholds, N.
     """
-    c = np.asarray(in_contact, dtype=bool)
-    if c.size < 2:
-        return 0
-    first = np.argmax(c) if c.any() else c.size
-    c = c[first:]
-    losses = np.flatnonzero(c[:-1] & ~c[1:])
-    # a loss that is not followed by regaining contact is the final release
-    regained = [i for i in losses if c[i + 1:].any()]
-    return len(regained)
+    f = np.asarray(normal_force, dtype=float)
+    on = False
+    losses = 0
+    lost = False
+    for v in f:
+        if not on and v > f_high:
+            on = True
+            if lost:
+                losses += 1
+                lost = False
+        elif on and v <= f_low:
+            on = False
+            lost = True
+    return losses
 
 
 def impact_stats(t: np.ndarray, force_n: np.ndarray, steady: np.ndarray,
@@ -148,6 +162,8 @@ def evaluate_replay(
     controlled_axes: tuple[int, ...] = (0, 1, 2),
     settle: float = 1.0,
     contact_threshold: float = 0.5,
+    f_high: float = 2.5,
+    f_low: float = 0.5,
 ) -> ReplayEvaluation:
     """Compare a replay with its demonstration on a common time base.
 
@@ -167,7 +183,9 @@ def evaluate_replay(
         Time after contact start (and before its end) excluded from the
         steady window, s.
     contact_threshold : float
-        Force that marks contact for counting contact losses, N.
+        Force that marks first contact (impact statistics), N.
+    f_high, f_low : float
+        Hysteresis thresholds for counting contact losses, N.
 
     Returns
     -------
@@ -198,8 +216,7 @@ def evaluate_replay(
     pos = error_stats(dx, steady)
     frc = error_stats(ferr[contact], steady[contact])
     imp = impact_stats(t, fn_rep, steady, contact_threshold)
-    in_c = fn_rep[contact] > contact_threshold
-    losses = count_contact_losses(in_c)
+    losses = count_contact_losses(fn_rep[contact], f_high, f_low)
     gained = float(t[np.argmax(fn_rep > contact_threshold)]) if np.any(
         fn_rep > contact_threshold) else float("nan")
     return ReplayEvaluation(

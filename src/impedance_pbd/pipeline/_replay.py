@@ -146,7 +146,7 @@ def replay(
     axes = tuple(_NAMES[i] for i in plan.controlled_axes)
     t, x, xd, K, D, _ = upsample_plan(plan, time_step, tail)
     n = t.size
-    xdd = np.gradient(xd, time_step, axis=0)
+    xdd = np.zeros_like(xd)  # no acceleration feed-forward from a 100 Hz plan
     q_start = robot.inverse_kinematics(_on_workspace(robot, x[0], plan.controlled_axes),
                                        branch=1, tol=1e-6)
     lr = track_cartesian(robot, x, xd, xdd, axes, q_start)

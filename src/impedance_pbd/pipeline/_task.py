@@ -26,7 +26,11 @@ the file, table and key):
                       kv, bv, xh, th, a, u, prefilter_hz (4th-order
                       Butterworth before identification, 0 = off)
 ``[design]``          k_f, k_p (N/m), position_filter_hz (2nd order, 20),
-                      force_filter_hz (1st order, 5), downsample (10)
+                      force_filter_hz (1st order, 5), downsample (10),
+                      setpoint_ramp, setpoint_ramp_out (s; fade-in/out of
+                      the (F.4) offset, 0 = the thesis's literal design),
+                      merge_gap (s; impact bounces closer than this are one
+                      contact), min_contact (s; shorter touches stay free)
 ``[replay]``          free gains table (stiffness, damping per controlled
                       axis, inertia_scaling), damping_normal, damping_tangent
                       (N s/m) and inertia_scaling of constrained motion,
@@ -161,6 +165,11 @@ class DesignSpec:
     force_filter_hz: float = field(default=5.0, metadata=spec(
         "float", minimum=0.0, exclusive_minimum=True, unit="Hz"))
     downsample: int = field(default=10, metadata=spec("int", minimum=1))
+    setpoint_ramp: float = field(default=0.2, metadata=spec("float", minimum=0.0, unit="s"))
+    setpoint_ramp_out: float = field(default=0.03, metadata=spec("float", minimum=0.0,
+                                                                 unit="s"))
+    merge_gap: float = field(default=0.1, metadata=spec("float", minimum=0.0, unit="s"))
+    min_contact: float = field(default=0.2, metadata=spec("float", minimum=0.0, unit="s"))
 
 
 @dataclass(frozen=True)
