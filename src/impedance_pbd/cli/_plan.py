@@ -1,0 +1,43 @@
+"""``impedance-pbd plan``: a replay plan from a recorded demonstration log."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+__all__ = ["register"]
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "plan", help="identify a recorded log and write its replay plan",
+        description="Read a demonstration log (t,x,y,z,fx,fy,fz), identify its contact "
+                    "impedance and write plan.csv, plan.json and identification.json for a "
+                    "Cartesian impedance controller.  Identification, design and gain "
+                    "settings come from a task scenario (its [identification], [design] and "
+                    "[replay] tables).")
+    p.add_argument("log", metavar="LOG", help="CSV, CSV.gz or Parquet demonstration log")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--scenario", default="wipe-laboratory", metavar="NAME|FILE",
+                   help="task scenario with the settings (default: %(default)s)")
+    p.set_defaults(func=run_plan)
+
+
+def run_plan(args: argparse.Namespace) -> int:
+    from impedance_pbd._io import staged_dir, write_json
+    from impedance_pbd.logs import read_log
+    from impedance_pbd.pipeline import load_task, plan_from_log
+
+    task = load_task(args.scenario)
+    log = read_log(args.log)
+    print(f"read {log.n_samples} samples ({log.duration:.3g} s) from {args.log}", flush=True)
+    ident, plan = plan_from_log(task, log)
+    with staged_dir(Path(args.out)) as stage:
+        plan.write(stage)
+        write_json(stage / "identification.json", ident.to_dict())
+    for c in plan.contacts:
+        print(f"constrained phase {c['start']:.3f}-{c['end']:.3f} s, normal "
+              f"{[round(float(v), 4) for v in c['normal']]}")
+    print(f"wrote {Path(args.out) / 'plan.csv'} ({plan.t.size} samples at "
+          f"{1.0 / plan.sample_time:.0f} Hz)")
+    return 0

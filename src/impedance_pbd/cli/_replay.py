@@ -1,0 +1,43 @@
+"""``impedance-pbd replay``: replay a recorded demonstration in simulation."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+__all__ = ["register"]
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "replay", help="replay a recorded demonstration log in simulation",
+        description="Identify a recorded log, design its plan and replay it on the arm and "
+                    "the surfaces (nominal and perturbed) of a task scenario; writes the "
+                    "same outputs as 'demo'.")
+    p.add_argument("log", metavar="LOG", help="CSV, CSV.gz or Parquet demonstration log")
+    p.add_argument("--scenario", required=True, metavar="NAME|FILE",
+                   help="task scenario: arm, surface, perturbations and settings")
+    p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.set_defaults(func=run_replay)
+
+
+def run_replay(args: argparse.Namespace) -> int:
+    from impedance_pbd._io import staged_dir
+    from impedance_pbd.cli._demo import _print_summary, _progress, write_task_outputs
+    from impedance_pbd.logs import read_log
+    from impedance_pbd.pipeline import TaskResult, load_task, plan_from_log, replay_task
+
+    say = _progress(time.perf_counter())
+    task = load_task(args.scenario)
+    log = read_log(args.log)
+    say(f"read {log.n_samples} samples from {args.log}; identifying")
+    ident, plan = plan_from_log(task, log)
+    replays, warnings = replay_task(task, plan, log, say)
+    result = TaskResult(task=task, demonstration=None, log=log, identification=ident,
+                        plan=plan, replays=replays, warnings=warnings)
+    out = Path(args.out)
+    with staged_dir(out) as stage:
+        summary = write_task_outputs(result, stage, say)
+    _print_summary(summary, out)
+    return 0
