@@ -89,7 +89,7 @@ def design_plan(
     factor: int = 10,
     merge_gap: float = 0.1,
     min_contact: float = 0.2,
-    ramp: float = 0.2,
+    ramp: float = 0.5,
     ramp_out: float = 0.03,
 ) -> ReplayPlan:
     """Build the replay plan.

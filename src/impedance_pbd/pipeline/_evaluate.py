@@ -215,7 +215,9 @@ def evaluate_replay(
     ferr = np.where(contact, fn_rep - fn_demo, 0.0)
     pos = error_stats(dx, steady)
     frc = error_stats(ferr[contact], steady[contact])
-    imp = impact_stats(t, fn_rep, steady, contact_threshold)
+    # the impact of the constrained phase (not an earlier light touch)
+    near = t >= t0 - 0.2
+    imp = impact_stats(t[near], fn_rep[near], steady[near], contact_threshold)
     losses = count_contact_losses(fn_rep[contact], f_high, f_low)
     gained = float(t[np.argmax(fn_rep > contact_threshold)]) if np.any(
         fn_rep > contact_threshold) else float("nan")

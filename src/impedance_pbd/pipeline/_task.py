@@ -165,7 +165,7 @@ class DesignSpec:
     force_filter_hz: float = field(default=5.0, metadata=spec(
         "float", minimum=0.0, exclusive_minimum=True, unit="Hz"))
     downsample: int = field(default=10, metadata=spec("int", minimum=1))
-    setpoint_ramp: float = field(default=0.2, metadata=spec("float", minimum=0.0, unit="s"))
+    setpoint_ramp: float = field(default=0.5, metadata=spec("float", minimum=0.0, unit="s"))
     setpoint_ramp_out: float = field(default=0.03, metadata=spec("float", minimum=0.0,
                                                                  unit="s"))
     merge_gap: float = field(default=0.1, metadata=spec("float", minimum=0.0, unit="s"))
