@@ -65,6 +65,10 @@ def cartesian_gain(value, axes, name: str) -> np.ndarray:
 
 def _gains(spec: GainSpec, axes, robot, where: str) -> ImpedanceGains:
     b = robot.rotor_inertia if spec.inertia_scaling is None else spec.inertia_scaling
+    B = np.asarray(robot.rotor_inertia, dtype=np.float64)
+    if np.any(np.asarray(b) > B * (1.0 + 1e-12)):
+        raise InputError(f"{where} inertia_scaling: expected 0 < B_theta <= B = {B.tolist()} "
+                         f"(4.9), got {list(b)}")
     try:
         return ImpedanceGains(
             stiffness_x=cartesian_gain(spec.stiffness, axes, "stiffness"),
@@ -100,9 +104,9 @@ def _environment(sc: Scenario) -> Environment:
 
 def _controller(sc: Scenario, robot) -> ControllerConfig:
     c = sc.controller
-    free = _gains(c.free, c.axes, robot, f"{sc.name}: [controller.free]")
+    free = _gains(c.free, c.axes, robot, f"{sc.source}: [controller.free]")
     con = (None if c.constrained is None
-           else _gains(c.constrained, c.axes, robot, f"{sc.name}: [controller.constrained]"))
+           else _gains(c.constrained, c.axes, robot, f"{sc.source}: [controller.constrained]"))
     tr = (None if c.transition is None
           else Transition(c.transition.force_high, c.transition.force_low,
                           c.transition.omega_n, c.transition.zeta))
@@ -189,7 +193,7 @@ def build_simulation(sc: Scenario):
         try:
             lr = track_cartesian(robot, P, V, A, rs.axes, q0)
         except InputError as exc:
-            raise InputError(f"{sc.name}: [reference] {exc}") from None
+            raise InputError(f"{sc.source}: [reference] {exc}") from None
         x_ref, xd_ref, q_ref = lr.x, lr.xd, lr.q
         offset = rs.motor_offset and ctrl.error_at != "motor"
         theta, thetad, thetadd = motor_side_reference(robot, lr.q, lr.qd, lr.qdd, offset=offset)

@@ -35,7 +35,9 @@ def parse_scenario(text: str, where: str = "<string>") -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{where}: invalid TOML ({exc})") from None
-    return parse_table(Scenario, data, where)
+    import dataclasses
+
+    return dataclasses.replace(parse_table(Scenario, data, where), source=where)
 
 
 def load_scenario(source: str | Path) -> Scenario:

@@ -281,6 +281,7 @@ class Scenario:
     environment: EnvironmentSpec | None = field(default=None, metadata=spec(
         "table", sub=EnvironmentSpec))
     hand: HandSpec | None = field(default=None, metadata=spec("table", sub=HandSpec))
+    source: str = field(default="<scenario>", compare=False)  # file name, for messages
 
     @property
     def name(self) -> str:
