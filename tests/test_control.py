@@ -45,6 +45,29 @@ def test_fixed_point_iteration_inverts_h(robot):
         assert motor_gravity(robot, theta) == pytest.approx(robot.gravity(q), abs=1e-10)
 
 
+@pytest.mark.parametrize("robot", ROBOTS, ids=lambda r: r.name)
+def test_newton_option_reaches_the_same_static_link_position(robot):
+    # gravity_solver="newton": 2 Newton steps land on the fixed point of (5.10)-(5.11)
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        theta = rng.uniform(-1.5, 1.5, 2)
+        fp = static_link_position(robot, theta, 5)
+        nt = static_link_position(robot, theta, 2, "newton")
+        np.testing.assert_allclose(nt, fp, atol=2e-15)
+    K, B = robot.joint_stiffness, robot.rotor_inertia
+    g = ImpedanceGains(stiffness_x=1e4, damping_x=100.0, inertia_scaling=B)
+    for solver, n in (("fixed-point", 5), ("newton", 2)):
+        cfg = ControllerConfig(law="cartesian", free=g, gravity_solver=solver,
+                               gravity_iterations=n)
+        r = np.zeros(18)
+        got = controller_kernel(robot.arm_id, robot.kernel_params(), K[0], K[1], B[0], B[1],
+                                cfg.kernel_params(1e-3), g.flat(), r, 0.3, -0.4, 0.1, 0.2,
+                                1.0, 2.0)
+        want = controller_torque(robot, cfg, g, np.array([0.3, -0.4]), np.array([0.1, 0.2]),
+                                 np.array([1.0, 2.0]), ControlReference())
+        np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10)
+
+
 def test_motor_reference_is_h_and_its_derivatives():
     robot = SimulationArm()
     t = np.linspace(0, 1, 2001)

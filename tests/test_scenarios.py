@@ -151,3 +151,27 @@ def test_per_step_filter_speed_is_superposition():
         np.testing.assert_allclose(u, v, atol=1e-12)
     s = _steps(t, np.zeros(2), steps, "step", 4.0, 1.0)
     assert s[0][499, 0] == 0.0 and s[0][500, 0] == 1.0 and s[0][-1, 1] == 0.5
+
+
+def test_hand_guided_scenario_in_zero_gravity_mode():
+    from impedance_pbd.scenarios import run_scenario
+
+    text = MINIMAL.replace("duration = 0.1", "duration = 3.0") + """
+[controller]
+law = "gravity"
+[hand]
+stiffness = 400.0
+damping = 30.0
+[[hand.step]]
+time = 0.2
+value = [0.49321, 0.43775, 0.24003]
+"""
+    sc = parse_scenario(text, "hand.toml")
+    r = run_scenario(sc)
+    # the hand path starts at the tip; the arm, floating, follows it to a reachable point
+    target = np.array([0.49321, 0.43775, 0.24003])  # Lambda((0.65, -0.35)): reachable
+    assert np.abs(r.hand_position[0] - r.x[0]).max() < 1e-12
+    assert np.abs(r.hand_position[-1] - target).max() < 1e-3  # filter (5.4) nearly settled
+    reach = np.linalg.norm(r.x[-1] - target)
+    assert reach < np.linalg.norm(r.x[0] - target) / 20
+    assert np.abs(r.hand_force[-1]).max() < 400.0 * reach * 2 + 1e-9

@@ -13,7 +13,7 @@ import math
 from numba import njit
 
 
-@njit(cache=True, fastmath=False, inline="always")
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def contact_force(env, x0, x1, x2, v0, v1, v2):
     """Reaction force on the end-effector and normal-force magnitude."""
     model = env[0]

@@ -23,7 +23,7 @@ REF_NPARAM = 18
 # laboratory branch is large), and every call then pays atomic reference
 # counting of the parameter array; these wrappers keep the hot loop call-free
 # for the simulation arm.  A new arm needs one more branch here.
-@njit(cache=True, fastmath=False, inline="always")
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def kinematics(arm, prm, q1, q2):
     """Inlined :func:`impedance_pbd.robots._kernels.kinematics`."""
     if arm == rk.SIM_ARM:
@@ -31,7 +31,7 @@ def kinematics(arm, prm, q1, q2):
     return rk.lab_arm_kinematics(prm, q1, q2)
 
 
-@njit(cache=True, fastmath=False, inline="always")
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def dynamics(arm, prm, q1, q2, qd1, qd2):
     """Inlined :func:`impedance_pbd.robots._kernels.dynamics`."""
     if arm == rk.SIM_ARM:
@@ -39,7 +39,7 @@ def dynamics(arm, prm, q1, q2, qd1, qd2):
     return rk.lab_arm_dynamics(prm, q1, q2, qd1, qd2)
 
 
-@njit(cache=True, fastmath=False, inline="always")
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def gravity(arm, prm, q1, q2):
     """Inlined :func:`impedance_pbd.robots._kernels.gravity`."""
     if arm == rk.SIM_ARM:
@@ -47,7 +47,7 @@ def gravity(arm, prm, q1, q2):
     return rk.lab_arm_gravity(prm, q1, q2)
 
 
-@njit(cache=True, fastmath=False, inline="always")
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def gravity_jacobian(arm, prm, q1, q2):
     """Inlined :func:`impedance_pbd.robots._kernels.gravity_jacobian`."""
     if arm == rk.SIM_ARM:
@@ -55,21 +55,36 @@ def gravity_jacobian(arm, prm, q1, q2):
     return rk.lab_arm_gravity_jacobian(prm, q1, q2)
 
 
-@njit(cache=True, fastmath=False, inline="always")
-def static_link_position(arm, prm, k1, k2, th1, th2, n):
-    """``q_hat_n`` of (5.10)-(5.11) from ``q_hat_0 = theta``."""
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
+def static_link_position(arm, prm, k1, k2, th1, th2, n, solver):
+    """``q_bar(theta)``: ``n`` fixed-point steps (5.10)-(5.11) from ``q_hat_0 = theta``
+    (``solver == 0``), or ``n`` Newton steps on ``q + K^-1 g(q) = theta`` (``solver == 1``)."""
     c1 = 1.0 / k1
     c2 = 1.0 / k2
     q1 = th1
     q2 = th2
-    for _ in range(n):
-        g1, g2 = gravity(arm, prm, q1, q2)
-        q1 = th1 - c1 * g1
-        q2 = th2 - c2 * g2
+    if solver == 0.0:
+        for _ in range(n):
+            g1, g2 = gravity(arm, prm, q1, q2)
+            q1 = th1 - c1 * g1
+            q2 = th2 - c2 * g2
+    else:
+        for _ in range(n):
+            g1, g2 = gravity(arm, prm, q1, q2)
+            G11, G12, G21, G22 = gravity_jacobian(arm, prm, q1, q2)
+            f1 = q1 + c1 * g1 - th1
+            f2 = q2 + c2 * g2 - th2
+            a11 = 1.0 + c1 * G11
+            a12 = c1 * G12
+            a21 = c2 * G21
+            a22 = 1.0 + c2 * G22
+            idet = 1.0 / (a11 * a22 - a12 * a21)
+            q1 -= (a22 * f1 - a12 * f2) * idet
+            q2 -= (a11 * f2 - a21 * f1) * idet
     return q1, q2
 
 
-@njit(cache=True, fastmath=False, inline="always")
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def controller_torque(arm, prm, k1, k2, b1, b2, ctrl, gn, r, th1, th2, thd1, thd2,
                       tau1, tau2):
     """Motor torque ``tau_m`` of (4.9) with ``u`` of (4.10), (4.24) or (4.30)."""
@@ -84,7 +99,7 @@ def controller_torque(arm, prm, k1, k2, b1, b2, ctrl, gn, r, th1, th2, thd1, thd
     x0 = x1 = x2 = 0.0
     J00 = J01 = J10 = J11 = J20 = J21 = 0.0
     if cart and emode != 0.0:
-        qb1, qb2 = static_link_position(arm, prm, k1, k2, th1, th2, nit)
+        qb1, qb2 = static_link_position(arm, prm, k1, k2, th1, th2, nit, ctrl[12])
         gq1, gq2 = gravity(arm, prm, qb1, qb2)
         x0, x1, x2, J00, J01, J10, J11, J20, J21 = kinematics(arm, prm, qb1, qb2)
         if emode == 1.0:
@@ -116,7 +131,7 @@ def controller_torque(arm, prm, k1, k2, b1, b2, ctrl, gn, r, th1, th2, thd1, thd
         if cart:
             x0, x1, x2, J00, J01, J10, J11, J20, J21 = kinematics(arm, prm, th1, th2)
         if gmode == 2.0:
-            qb1, qb2 = static_link_position(arm, prm, k1, k2, th1, th2, nit)
+            qb1, qb2 = static_link_position(arm, prm, k1, k2, th1, th2, nit, ctrl[12])
             gc1, gc2 = gravity(arm, prm, qb1, qb2)
         elif gmode == 1.0:
             gc1, gc2 = gravity(arm, prm, th1, th2)

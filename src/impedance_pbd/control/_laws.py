@@ -46,7 +46,8 @@ class ControlReference:
     thetadd: np.ndarray = field(default_factory=lambda: np.zeros(2))
 
 
-def static_link_position(robot, theta: np.ndarray, iterations: int = 5) -> np.ndarray:
+def static_link_position(robot, theta: np.ndarray, iterations: int = 5,
+                         solver: str = "fixed-point") -> np.ndarray:
     """Static link-position estimate ``q_bar(theta)`` by (5.10)-(5.11).
 
     ``q_hat_{n+1} = theta - K^{-1} g(q_hat_n)``, ``q_hat_0 = theta``; the
@@ -59,6 +60,9 @@ def static_link_position(robot, theta: np.ndarray, iterations: int = 5) -> np.nd
         Motor positions, rad.
     iterations : int
         Number of iterations n (5 in the thesis).
+    solver : {"fixed-point", "newton"}
+        The thesis's fixed-point iteration, or Newton steps on
+        ``q + K^{-1} g(q) = theta`` from ``q = theta`` (same root).
 
     Returns
     -------
@@ -68,12 +72,16 @@ def static_link_position(robot, theta: np.ndarray, iterations: int = 5) -> np.nd
     k = np.asarray(robot.joint_stiffness, dtype=np.float64)
     q = theta.copy()
     for _ in range(int(iterations)):
-        q = theta - robot.gravity(q) / k
+        if solver == "newton":
+            A = np.eye(2) + robot.gravity_jacobian(q) / k[:, None]
+            q = q - np.linalg.solve(A, q + robot.gravity(q) / k - theta)
+        else:
+            q = theta - robot.gravity(q) / k
     return q
 
 
 def motor_gravity(robot, theta: np.ndarray, mode: str = "motor",
-                  iterations: int = 5) -> np.ndarray:
+                  iterations: int = 5, solver: str = "fixed-point") -> np.ndarray:
     """Gravity compensation from motor positions (SPEC 4.2), N m.
 
     ``mode="motor"``: ``g_bar(theta) = g(q_hat_n)`` (5.11); ``"plain"``:
@@ -84,7 +92,7 @@ def motor_gravity(robot, theta: np.ndarray, mode: str = "motor",
         return np.zeros(2)
     if mode == "plain":
         return robot.gravity(theta)
-    return robot.gravity(static_link_position(robot, theta, iterations))
+    return robot.gravity(static_link_position(robot, theta, iterations, solver))
 
 
 def motor_reference(robot, q_d: np.ndarray, qd_d: np.ndarray | None = None,
@@ -126,7 +134,8 @@ def motor_reference(robot, q_d: np.ndarray, qd_d: np.ndarray | None = None,
     return th, thd, thdd
 
 
-def link_side_pose(robot, theta: np.ndarray, error_at: str = "link", iterations: int = 5):
+def link_side_pose(robot, theta: np.ndarray, error_at: str = "link", iterations: int = 5,
+                   solver: str = "fixed-point"):
     """Position and Jacobian at which the Cartesian error is evaluated (SPEC 4.3).
 
     Returns
@@ -141,7 +150,7 @@ def link_side_pose(robot, theta: np.ndarray, error_at: str = "link", iterations:
     theta = np.asarray(theta, dtype=np.float64)
     if error_at == "motor":
         return robot.forward_kinematics(theta), robot.jacobian(theta)
-    qb = static_link_position(robot, theta, iterations)
+    qb = static_link_position(robot, theta, iterations, solver)
     J = robot.jacobian(qb)
     if error_at == "link":
         kinv = 1.0 / np.asarray(robot.joint_stiffness, dtype=np.float64)
@@ -172,14 +181,16 @@ def control_input(robot, config: ControllerConfig, gains: ImpedanceGains,
     """
     theta = np.asarray(theta, dtype=np.float64)
     thetad = np.asarray(thetad, dtype=np.float64)
-    gbar = motor_gravity(robot, theta, config.gravity, config.gravity_iterations)
+    gbar = motor_gravity(robot, theta, config.gravity, config.gravity_iterations,
+                         config.gravity_solver)
     ff = gains.inertia_scaling * np.asarray(ref.thetadd)
     if config.law == "gravity":  # zero-gravity mode
         return gbar
     if config.law == "joint":  # (4.10)
         return (-gains.stiffness_theta @ (theta - ref.theta)
                 - gains.damping_theta @ (thetad - ref.thetad) + ff + gbar)
-    x, J = link_side_pose(robot, theta, config.error_at, config.gravity_iterations)
+    x, J = link_side_pose(robot, theta, config.error_at, config.gravity_iterations,
+                          config.gravity_solver)
     if config.law == "cartesian":  # (4.24)
         xdot = J @ thetad
         F = gains.stiffness_x @ (x - ref.x) + gains.damping_x @ (xdot - ref.xd)

@@ -111,7 +111,8 @@ def _controller(sc: Scenario, robot) -> ControllerConfig:
           else Transition(c.transition.force_high, c.transition.force_low,
                           c.transition.omega_n, c.transition.zeta))
     return ControllerConfig(law=c.law, gravity=c.gravity, gravity_iterations=c.gravity_iterations,
-                            error_at=c.error_at, axes=c.axes, free=free, constrained=con,
+                            gravity_solver=c.gravity_solver, error_at=c.error_at, axes=c.axes,
+                            free=free, constrained=con,
                             transition=tr, timing=c.timing, sample_time=c.sample_time)
 
 

@@ -18,6 +18,7 @@ Tables and keys (units in brackets; defaults in parentheses)::
                   outward), friction (0, Coulomb mu), friction_velocity [m/s] (0.001)
     [controller]  law ("cartesian" | "joint" | "joint-approximation" | "gravity"),
                   gravity ("motor" | "plain" | "none"), gravity_iterations (5),
+                  gravity_solver ("fixed-point" (5.10)-(5.11) | "newton"),
                   error_at ("link" | "link-plain" | "motor"), axes (["x","y","z"]),
                   timing ("continuous" | "sampled"), sample_time [s] (0.001)
     [controller.free] / [controller.constrained]
@@ -183,6 +184,8 @@ class ControllerSpec:
     gravity: str = field(default="motor", metadata=spec("str",
                                                         choices=("motor", "plain", "none")))
     gravity_iterations: int = field(default=5, metadata=spec("int", minimum=0, maximum=100))
+    gravity_solver: str = field(default="fixed-point", metadata=spec(
+        "str", choices=("fixed-point", "newton")))
     error_at: str = field(default="link", metadata=spec(
         "str", choices=("link", "link-plain", "motor")))
     axes: tuple = field(default=_AXES, metadata=spec("strings", choices=_AXES))

@@ -81,11 +81,12 @@ def storage_function(setup, result) -> dict[str, np.ndarray]:
             e = th - result.theta_ref[i]
             out["controller"][i] = 0.5 * e @ gains.stiffness_theta @ e
         else:
-            xc, _ = link_side_pose(robot, th, cfg.error_at, cfg.gravity_iterations)
+            xc, _ = link_side_pose(robot, th, cfg.error_at, cfg.gravity_iterations,
+                                   cfg.gravity_solver)
             e = xc - result.x_ref[i]
             out["controller"][i] = 0.5 * e @ gains.stiffness_x @ e
         if cfg.gravity == "motor":
-            qb = static_link_position(robot, th, cfg.gravity_iterations)
+            qb = static_link_position(robot, th, cfg.gravity_iterations, cfg.gravity_solver)
             gb = robot.gravity(qb)
             out["compensation"][i] = -(robot.potential_energy(qb) + 0.5 * gb @ (gb / K))
         elif cfg.gravity == "plain":

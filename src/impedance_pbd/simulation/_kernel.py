@@ -7,6 +7,18 @@ the last two the gain filter (5.1) driven by the hysteresis switch ``Q``.
 The plain-Python twin of this module is :mod:`impedance_pbd.simulation._reference`
 (tested against it).
 
+Performance notes: the whole time loop is one compiled function; the helpers
+are inlined at numba-IR level (``inline="always"``) and take the parameter
+vectors, references and gains as tuples of floats and the state as a tuple,
+because every array passed to a helper costs two atomic reference-count
+updates per call (this halved the cost per step).  Scalar-style 2x2 algebra,
+no allocation inside the loop.  Per step: six closed-loop evaluations, each
+with the controller's fixed-point iteration (five sequential gravity
+evaluations, latency-bound on ``sincos``).  About 1.7 us per step for the
+Cartesian law on one core.  Note that numba's cache does not see changes in
+other modules' kernels (``robots/_kernels.py``): delete the ``*.nbi``/``*.nbc``
+files under ``__pycache__`` after editing them.
+
 Output columns (NOUT = 28) of :func:`simulate_kernel`, one row per sample:
 0 t, 1-2 q, 3-4 qd, 5-6 theta, 7-8 thetad, 9-10 tau (joint torque),
 11-12 tau_m (motor torque after saturation), 13-15 x (end-effector),
@@ -40,35 +52,130 @@ A61, A62, A63, A64, A65 = (9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.
 B1, B3, B4, B5, B6 = 35.0 / 384.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0
 
 
-@njit(cache=True, fastmath=False, inline="always")
-def _interp(refs, k, c, out):
-    """Linear interpolation of row ``k`` and ``k + 1`` at fraction ``c``."""
-    m = refs.shape[1]
-    if c == 0.0 or k + 1 >= refs.shape[0]:
-        for j in range(m):
-            out[j] = refs[k, j]
-    else:
-        for j in range(m):
-            out[j] = refs[k, j] + c * (refs[k + 1, j] - refs[k, j])
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
+def _interp(refs, k, c):
+    """Row ``k`` of ``refs`` linearly interpolated toward row ``k + 1`` at fraction
+    ``c``, as a tuple (REF_NPARAM)."""
+    k1 = k + 1 if (c != 0.0 and k + 1 < refs.shape[0]) else k
+    return (
+        refs[k, 0] + c * (refs[k1, 0] - refs[k, 0]),
+        refs[k, 1] + c * (refs[k1, 1] - refs[k, 1]),
+        refs[k, 2] + c * (refs[k1, 2] - refs[k, 2]),
+        refs[k, 3] + c * (refs[k1, 3] - refs[k, 3]),
+        refs[k, 4] + c * (refs[k1, 4] - refs[k, 4]),
+        refs[k, 5] + c * (refs[k1, 5] - refs[k, 5]),
+        refs[k, 6] + c * (refs[k1, 6] - refs[k, 6]),
+        refs[k, 7] + c * (refs[k1, 7] - refs[k, 7]),
+        refs[k, 8] + c * (refs[k1, 8] - refs[k, 8]),
+        refs[k, 9] + c * (refs[k1, 9] - refs[k, 9]),
+        refs[k, 10] + c * (refs[k1, 10] - refs[k, 10]),
+        refs[k, 11] + c * (refs[k1, 11] - refs[k, 11]),
+        refs[k, 12] + c * (refs[k1, 12] - refs[k, 12]),
+        refs[k, 13] + c * (refs[k1, 13] - refs[k, 13]),
+        refs[k, 14] + c * (refs[k1, 14] - refs[k, 14]),
+        refs[k, 15] + c * (refs[k1, 15] - refs[k, 15]),
+        refs[k, 16] + c * (refs[k1, 16] - refs[k, 16]),
+        refs[k, 17] + c * (refs[k1, 17] - refs[k, 17]),
+    )
 
 
-@njit(cache=True, fastmath=False, inline="always")
-def _gains(gains, k, c, s, out):
-    """Gain set at sample ``k`` + ``c``: ``G_free + (G_con - G_free) s`` (5.1 blend)."""
-    m = gains.shape[2]
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
+def _gains(gains, k, c, s):
+    """Gain set at sample ``k`` + ``c``: ``G_free + (G_con - G_free) s`` (5.1 blend),
+    as a tuple (GAIN_NPARAM); ``gains`` has 1 (constant) or n rows."""
     if gains.shape[0] == 1:
-        for j in range(m):
-            gf = gains[0, 0, j]
-            out[j] = gf + (gains[0, 1, j] - gf) * s
-    else:
-        k1 = k + 1 if k + 1 < gains.shape[0] else k
-        for j in range(m):
-            gf = gains[k, 0, j] + c * (gains[k1, 0, j] - gains[k, 0, j])
-            gc = gains[k, 1, j] + c * (gains[k1, 1, j] - gains[k, 1, j])
-            out[j] = gf + (gc - gf) * s
+        h0 = gains[0, 0, 0] + (gains[0, 1, 0] - gains[0, 0, 0]) * s
+        h1 = gains[0, 0, 1] + (gains[0, 1, 1] - gains[0, 0, 1]) * s
+        h2 = gains[0, 0, 2] + (gains[0, 1, 2] - gains[0, 0, 2]) * s
+        h3 = gains[0, 0, 3] + (gains[0, 1, 3] - gains[0, 0, 3]) * s
+        h4 = gains[0, 0, 4] + (gains[0, 1, 4] - gains[0, 0, 4]) * s
+        h5 = gains[0, 0, 5] + (gains[0, 1, 5] - gains[0, 0, 5]) * s
+        h6 = gains[0, 0, 6] + (gains[0, 1, 6] - gains[0, 0, 6]) * s
+        h7 = gains[0, 0, 7] + (gains[0, 1, 7] - gains[0, 0, 7]) * s
+        h8 = gains[0, 0, 8] + (gains[0, 1, 8] - gains[0, 0, 8]) * s
+        h9 = gains[0, 0, 9] + (gains[0, 1, 9] - gains[0, 0, 9]) * s
+        h10 = gains[0, 0, 10] + (gains[0, 1, 10] - gains[0, 0, 10]) * s
+        h11 = gains[0, 0, 11] + (gains[0, 1, 11] - gains[0, 0, 11]) * s
+        h12 = gains[0, 0, 12] + (gains[0, 1, 12] - gains[0, 0, 12]) * s
+        h13 = gains[0, 0, 13] + (gains[0, 1, 13] - gains[0, 0, 13]) * s
+        h14 = gains[0, 0, 14] + (gains[0, 1, 14] - gains[0, 0, 14]) * s
+        h15 = gains[0, 0, 15] + (gains[0, 1, 15] - gains[0, 0, 15]) * s
+        h16 = gains[0, 0, 16] + (gains[0, 1, 16] - gains[0, 0, 16]) * s
+        h17 = gains[0, 0, 17] + (gains[0, 1, 17] - gains[0, 0, 17]) * s
+        h18 = gains[0, 0, 18] + (gains[0, 1, 18] - gains[0, 0, 18]) * s
+        h19 = gains[0, 0, 19] + (gains[0, 1, 19] - gains[0, 0, 19]) * s
+        h20 = gains[0, 0, 20] + (gains[0, 1, 20] - gains[0, 0, 20]) * s
+        h21 = gains[0, 0, 21] + (gains[0, 1, 21] - gains[0, 0, 21]) * s
+        h22 = gains[0, 0, 22] + (gains[0, 1, 22] - gains[0, 0, 22]) * s
+        h23 = gains[0, 0, 23] + (gains[0, 1, 23] - gains[0, 0, 23]) * s
+        h24 = gains[0, 0, 24] + (gains[0, 1, 24] - gains[0, 0, 24]) * s
+        h25 = gains[0, 0, 25] + (gains[0, 1, 25] - gains[0, 0, 25]) * s
+        h26 = gains[0, 0, 26] + (gains[0, 1, 26] - gains[0, 0, 26]) * s
+        h27 = gains[0, 0, 27] + (gains[0, 1, 27] - gains[0, 0, 27]) * s
+        return (h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16,
+                h17, h18, h19, h20, h21, h22, h23, h24, h25, h26, h27)
+    k1 = k + 1 if k + 1 < gains.shape[0] else k
+    g0 = gains[k, 0, 0] + c * (gains[k1, 0, 0] - gains[k, 0, 0])
+    g0 = g0 + (gains[k, 1, 0] + c * (gains[k1, 1, 0] - gains[k, 1, 0]) - g0) * s
+    g1 = gains[k, 0, 1] + c * (gains[k1, 0, 1] - gains[k, 0, 1])
+    g1 = g1 + (gains[k, 1, 1] + c * (gains[k1, 1, 1] - gains[k, 1, 1]) - g1) * s
+    g2 = gains[k, 0, 2] + c * (gains[k1, 0, 2] - gains[k, 0, 2])
+    g2 = g2 + (gains[k, 1, 2] + c * (gains[k1, 1, 2] - gains[k, 1, 2]) - g2) * s
+    g3 = gains[k, 0, 3] + c * (gains[k1, 0, 3] - gains[k, 0, 3])
+    g3 = g3 + (gains[k, 1, 3] + c * (gains[k1, 1, 3] - gains[k, 1, 3]) - g3) * s
+    g4 = gains[k, 0, 4] + c * (gains[k1, 0, 4] - gains[k, 0, 4])
+    g4 = g4 + (gains[k, 1, 4] + c * (gains[k1, 1, 4] - gains[k, 1, 4]) - g4) * s
+    g5 = gains[k, 0, 5] + c * (gains[k1, 0, 5] - gains[k, 0, 5])
+    g5 = g5 + (gains[k, 1, 5] + c * (gains[k1, 1, 5] - gains[k, 1, 5]) - g5) * s
+    g6 = gains[k, 0, 6] + c * (gains[k1, 0, 6] - gains[k, 0, 6])
+    g6 = g6 + (gains[k, 1, 6] + c * (gains[k1, 1, 6] - gains[k, 1, 6]) - g6) * s
+    g7 = gains[k, 0, 7] + c * (gains[k1, 0, 7] - gains[k, 0, 7])
+    g7 = g7 + (gains[k, 1, 7] + c * (gains[k1, 1, 7] - gains[k, 1, 7]) - g7) * s
+    g8 = gains[k, 0, 8] + c * (gains[k1, 0, 8] - gains[k, 0, 8])
+    g8 = g8 + (gains[k, 1, 8] + c * (gains[k1, 1, 8] - gains[k, 1, 8]) - g8) * s
+    g9 = gains[k, 0, 9] + c * (gains[k1, 0, 9] - gains[k, 0, 9])
+    g9 = g9 + (gains[k, 1, 9] + c * (gains[k1, 1, 9] - gains[k, 1, 9]) - g9) * s
+    g10 = gains[k, 0, 10] + c * (gains[k1, 0, 10] - gains[k, 0, 10])
+    g10 = g10 + (gains[k, 1, 10] + c * (gains[k1, 1, 10] - gains[k, 1, 10]) - g10) * s
+    g11 = gains[k, 0, 11] + c * (gains[k1, 0, 11] - gains[k, 0, 11])
+    g11 = g11 + (gains[k, 1, 11] + c * (gains[k1, 1, 11] - gains[k, 1, 11]) - g11) * s
+    g12 = gains[k, 0, 12] + c * (gains[k1, 0, 12] - gains[k, 0, 12])
+    g12 = g12 + (gains[k, 1, 12] + c * (gains[k1, 1, 12] - gains[k, 1, 12]) - g12) * s
+    g13 = gains[k, 0, 13] + c * (gains[k1, 0, 13] - gains[k, 0, 13])
+    g13 = g13 + (gains[k, 1, 13] + c * (gains[k1, 1, 13] - gains[k, 1, 13]) - g13) * s
+    g14 = gains[k, 0, 14] + c * (gains[k1, 0, 14] - gains[k, 0, 14])
+    g14 = g14 + (gains[k, 1, 14] + c * (gains[k1, 1, 14] - gains[k, 1, 14]) - g14) * s
+    g15 = gains[k, 0, 15] + c * (gains[k1, 0, 15] - gains[k, 0, 15])
+    g15 = g15 + (gains[k, 1, 15] + c * (gains[k1, 1, 15] - gains[k, 1, 15]) - g15) * s
+    g16 = gains[k, 0, 16] + c * (gains[k1, 0, 16] - gains[k, 0, 16])
+    g16 = g16 + (gains[k, 1, 16] + c * (gains[k1, 1, 16] - gains[k, 1, 16]) - g16) * s
+    g17 = gains[k, 0, 17] + c * (gains[k1, 0, 17] - gains[k, 0, 17])
+    g17 = g17 + (gains[k, 1, 17] + c * (gains[k1, 1, 17] - gains[k, 1, 17]) - g17) * s
+    g18 = gains[k, 0, 18] + c * (gains[k1, 0, 18] - gains[k, 0, 18])
+    g18 = g18 + (gains[k, 1, 18] + c * (gains[k1, 1, 18] - gains[k, 1, 18]) - g18) * s
+    g19 = gains[k, 0, 19] + c * (gains[k1, 0, 19] - gains[k, 0, 19])
+    g19 = g19 + (gains[k, 1, 19] + c * (gains[k1, 1, 19] - gains[k, 1, 19]) - g19) * s
+    g20 = gains[k, 0, 20] + c * (gains[k1, 0, 20] - gains[k, 0, 20])
+    g20 = g20 + (gains[k, 1, 20] + c * (gains[k1, 1, 20] - gains[k, 1, 20]) - g20) * s
+    g21 = gains[k, 0, 21] + c * (gains[k1, 0, 21] - gains[k, 0, 21])
+    g21 = g21 + (gains[k, 1, 21] + c * (gains[k1, 1, 21] - gains[k, 1, 21]) - g21) * s
+    g22 = gains[k, 0, 22] + c * (gains[k1, 0, 22] - gains[k, 0, 22])
+    g22 = g22 + (gains[k, 1, 22] + c * (gains[k1, 1, 22] - gains[k, 1, 22]) - g22) * s
+    g23 = gains[k, 0, 23] + c * (gains[k1, 0, 23] - gains[k, 0, 23])
+    g23 = g23 + (gains[k, 1, 23] + c * (gains[k1, 1, 23] - gains[k, 1, 23]) - g23) * s
+    g24 = gains[k, 0, 24] + c * (gains[k1, 0, 24] - gains[k, 0, 24])
+    g24 = g24 + (gains[k, 1, 24] + c * (gains[k1, 1, 24] - gains[k, 1, 24]) - g24) * s
+    g25 = gains[k, 0, 25] + c * (gains[k1, 0, 25] - gains[k, 0, 25])
+    g25 = g25 + (gains[k, 1, 25] + c * (gains[k1, 1, 25] - gains[k, 1, 25]) - g25) * s
+    g26 = gains[k, 0, 26] + c * (gains[k1, 0, 26] - gains[k, 0, 26])
+    g26 = g26 + (gains[k, 1, 26] + c * (gains[k1, 1, 26] - gains[k, 1, 26]) - g26) * s
+    g27 = gains[k, 0, 27] + c * (gains[k1, 0, 27] - gains[k, 0, 27])
+    g27 = g27 + (gains[k, 1, 27] + c * (gains[k1, 1, 27] - gains[k, 1, 27]) - g27) * s
+    return (g0, g1, g2, g3, g4, g5, g6, g7, g8, g9, g10, g11, g12, g13, g14, g15, g16, g17,
+            g18, g19, g20, g21, g22, g23, g24, g25, g26, g27)
 
 
-@njit(cache=True, fastmath=False, inline="always")
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def _friction(plant, i, w):
     """Motor friction of joint ``i`` (0/1) at speed ``w`` (see MotorFriction)."""
     fv = plant[6 + i]
@@ -81,9 +188,16 @@ def _friction(plant, i, w):
     return fv * w + level * math.tanh(w / plant[14 + i])
 
 
-@njit(cache=True, fastmath=False, inline="always")
-def _rhs(arm, prm, plant, env, ctrl, gn, r, y, Q, held, tmh1, tmh2, dy, st, obs):
-    """Closed-loop derivative into ``dy[st]``; ``obs`` receives the observed signals."""
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
+def _rhs(arm, prm, plant, env, ctrl, gn, r, y, Q, held, tmh1, tmh2):
+    """Closed-loop derivative of the state tuple ``y`` and the observed signals.
+
+    Returns
+    -------
+    dy : tuple (NSTATE)
+    obs : tuple (17): tau (2), tau_m (2), x (3), xd (3), force on the environment (3),
+        normal force, hand force (3)
+    """
     q1 = y[0]
     q2 = y[1]
     qd1 = y[2]
@@ -157,36 +271,11 @@ def _rhs(arm, prm, plant, env, ctrl, gn, r, y, Q, held, tmh1, tmh2, dy, st, obs)
     # gain filter (5.1) driven by Q
     wn = ctrl[10]
     sdd = wn * wn * (Q - y[8]) - 2.0 * ctrl[11] * wn * y[9]
-    dy[st, 0] = qd1
-    dy[st, 1] = qd2
-    dy[st, 2] = qdd1
-    dy[st, 3] = qdd2
-    dy[st, 4] = thd1
-    dy[st, 5] = thd2
-    dy[st, 6] = thdd1
-    dy[st, 7] = thdd2
-    dy[st, 8] = y[9]
-    dy[st, 9] = sdd
-    obs[0] = tau1
-    obs[1] = tau2
-    obs[2] = tm1
-    obs[3] = tm2
-    obs[4] = x0
-    obs[5] = x1
-    obs[6] = x2
-    obs[7] = v0
-    obs[8] = v1
-    obs[9] = v2
-    obs[10] = -fc0
-    obs[11] = -fc1
-    obs[12] = -fc2
-    obs[13] = fn
-    obs[14] = fh0
-    obs[15] = fh1
-    obs[16] = fh2
+    return ((qd1, qd2, qdd1, qdd2, thd1, thd2, thdd1, thdd2, y[9], sdd),
+            (tau1, tau2, tm1, tm2, x0, x1, x2, v0, v1, v2, -fc0, -fc1, -fc2, fn, fh0, fh1, fh2))
 
 
-@njit(cache=True, fastmath=False, inline="always")
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def _normal_force(arm, prm, env, y):
     x0, x1, x2, J00, J01, J10, J11, J20, J21 = kinematics(arm, prm, y[0], y[1])
     v0 = J00 * y[2] + J01 * y[3]
@@ -195,8 +284,8 @@ def _normal_force(arm, prm, env, y):
     return contact_force(env, x0, x1, x2, v0, v1, v2)[3]
 
 
-@njit(cache=True, fastmath=False)
-def simulate_kernel(arm, prm, plant, env, ctrl, gains, refs, y0, dt, n):
+@njit(cache=True, fastmath=False, error_model="numpy")
+def simulate_kernel(arm, prm, plant_a, env_a, ctrl_a, gains, refs, y0, dt, n):
     """Integrate ``n - 1`` fixed steps of size ``dt`` from ``y0``.
 
     Parameters
@@ -230,12 +319,26 @@ def simulate_kernel(arm, prm, plant, env, ctrl, gains, refs, y0, dt, n):
     hold).
     """
     out = np.empty((n, NOUT))
+    P = np.zeros(26)
+    P[:prm.shape[0]] = prm
+    prm = (P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12],
+           P[13], P[14], P[15], P[16], P[17], P[18], P[19], P[20], P[21], P[22], P[23], P[24],
+           P[25])
+    # parameter vectors as tuples: passing arrays into the (inlined) helpers costs
+    # atomic reference counting at every call
+    plant = (plant_a[0], plant_a[1], plant_a[2], plant_a[3], plant_a[4], plant_a[5],
+           plant_a[6], plant_a[7], plant_a[8], plant_a[9], plant_a[10], plant_a[11],
+           plant_a[12], plant_a[13], plant_a[14], plant_a[15], plant_a[16], plant_a[17],
+           plant_a[18], plant_a[19], plant_a[20], plant_a[21], plant_a[22], plant_a[23],
+           plant_a[24], plant_a[25], plant_a[26], plant_a[27], plant_a[28], plant_a[29],
+           plant_a[30], plant_a[31], plant_a[32], plant_a[33], plant_a[34], plant_a[35],
+           plant_a[36])
+    env = (env_a[0], env_a[1], env_a[2], env_a[3], env_a[4], env_a[5], env_a[6], env_a[7],
+           env_a[8], env_a[9], env_a[10], env_a[11], env_a[12])
+    ctrl = (ctrl_a[0], ctrl_a[1], ctrl_a[2], ctrl_a[3], ctrl_a[4], ctrl_a[5], ctrl_a[6],
+           ctrl_a[7], ctrl_a[8], ctrl_a[9], ctrl_a[10], ctrl_a[11], ctrl_a[12])
     y = y0.copy()
-    yt = np.empty(NSTATE)
     kk = np.zeros((6, NSTATE))
-    obs = np.empty(17)
-    r = np.empty(refs.shape[1])
-    gn = np.empty(gains.shape[2])
     a = np.array([[0.0, 0.0, 0.0, 0.0, 0.0],
                   [A21, 0.0, 0.0, 0.0, 0.0],
                   [A31, A32, 0.0, 0.0, 0.0],
@@ -254,7 +357,7 @@ def simulate_kernel(arm, prm, plant, env, ctrl, gains, refs, y0, dt, n):
     tmh2 = 0.0
     # constant gains without transition: blend once
     vary_gains = transition or gains.shape[0] > 1
-    _gains(gains, 0, 0.0, 0.0, gn)
+    gn = _gains(gains, 0, 0.0, 0.0)
     for k in range(n):
         sample = k % ratio == 0
         if transition and sample:
@@ -264,23 +367,38 @@ def simulate_kernel(arm, prm, plant, env, ctrl, gains, refs, y0, dt, n):
             elif Q == 1.0 and fn <= flo:
                 Q = 0.0
         for st in range(6):
-            if st == 0:
-                for j in range(NSTATE):
-                    yt[j] = y[j]
-            else:
-                a0 = dt * a[st, 0]
-                a1 = dt * a[st, 1]
-                a2 = dt * a[st, 2]
-                a3 = dt * a[st, 3]
-                a4 = dt * a[st, 4]
-                for j in range(NSTATE):
-                    yt[j] = (y[j] + a0 * kk[0, j] + a1 * kk[1, j] + a2 * kk[2, j]
-                             + a3 * kk[3, j] + a4 * kk[4, j])
-            _interp(refs, k, c[st], r)
+            a0 = dt * a[st, 0]
+            a1 = dt * a[st, 1]
+            a2 = dt * a[st, 2]
+            a3 = dt * a[st, 3]
+            a4 = dt * a[st, 4]
+            yt = (y[0] + a0 * kk[0, 0] + a1 * kk[1, 0] + a2 * kk[2, 0] + a3 * kk[3, 0]
+                  + a4 * kk[4, 0],
+                  y[1] + a0 * kk[0, 1] + a1 * kk[1, 1] + a2 * kk[2, 1] + a3 * kk[3, 1]
+                  + a4 * kk[4, 1],
+                  y[2] + a0 * kk[0, 2] + a1 * kk[1, 2] + a2 * kk[2, 2] + a3 * kk[3, 2]
+                  + a4 * kk[4, 2],
+                  y[3] + a0 * kk[0, 3] + a1 * kk[1, 3] + a2 * kk[2, 3] + a3 * kk[3, 3]
+                  + a4 * kk[4, 3],
+                  y[4] + a0 * kk[0, 4] + a1 * kk[1, 4] + a2 * kk[2, 4] + a3 * kk[3, 4]
+                  + a4 * kk[4, 4],
+                  y[5] + a0 * kk[0, 5] + a1 * kk[1, 5] + a2 * kk[2, 5] + a3 * kk[3, 5]
+                  + a4 * kk[4, 5],
+                  y[6] + a0 * kk[0, 6] + a1 * kk[1, 6] + a2 * kk[2, 6] + a3 * kk[3, 6]
+                  + a4 * kk[4, 6],
+                  y[7] + a0 * kk[0, 7] + a1 * kk[1, 7] + a2 * kk[2, 7] + a3 * kk[3, 7]
+                  + a4 * kk[4, 7],
+                  y[8] + a0 * kk[0, 8] + a1 * kk[1, 8] + a2 * kk[2, 8] + a3 * kk[3, 8]
+                  + a4 * kk[4, 8],
+                  y[9] + a0 * kk[0, 9] + a1 * kk[1, 9] + a2 * kk[2, 9] + a3 * kk[3, 9]
+                  + a4 * kk[4, 9])
+            r = _interp(refs, k, c[st])
             if vary_gains:
-                _gains(gains, k, c[st], yt[8], gn)
+                gn = _gains(gains, k, c[st], yt[8])
             held = sampled and (st > 0 or not sample)
-            _rhs(arm, prm, plant, env, ctrl, gn, r, yt, Q, held, tmh1, tmh2, kk, st, obs)
+            dy, obs = _rhs(arm, prm, plant, env, ctrl, gn, r, yt, Q, held, tmh1, tmh2)
+            for j in range(NSTATE):
+                kk[st, j] = dy[j]
             if st == 0:
                 if sampled and sample:
                     tmh1 = obs[2]

@@ -256,7 +256,8 @@ def _metadata(setup: SimulationSetup) -> dict:
         "robot": setup.robot.name,
         "time_step": setup.time_step,
         "controller": {"law": c.law, "gravity": c.gravity,
-                       "gravity_iterations": c.gravity_iterations, "error_at": c.error_at,
+                       "gravity_iterations": c.gravity_iterations,
+                       "gravity_solver": c.gravity_solver, "error_at": c.error_at,
                        "axes": list(c.axes), "timing": c.timing, "sample_time": c.sample_time,
                        "transition": c.transition is not None},
         "environment": ("none" if setup.environment.law is None
