@@ -112,6 +112,11 @@ class SimResult:
         return self.x - self.x_ref
 
     @property
+    def reaction_force(self) -> np.ndarray:
+        """Force of the environment on the end-effector, ``f_ext = -force`` (4.31), (n, 3), N."""
+        return -self.force
+
+    @property
     def joint_error(self) -> np.ndarray:
         """Link-side joint error ``q - q_ref``, (n, 2), rad."""
         return self.q - self.q_ref
