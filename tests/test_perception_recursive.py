@@ -135,11 +135,11 @@ def _wall(noise=0.0, duration=4.0, **kw):
     return sc.log_arrays()
 
 
-@pytest.mark.parametrize("detector,noise", [("model", 0.0), ("threshold", 0.05),
-                                            ("model", 0.05)])
-def test_compiled_kernel_matches_plain_reference(detector, noise):
+@pytest.mark.parametrize("detector,noise,rel", [("model", 0.0, 0.0), ("threshold", 0.05, 0.0),
+                                                ("model", 0.05, 0.0), ("model", 0.0, 1e-9)])
+def test_compiled_kernel_matches_plain_reference(detector, noise, rel):
     t, pos, force = _wall(noise)
-    prm = EstimatorParams.simulation(detector=detector, A=0.5)
+    prm = EstimatorParams.simulation(detector=detector, A=0.5, residual_floor_relative=rel)
     res = run_recursive(t, pos, force, prm)
     ref = recursive_reference(t, pos, force, prm)
     assert [(d.onset_index, d.detection_index, d.kind) for d in res.discontinuities] == ref[

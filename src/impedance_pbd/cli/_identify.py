@@ -24,7 +24,7 @@ _OPTION_OF_FIELD = {
     "axes": "--axes", "K_v": "--kv", "B_v": "--bv", "X_H": "--xh", "T_H": "--th", "A": "--a",
     "U": "--u", "detector": "--detector", "force_threshold": "--force-threshold",
     "noise_floor": "--noise-floor", "damping": "--damping", "reset_margin": "--reset-margin",
-    "max_kappa_window": "--kappa-window",
+    "max_kappa_window": "--kappa-window", "residual_floor_relative": "--relative-floor",
 }
 
 
@@ -125,6 +125,9 @@ def register(subparsers) -> None:
                    help="Levenberg-Marquardt damping of the least-squares solve (default 0)")
     p.add_argument("--reset-margin", type=_non_negative("--reset-margin"), default=0.5,
                    help="post-reset margin of the model-mismatch test (forgetting scale)")
+    p.add_argument("--relative-floor", type=_non_negative("--relative-floor"), default=0.0,
+                   help="floor on the residual matrix S relative to the force power "
+                        "(1e-9 for noise-free simulated data; default 0)")
     p.add_argument("--kappa-window", type=_positive("--kappa-window"), default=10.0,
                    metavar="S", help="longest stored look-back for kappa, s")
     p.add_argument("--decimate", type=_positive_int("--decimate"), default=1, metavar="N",
@@ -162,6 +165,7 @@ def handler(args: argparse.Namespace) -> int:
             noise_floor=args.noise_floor,
             damping=args.damping,
             reset_margin=args.reset_margin,
+            residual_floor_relative=args.relative_floor,
             max_kappa_window=max(args.kappa_window, 2 * ts),
         )
     except InputError as exc:  # name the command-line option, not the dataclass field

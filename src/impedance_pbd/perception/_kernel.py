@@ -36,7 +36,8 @@ from impedance_pbd.perception._vsf import vsf_coefficients
 C_KV, C_BV, C_XH, C_TH, C_A, C_U, C_TS = 0, 1, 2, 3, 4, 5, 6
 C_FTH, C_FLOOR, C_NSIG, C_WARM = 7, 8, 9, 10
 C_EPS, C_SFLOOR, C_DAMP, C_RCOND, C_MARGIN, C_DET, C_W = 11, 12, 13, 14, 15, 16, 17
-N_CFG = 18
+C_SREL = 18
+N_CFG = 19
 
 # --- float state ---------------------------------------------------------------
 S_UCUM, S_URESET, S_FCOUNT, S_FMEAN, S_FM2 = 0, 1, 2, 3, 4
@@ -115,7 +116,8 @@ def process(
     nsig = cfg[C_NSIG]
     warm = cfg[C_WARM]
     eps = cfg[C_EPS]
-    sfloor = cfg[C_SFLOOR]
+    sfloor0 = cfg[C_SFLOOR]
+    srel = cfg[C_SREL]
     damp = cfg[C_DAMP]
     rcond = cfg[C_RCOND]
     margin = cfg[C_MARGIN]
@@ -241,7 +243,12 @@ def process(
                         s -= Y[kk, a] * Y[kk, b]
                     S[a, b] = s
                     S[b, a] = s
-            # Cholesky of S + floor I (pivot floor keeps it positive definite)
+            # Cholesky of S + floor I (pivot floor keeps it positive definite); the
+            # floor is absolute plus relative to the weighted force power tr(F)/d
+            trF = 0.0
+            for jj in range(d):
+                trF += F[jj, jj]
+            sfloor = sfloor0 + srel * trF / d
             for jj in range(d):
                 s = S[jj, jj] + sfloor
                 for kk in range(jj):

@@ -133,6 +133,15 @@ class EstimatorParams:
         Added to the diagonal of the residual matrix ``S_k``, N^2, so that
         ``S_k^{-1}`` exists when the model fits exactly (zero force in free
         motion, noise-free data).  Negligible for measured data.
+    residual_floor_relative : float
+        Adds ``residual_floor_relative * tr(F_k)/d`` to that floor: a model
+        precision relative to the weighted force power (not in the thesis).
+        On noise-free simulated data the Tustin model of the series
+        environment + finger fits so closely (S ~ 1e-10 N^2) that with A = 0.1
+        sub-millinewton approximation errors during sliding exceed the bound
+        (3.41); 1e-9 (a relative model precision of about 3e-5) removes those
+        false detections without moving the contact onsets (free motion has
+        F = 0).  0 reproduces the printed algorithm.
     damping : float
         Levenberg-Marquardt damping of the weighted least-squares solve
         (SPEC 7 item 4): ``R`` is equilibrated to unit diagonal and ``damping``
@@ -171,6 +180,7 @@ class EstimatorParams:
     noise_floor_warmup: int = 100  # samples
     reset_eps: float = 1e-12  # (R, F units)
     residual_floor: float = 1e-12  # N^2
+    residual_floor_relative: float = 0.0  # -
     damping: float = 0.0  # -
     rcond: float = 1e-12  # -
     reset_margin: float = 0.5  # scale-of-forgetting units
@@ -181,7 +191,7 @@ class EstimatorParams:
         for name in ("K_v", "B_v", "X_H", "T_H", "A", "U", "sample_time", "force_threshold",
                      "reset_eps", "rcond", "max_kappa_window", "noise_floor_sigmas"):
             _positive(name, getattr(self, name))
-        for name in ("residual_floor", "damping", "reset_margin"):
+        for name in ("residual_floor", "residual_floor_relative", "damping", "reset_margin"):
             _non_negative(name, getattr(self, name))
         if self.noise_floor is not None:
             _non_negative("noise_floor", self.noise_floor)

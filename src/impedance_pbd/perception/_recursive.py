@@ -348,6 +348,7 @@ class RecursiveEstimator:
         self._cfg[kn.C_WARM] = p.noise_floor_warmup
         self._cfg[kn.C_EPS] = p.reset_eps
         self._cfg[kn.C_SFLOOR] = p.residual_floor
+        self._cfg[kn.C_SREL] = p.residual_floor_relative
         self._cfg[kn.C_DAMP] = p.damping
         self._cfg[kn.C_RCOND] = p.rcond
         self._cfg[kn.C_MARGIN] = p.reset_margin

@@ -109,7 +109,7 @@ def recursive_reference(
             r_inv_diag = np.diag(np.linalg.inv(Rd))
             out_theta[k] = theta
             out_sigma[k] = parameter_uncertainty(
-                r_inv_diag, np.maximum(np.diag(S), 0.0) + prm.residual_floor, prm.A
+                r_inv_diag, np.maximum(np.diag(S), 0.0) + _floor(prm, F), prm.A
             )
             out_phi[k] = phi
             out_phihat[k] = theta.T @ psi
@@ -188,7 +188,7 @@ def recursive_reference(
             models[k] = (
                 out_theta[k].copy(),
                 R + prm.damping * np.diag(np.diag(R)),
-                S + prm.residual_floor * np.eye(d),
+                S + _floor(prm, F) * np.eye(d),
             )
             models.pop(k - W, None)
     return {
@@ -204,3 +204,8 @@ def recursive_reference(
         "contact": out_contact,
         "events": events,
     }
+
+
+def _floor(prm, F: np.ndarray) -> float:
+    """Residual floor: absolute plus relative to the weighted force power tr(F)/d, N^2."""
+    return prm.residual_floor + prm.residual_floor_relative * float(np.trace(F)) / F.shape[0]

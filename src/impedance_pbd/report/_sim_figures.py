@@ -276,8 +276,14 @@ def write_reproduction_figures(rep, out_dir: str | os.PathLike) -> list[Path]:
                 plot_contact_errors(r, out_dir, f"fig_{b.replace('.', '_')}.png", des,
                                     title=f"Fig. {b}: position and force errors")]
     if name == "thesis-5.1":
-        return [plot_force_and_phase(r, out_dir, "fig_5_2.png",
-                                     "Fig. 5.2: end-effector force and contact phase"),
-                plot_contact_positions(r, out_dir, "fig_5_3.png", 0.49497,
-                                       title="Fig. 5.3: end-effector positions and references")]
+        paths = [plot_force_and_phase(r, out_dir, "fig_5_2.png",
+                                      "Fig. 5.2: end-effector force and contact phase"),
+                 plot_contact_positions(r, out_dir, "fig_5_3.png", 0.49497,
+                                        title="Fig. 5.3: end-effector positions and references")]
+        ident = getattr(rep, "identification", None)
+        if ident is not None:
+            from impedance_pbd.report._perception_figures import write_perception_figures
+
+            paths += write_perception_figures(ident, out_dir)
+        return paths
     return plot_result_overview(r, out_dir)

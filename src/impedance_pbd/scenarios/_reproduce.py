@@ -220,10 +220,21 @@ def _contact(sc) -> Reproduction:
 
 
 def _identification_demo(sc) -> Reproduction:
+    """Section 5.1: simulate the wiping demonstration, then identify it.
+
+    The estimator runs on the simulated x-y end-effector position and the force
+    on the environment with K_v = 700, B_v = 10, X_H = 0.02, T_H = 1, A = 0.1,
+    U = 0.1 and the model-mismatch detector (SPEC 6.1); batch least squares on
+    the constrained segment between the two discontinuities.
+    """
+    from impedance_pbd.perception import EstimatorParams, identify
+
     setup, r = _run(sc)
     iv = r.contact_intervals(0.0)
     on, off = (iv[0][0], iv[-1][1]) if iv else (float("nan"), float("nan"))
     switches = r.t[1:][np.diff(r.phase) != 0]
+    k_E = float(setup.environment.law.stiffness)
+    y_E = float(setup.environment.plane.point[1])
     quantities = {
         "contact_gained": quantity(on, "s", thesis=1.96, criterion="within 0.05 s",
                                    ok=abs(on - 1.96) <= 0.05),
@@ -237,11 +248,115 @@ def _identification_demo(sc) -> Reproduction:
                                  criterion="exactly 0 (no friction modelled)",
                                  ok=float(np.abs(r.force[:, [0, 2]]).max()) == 0.0),
     }
-    return Reproduction(sc.name, {"quantities": quantities, "figures": ["5.2", "5.3"],
-                                  "steps": _steps_summary(sc),
-                                  "notes": ["The identification of section 5.1 runs on this "
-                                            "simulation (impedance-pbd identify / demo)."]},
-                        {"main": r})
+    # -- impedance perception on the simulated demonstration (SPEC 6.1) -----------------
+    params = EstimatorParams(axes=(0, 1), sample_time=float(r.t[1] - r.t[0]), K_v=700.0,
+                             B_v=10.0, X_H=0.02, T_H=1.0, A=0.1, U=0.1, detector="model",
+                             residual_floor_relative=RELATIVE_FLOOR_5_1)
+    ident = identify(_LogView(r), params)
+    disc = ident.discontinuities
+    quantities["discontinuities"] = quantity(
+        len(disc), "-", thesis=2, criterion="exactly two (contact gained and lost)",
+        ok=len(disc) == 2)
+    u_delay = params.U * params.T_H  # the U-distance at high speed, s
+    for label, d, truth in zip(("gained", "lost"), disc, (on, off), strict=False):
+        quantities[f"discontinuity_{label}_onset"] = quantity(
+            d.onset_time, "s", thesis=1.96 if label == "gained" else 8.03,
+            criterion="onset kappa_c within 0.05 s of the simulated contact change",
+            ok=abs(d.onset_time - truth) <= 0.05)
+        quantities[f"discontinuity_{label}_detection"] = quantity(
+            d.detection_time, "s",
+            criterion=f"no later than the U-distance ({u_delay:g} s) + 0.05 s after it",
+            ok=d.detection_time - truth <= u_delay + 0.05)
+    contact = [s for s in ident.segments if s.in_contact and s.batch is not None]
+    k_app = apparent_stiffness(k_E, params.K_v)
+    if len(disc) == 2 and contact:
+        seg = max(contact, key=lambda s: s.n_samples)
+        b = seg.batch
+        Kb, Bb, cb = np.asarray(b.K), np.asarray(b.B), np.asarray(b.c)
+        K_yy = float(Kb[1, 1])
+        quantities.update({
+            "batch_K_yy": quantity(K_yy, "N/m", thesis=694.7,
+                                   criterion=f"within 1.5 % of k_E K_v/(k_E + K_v) = "
+                                             f"{k_app:.2f}",
+                                   ok=abs(K_yy - k_app) <= 0.015 * k_app),
+            "batch_c_y": quantity(float(cb[1]), "N", thesis=-343.9),
+            "surface_height": quantity(float(-cb[1] / K_yy), "m", thesis=0.495,
+                                       criterion=f"-c_y/K_yy within 1 mm of y_E = {y_E}",
+                                       ok=abs(-cb[1] / K_yy - y_E) <= 1e-3),
+            "batch_K_xy": quantity(float(Kb[0, 1]), "N/m", thesis=0.0,
+                                   criterion="|K_xy| < 2 % of K_yy",
+                                   ok=abs(Kb[0, 1]) < 0.02 * K_yy),
+            "batch_K_yx": quantity(float(Kb[1, 0]), "N/m", thesis=0.0,
+                                   criterion="|K_yx| < 2 % of K_yy",
+                                   ok=abs(Kb[1, 0]) < 0.02 * K_yy),
+            "batch_K_xx": quantity(float(Kb[0, 0]), "N/m", thesis=0.0,
+                                   criterion="exactly 0 (f_x = 0)", ok=Kb[0, 0] == 0.0),
+            "batch_B_yy": quantity(float(Bb[1, 1]), "N s/m", thesis=10.0,
+                                   criterion="within 15 % of B_v = 10",
+                                   ok=abs(Bb[1, 1] - params.B_v) <= 0.15 * params.B_v),
+            "batch_M_yy": quantity(float(np.asarray(b.M)[1, 1]), "kg", thesis=0.0,
+                                   criterion="near 0 (no environment mass, Fig. F.1)"),
+            "apparent_stiffness_expected": quantity(k_app, "N/m", thesis=690.35),
+            "contact_normal": quantity(seg.normal, "-", thesis=[0.0, 1.0, 0.0]),
+            "environment_stiffness": quantity(seg.environment_stiffness, "N/m",
+                                              thesis=k_E, note="finger compliance removed"),
+            "environment_stiffness_uncertainty": quantity(
+                seg.environment_stiffness_uncertainty, "N/m"),
+        })
+    # free phases: bias and stiffness near zero once the reset transients (about
+    # 0.5 s, SPEC 6.1) have died out
+    rec = ident.recursive
+    free_ok = []
+    for seg in ident.segments:
+        if seg.in_contact:
+            continue
+        t0 = seg.start_time + (0.5 if seg.index > 0 else 0.5)
+        sel = (rec.t >= t0) & (rec.t <= seg.end_time)
+        if np.count_nonzero(sel) < 10:
+            continue
+        c_max = float(np.nanmax(np.abs(rec.c[sel])))
+        k_max = float(np.nanmax(np.abs(rec.K[sel])))
+        free_ok.append((seg.index, c_max, k_max))
+    if free_ok:
+        c_max = max(v[1] for v in free_ok)
+        k_max = max(v[2] for v in free_ok)
+        quantities["free_phase_bias_max"] = quantity(
+            c_max, "N", thesis=0.0, criterion="|c| < 1 N after 0.5 s of each free phase",
+            ok=c_max < 1.0)
+        quantities["free_phase_stiffness_max"] = quantity(
+            k_max, "N/m", thesis=0.0,
+            criterion="|K| < 5 % of the contact K_yy after 0.5 s of each free phase",
+            ok=k_max < 0.05 * k_app)
+    summary = {"quantities": quantities,
+               "figures": ["5.2", "5.3", "5.4", "5.5", "5.6", "5.7", "5.8", "F.1"],
+               "steps": _steps_summary(sc),
+               "identification": ident.to_dict(),
+               "notes": ["Identification on the simulated x-y end-effector position (link "
+                         "side) and the force on the environment, as in section 5.1.",
+                         f"Residual floor relative to the force power: {RELATIVE_FLOOR_5_1:g} "
+                         "(not in the thesis; with 0 the noise-free data give two extra "
+                         "detections while sliding)."]}
+    rep = Reproduction(sc.name, summary, {"main": r})
+    object.__setattr__(rep, "identification", ident)
+    return rep
+
+
+# Noise-free simulated data: the Tustin model of the series surface + finger fits
+# so closely (S ~ 1e-10 N^2) that with A = 0.1 sub-millinewton model errors while
+# sliding trip the mismatch test (3.41) twice more; a relative model precision of
+# 1e-9 of the force power removes them and leaves the onsets where they were
+# (see EstimatorParams.residual_floor_relative and tests/test_reproduce_5_1.py).
+RELATIVE_FLOOR_5_1 = 1e-9
+
+
+class _LogView:
+    """A SimResult seen as a demonstration log (t, position, force)."""
+
+    def __init__(self, r: SimResult) -> None:
+        self.t = r.t
+        self.position = r.x
+        self.force = r.force
+        self.source = "thesis-5.1 simulation"
 
 
 def reproduce(name: str) -> Reproduction:
