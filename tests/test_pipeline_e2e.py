@@ -167,3 +167,12 @@ def test_plan_and_replay_cli_on_a_recorded_log(tmp_path):
                  "--out", str(tmp_path / "rep")]) == 0
     s = json.loads((tmp_path / "rep" / "summary.json").read_text())
     assert s["replays"]["nominal"]["contact_losses"] == 0
+
+
+def test_scenarios_lists_and_shows_tasks(capsys):
+    assert main(["scenarios"]) == 0
+    out = capsys.readouterr().out
+    assert "wipe-laboratory" in out and "thesis-5.2-press" in out
+    assert main(["scenarios", "show", "wipe-laboratory"]) == 0
+    text = capsys.readouterr().out
+    assert parse_task(text, "shown.toml").name == "wipe-laboratory"
