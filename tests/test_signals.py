@@ -13,8 +13,8 @@ from impedance_pbd.signals import (
     downsample,
     fit_torque_sensor_calibration,
     hold_upsample,
-    moving_average_velocity,
     motor_voltage,
+    moving_average_velocity,
     remove_tool_weight,
 )
 

@@ -11,8 +11,8 @@ __all__ = ["register", "handler"]
 def register(subparsers) -> None:
     """Add the ``scenarios`` command."""
     p = subparsers.add_parser("scenarios", help="list the built-in scenarios or print one",
-                              description="Without arguments: list the built-in simulation and task scenarios. "
-                                          "'show NAME': print its TOML.")
+                              description="Without arguments: list the built-in simulation "
+                                          "and task scenarios. 'show NAME': print its TOML.")
     p.add_argument("action", nargs="?", choices=("list", "show"), default="list")
     p.add_argument("name", nargs="?", metavar="NAME", help="scenario to show")
     p.set_defaults(func=handler)
