@@ -176,3 +176,20 @@ def test_scenarios_lists_and_shows_tasks(capsys):
     assert main(["scenarios", "show", "wipe-laboratory"]) == 0
     text = capsys.readouterr().out
     assert parse_task(text, "shown.toml").name == "wipe-laboratory"
+
+
+def test_demonstration_sensor_chain(result):
+    # appendix D.1: the F/T sensor sees the reaction plus the 0.95 N tool weight in its own
+    # frame; after the compensation chain the log holds the contact force, up to the noise
+    demo = result.demonstration
+    err = demo.log.force - demo.sim.force
+    assert np.all(np.abs(err.mean(axis=0)) < 0.01)
+    np.testing.assert_allclose(err.std(axis=0), result.task.sensors.force_noise, rtol=0.1)
+    # positions are Lambda(theta) of quantised encoders: within a few counts of the truth
+    res = 2 * np.pi / (2000 * 212.67)
+    th = np.column_stack([demo.log.extra["theta1"], demo.log.extra["theta2"]])
+    assert np.max(np.abs(th - demo.sim.theta)) <= res
+    # (6.2) velocity with n = 10 of the quantised encoder signal
+    k = 5000
+    v = (th[k] - th[k - 10]) / (10 * 1e-3)
+    np.testing.assert_allclose([demo.log.extra["thetad1"][k], demo.log.extra["thetad2"][k]], v)

@@ -20,7 +20,12 @@ from impedance_pbd.logs import DemonstrationLog
 from impedance_pbd.pipeline._build import axis_indices, task_environment, task_plant, task_robot
 from impedance_pbd.pipeline._hand import HandPath, human_path
 from impedance_pbd.pipeline._task import TaskScenario
-from impedance_pbd.signals import EncoderModel, ForceSensorModel
+from impedance_pbd.signals import (
+    EncoderModel,
+    ForceSensorModel,
+    moving_average_velocity,
+    remove_tool_weight,
+)
 from impedance_pbd.simulation import (
     HandGuide,
     InitialState,
@@ -42,7 +47,10 @@ class Demonstration:
     ----------
     log : DemonstrationLog
         What the sensors recorded (positions ``Lambda(theta_measured)``, m;
-        force on the environment, N; extra columns ``q1, q2, theta1, theta2``).
+        force on the environment after the F/T chain of appendix D.1, N;
+        extra columns ``q1, q2`` (true link angles), ``theta1, theta2``
+        (encoder readings) and ``thetad1, thetad2`` (their velocity by (6.2)),
+        rad and rad/s).
     sim : SimResult
         The underlying simulation (true link positions and contact force).
     hand : HandPath
@@ -136,11 +144,22 @@ def demonstrate(task: TaskScenario) -> Demonstration:
     if s.encoder:
         theta = EncoderModel(counts_per_rev=s.counts_per_rev).measure(theta)
     position = np.array([robot.forward_kinematics(th) for th in theta])
-    force = ForceSensorModel(noise_std=s.force_noise, bias=tuple(s.force_bias),
-                             seed=s.seed).measure(sim.force)
+    # F/T sensor (appendix D.1): it measures, in its own frame R(q), the contact force
+    # plus the tool's weight; the chain removes the weight and maps back to the base
+    # frame.  The log holds the force on the environment, the sensor the reaction on
+    # the tool: f_contact_on_tool = -sim.force.
+    g = np.asarray(robot.gravity_vector, dtype=float)
+    g_dir = g / np.linalg.norm(g)
+    R_true = np.array([robot.end_effector_rotation(q) for q in sim.q])  # sensor pose
+    R = np.array([robot.end_effector_rotation(th) for th in theta])  # from the encoders
+    on_tool = -sim.force + s.tool_weight * g_dir
+    sensor = ForceSensorModel(noise_std=s.force_noise, bias=tuple(s.force_bias),
+                              seed=s.seed).measure(np.einsum("nji,nj->ni", R_true, on_tool))
+    force = -remove_tool_weight(sensor, R, s.tool_weight, tuple(g_dir))
+    thetad = moving_average_velocity(theta, dt, s.velocity_window)  # (6.2)
     log = DemonstrationLog(
         t=sim.t.copy(), position=position, force=force,
         extra={"q1": sim.q[:, 0], "q2": sim.q[:, 1], "theta1": theta[:, 0],
-               "theta2": theta[:, 1]},
+               "theta2": theta[:, 1], "thetad1": thetad[:, 0], "thetad2": thetad[:, 1]},
         source=f"{task.name} (simulated demonstration)")
     return Demonstration(log=log, sim=sim, hand=hp, contact=contact)

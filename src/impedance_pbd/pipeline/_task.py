@@ -21,7 +21,10 @@ the file, table and key):
                       axes matter, the third follows from the kinematics),
                       duration (s) of the move to it
 ``[sensors]``         encoder (bool), counts_per_rev, force_noise (N),
-                      force_bias (3-vector, N), seed, velocity_window (samples)
+                      force_bias (3-vector, N), seed, velocity_window (samples of
+                      the (6.2) motor-velocity estimate logged as thetad1/2),
+                      tool_weight (N, the F/T sensor carries it and the
+                      appendix-D.1 chain removes it; 0 = no tool)
 ``[identification]``  detector ("threshold" | "model"), force_threshold (N),
                       kv, bv, xh, th, a, u, prefilter_hz (4th-order
                       Butterworth before identification, 0 = off)
@@ -129,6 +132,7 @@ class SensorSpec:
                                                                      unit="N"))
     seed: int = field(default=2, metadata=spec("int", minimum=0))
     velocity_window: int = field(default=10, metadata=spec("int", minimum=1))
+    tool_weight: float = field(default=0.95, metadata=spec("float", minimum=0.0, unit="N"))
 
 
 @dataclass(frozen=True)
