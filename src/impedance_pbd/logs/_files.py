@@ -27,7 +27,16 @@ __all__ = ["read_log", "write_log", "log_format", "write_table"]
 
 
 def log_format(path: str | os.PathLike) -> str:
-    """``"csv"``, ``"csv.gz"`` or ``"parquet"`` from the file name."""
+    """``"csv"``, ``"csv.gz"`` or ``"parquet"`` from the file name.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Log file name (``.csv``, ``.csv.gz``, ``.parquet``).
+
+    Returns
+    -------
+    str"""
     name = Path(path).name.lower()
     if name.endswith((".parquet", ".pq")):
         return "parquet"

@@ -270,6 +270,15 @@ def parameter_names(axes: tuple[int, ...]) -> list[str]:
 
     Row ``0`` is ``c_<b>``; rows of the K, B, M blocks are ``K_<a><b>`` with
     ``a`` the position and ``b`` the force component (SPEC 2.3 convention).
+
+    Parameters
+    ----------
+    axes : tuple of int
+        Identified Cartesian components (0 = x, 1 = y, 2 = z).
+
+    Returns
+    -------
+    list of str, length (1 + 3 d) d
     """
     letters = [AXIS_NAMES[a] for a in axes]
     names = [f"c_{b}" for b in letters]

@@ -54,6 +54,13 @@ def tustin_block(sample_time: float) -> np.ndarray:
 def tustin_matrix(n_axes: int, sample_time: float) -> np.ndarray:
     """The matrix ``T = blockdiag(4, T_1 kron I_d)`` of (3.17).
 
+    Parameters
+    ----------
+    n_axes : int
+        Number d of identified components (1 to 3).
+    sample_time : float
+        T_s, s.
+
     Returns
     -------
     ndarray, shape (1 + 3 d, 1 + 3 d)
@@ -68,6 +75,13 @@ def tustin_matrix(n_axes: int, sample_time: float) -> np.ndarray:
 
 def tustin_matrix_inverse(n_axes: int, sample_time: float) -> np.ndarray:
     """Closed-form ``T^{-1} = blockdiag(1/4, T_1^{-1} kron I_d)`` (SPEC 2.3).
+
+    Parameters
+    ----------
+    n_axes : int
+        Number d of identified components (1 to 3).
+    sample_time : float
+        T_s, s.
 
     Returns
     -------
@@ -137,7 +151,18 @@ def regressor_I(
 
 
 def theta_from_theta_I(theta_I: np.ndarray, sample_time: float) -> np.ndarray:
-    """``Theta = T Theta_I`` (3.16); works on ``(..., n, d)`` stacks."""
+    """``Theta = T Theta_I`` (3.16); works on ``(..., n, d)`` stacks.
+
+    Parameters
+    ----------
+    theta_I : array, shape (..., 1 + 3 d, d)
+        ``[c^T; K^T; B^T; M^T]`` (N, N/m, N s/m, kg).
+    sample_time : float
+        T_s, s.
+
+    Returns
+    -------
+    array, same shape: the Tustin parameters Theta."""
     theta_I = np.asarray(theta_I, dtype=float)
     d = theta_I.shape[-1]
     return tustin_matrix(d, sample_time) @ theta_I
@@ -162,6 +187,15 @@ def split_theta_I(
     The returned K, B, M keep the ``Theta_I`` layout (row = position
     component a, column = force component b), i.e. they are ``K^T`` etc. in
     the notation ``f = c + K p + ...`` of (3.5).
+
+    Parameters
+    ----------
+    theta_I : array, shape (..., 1 + 3 d, d)
+
+    Returns
+    -------
+    c : array, shape (..., d), N
+    K, B, M : arrays, shape (..., d, d), N/m, N s/m, kg
     """
     theta_I = np.asarray(theta_I)
     d = theta_I.shape[-1]

@@ -60,6 +60,12 @@ def smooth_demonstration(log: DemonstrationLog, position_hz: float = 20.0,
                          force_hz: float = 5.0) -> tuple[np.ndarray, np.ndarray]:
     """Zero-phase smoothed positions (2nd order) and forces (1st order), SPEC 5.4.
 
+    Parameters
+    ----------
+    log : DemonstrationLog
+    position_hz, force_hz : float
+        Cut-off frequencies, Hz (thesis: 20 and 5).
+
     Returns
     -------
     position : array, shape (n, 3), m

@@ -231,7 +231,17 @@ class ReplayPlan:
 
 
 def read_plan_json(path: str | os.PathLike) -> ReplayPlan:
-    """Read a plan written by :meth:`ReplayPlan.write` from ``plan.json``."""
+    """Read a plan written by :meth:`ReplayPlan.write` from ``plan.json``.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The ``plan.json`` file.
+
+    Returns
+    -------
+    ReplayPlan
+    """
     path = Path(path)
     try:
         d = json.loads(path.read_text())
@@ -248,7 +258,17 @@ def read_plan_json(path: str | os.PathLike) -> ReplayPlan:
 
 
 def read_plan_csv(csv_path: str | os.PathLike, json_path: str | os.PathLike) -> ReplayPlan:
-    """Read the series from ``plan.csv`` and the metadata from ``plan.json``."""
+    """Read the series from ``plan.csv`` and the metadata from ``plan.json``.
+
+    Parameters
+    ----------
+    csv_path, json_path : str or path-like
+        The two files written by :meth:`ReplayPlan.write`.
+
+    Returns
+    -------
+    ReplayPlan
+    """
     csv_path = Path(csv_path)
     try:
         header = csv_path.open().readline().strip().split(",")

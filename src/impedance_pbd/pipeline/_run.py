@@ -231,7 +231,17 @@ def run_task(task: TaskScenario, progress: Progress | None = None) -> TaskResult
 
 
 def summarize(result: TaskResult) -> dict[str, Any]:
-    """The figures of ``summary.json`` (see the README for the schema)."""
+    """The figures of ``summary.json`` (see the README for the schema).
+
+    Parameters
+    ----------
+    result : TaskResult
+
+    Returns
+    -------
+    dict
+        JSON-able (via :func:`impedance_pbd._io.to_jsonable`); SI units.
+    """
     task = result.task
     env = task_environment(task)
     n_true = env.plane.normal / np.linalg.norm(env.plane.normal)

@@ -246,7 +246,17 @@ def builtin_tasks() -> list[str]:
 
 
 def builtin_task_text(name: str) -> str:
-    """TOML text of a built-in task."""
+    """TOML text of a built-in task.
+
+    Parameters
+    ----------
+    name : str
+        One of :func:`builtin_tasks`.
+
+    Returns
+    -------
+    str
+    """
     if name not in builtin_tasks():
         raise InputError(f"unknown task scenario {name!r}; built-in: {builtin_tasks()}")
     return (resources.files("impedance_pbd.pipeline") / "tasks" / f"{name}.toml").read_text(
@@ -266,7 +276,18 @@ def parse_task(text: str, where: str = "<string>") -> TaskScenario:
 
 
 def load_task(source: str | Path) -> TaskScenario:
-    """A built-in task by name or a task file by path."""
+    """A built-in task by name or a task file by path.
+
+    Parameters
+    ----------
+    source : str or Path
+
+    Returns
+    -------
+    TaskScenario
+        Validated; bad files raise :class:`~impedance_pbd.InputError` naming the
+        file, table and key.
+    """
     s = str(source)
     if not s.endswith(".toml") and s in builtin_tasks():
         return parse_task(builtin_task_text(s), f"{s}.toml")

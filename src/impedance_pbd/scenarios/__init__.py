@@ -45,6 +45,16 @@ __all__ = [
 
 
 def run_scenario(source):
-    """Load (built-in name or path) and simulate a scenario; returns a SimResult."""
+    """Load and simulate a scenario.
+
+    Parameters
+    ----------
+    source : str or Path
+        Built-in scenario name or path of a scenario TOML file.
+
+    Returns
+    -------
+    SimResult
+    """
     sc = source if isinstance(source, Scenario) else load_scenario(source)
     return simulate_scenario(sc)

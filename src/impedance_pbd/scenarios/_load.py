@@ -23,7 +23,17 @@ def builtin_names() -> list[str]:
 
 
 def builtin_text(name: str) -> str:
-    """The TOML text of a built-in scenario."""
+    """The TOML text of a built-in scenario.
+
+    Parameters
+    ----------
+    name : str
+        Built-in scenario name (see :func:`builtin_names`).
+
+    Returns
+    -------
+    str
+    """
     if name not in builtin_names():
         raise InputError(f"unknown scenario {name!r}; built-in scenarios: {builtin_names()}")
     return (_builtin_dir() / f"{name}.toml").read_text(encoding="utf-8")
@@ -41,7 +51,18 @@ def parse_scenario(text: str, where: str = "<string>") -> Scenario:
 
 
 def load_scenario(source: str | Path) -> Scenario:
-    """A built-in scenario by name, or a scenario file by path."""
+    """A built-in scenario by name, or a scenario file by path.
+
+    Parameters
+    ----------
+    source : str or Path
+        Built-in name or path of a TOML file.
+
+    Returns
+    -------
+    Scenario
+        Validated; bad files raise :class:`~impedance_pbd.InputError`.
+    """
     s = str(source)
     if not s.endswith(".toml") and s in builtin_names():
         return parse_scenario(builtin_text(s), f"{s}.toml")

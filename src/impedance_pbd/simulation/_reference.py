@@ -107,7 +107,22 @@ def closed_loop_derivative(setup: SimulationSetup, y: np.ndarray, ref: np.ndarra
 
 def simulate_python(setup: SimulationSetup, initial: InitialState,
                     refs: ReferenceInputs) -> SimResult:
-    """The plain-Python simulation (same inputs and result as :func:`simulate`)."""
+    """The plain-Python simulation (same inputs and result as :func:`simulate`).
+
+    Parameters
+    ----------
+    setup : SimulationSetup
+        Robot, controller, environment, plant and time step.
+    initial : InitialState
+        Initial link and motor state.
+    refs : ReferenceInputs
+        Reference signals on the integration grid.
+
+    Returns
+    -------
+    SimResult
+        Identical in layout to the compiled simulator's result (the oracle the
+        compiled kernel is tested against)."""
     p = pack_inputs(setup, initial, refs)
     n, dt, R, G = p["n"], p["dt"], p["refs"], p["gains"]
     cfg = setup.controller
