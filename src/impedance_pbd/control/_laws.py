@@ -86,6 +86,18 @@ def motor_gravity(robot, theta: np.ndarray, mode: str = "motor",
 
     ``mode="motor"``: ``g_bar(theta) = g(q_hat_n)`` (5.11); ``"plain"``:
     ``g(theta)`` (the thesis's experiments); ``"none"``: zero.
+
+    Parameters
+    ----------
+    robot : Robot
+    theta : array, shape (2,)
+        Motor positions (link side), rad.
+    mode : str
+        ``"motor"``, ``"plain"`` or ``"none"``.
+    iterations : int
+        Iterations n of (5.11).
+    solver : str
+        ``"fixed-point"`` (5.11) or ``"newton"``.
     """
     theta = np.asarray(theta, dtype=np.float64)
     if mode == "none":
@@ -137,6 +149,18 @@ def motor_reference(robot, q_d: np.ndarray, qd_d: np.ndarray | None = None,
 def link_side_pose(robot, theta: np.ndarray, error_at: str = "link", iterations: int = 5,
                    solver: str = "fixed-point"):
     """Position and Jacobian at which the Cartesian error is evaluated (SPEC 4.3).
+
+    Parameters
+    ----------
+    robot : Robot
+    theta : array, shape (2,)
+        Motor positions, rad.
+    error_at : str
+        ``"link"``, ``"link-plain"`` or ``"motor"``.
+    iterations : int
+        Fixed-point iterations for ``q_bar(theta)``.
+    solver : str
+        ``"fixed-point"`` or ``"newton"``.
 
     Returns
     -------
@@ -203,7 +227,19 @@ def control_input(robot, config: ControllerConfig, gains: ImpedanceGains,
 
 def motor_torque(rotor_inertia: np.ndarray, inertia_scaling: np.ndarray, u: np.ndarray,
                  tau: np.ndarray) -> np.ndarray:
-    """Torque-feedback inner law (4.9): ``tau_m = B B_th^{-1} u + (I - B B_th^{-1}) tau``."""
+    """Torque-feedback inner law (4.9): ``tau_m = B B_th^{-1} u + (I - B B_th^{-1}) tau``.
+
+    Parameters
+    ----------
+    rotor_inertia : array, shape (2,)
+        B, kg m^2.
+    inertia_scaling : array, shape (2,)
+        B_theta, kg m^2 (0 < B_theta <= B).
+    u : array, shape (2,)
+        Outer-law torque, N m.
+    tau : array, shape (2,)
+        Measured joint torque, N m.
+    """
     r = np.asarray(rotor_inertia, dtype=np.float64) / np.asarray(inertia_scaling)
     return r * u + (1.0 - r) * np.asarray(tau, dtype=np.float64)
 
@@ -214,6 +250,21 @@ def controller_torque(robot, config: ControllerConfig, gains: ImpedanceGains,
     """Motor torque ``tau_m`` (N m) of the configured law: (4.9) around ``u``.
 
     ``tau`` is the measured joint torque (N m), ``K (theta - q)`` in simulation.
+
+    Parameters
+    ----------
+    robot : Robot
+        Arm model (kinematics, gravity, K, B).
+    config : ControllerConfig
+        Law, gravity compensation, error evaluation, axes.
+    gains : ImpedanceGains
+        Gains in force at this instant.
+    theta, thetad : array, shape (2,)
+        Motor position (rad) and velocity (rad/s), link side.
+    tau : array, shape (2,)
+        Measured joint torque, N m.
+    ref : ControlReference
+        Cartesian and motor-side references at this instant.
     """
     u = control_input(robot, config, gains, theta, thetad, ref)
     return motor_torque(robot.rotor_inertia, gains.inertia_scaling, u, tau)

@@ -50,14 +50,32 @@ def hysteresis_step(Q: int, force: float, transition: Transition) -> int:
 
 
 def gain_filter_derivative(state: np.ndarray, Q: float, transition: Transition) -> np.ndarray:
-    """Time derivative of the filter (5.1) state ``(s, s_dot)`` for input ``Q``."""
+    """Time derivative of the filter (5.1) state ``(s, s_dot)`` for input ``Q``.
+
+    Parameters
+    ----------
+    state : array, shape (2,)
+        ``(s, s_dot)``.
+    Q : float
+        Hysteresis switch (0 or 1).
+    transition : Transition
+        ``omega_n`` (rad/s) and ``zeta``.
+    """
     w, z = transition.omega_n, transition.zeta
     s, sd = state
     return np.array([sd, w * w * (Q - s) - 2.0 * z * w * sd])
 
 
 def blend_gains(free: ImpedanceGains, constrained: ImpedanceGains, s: float) -> ImpedanceGains:
-    """``G_free + (G_con - G_free) s`` for every gain entry (see module docstring)."""
+    """``G_free + (G_con - G_free) s`` for every gain entry (see module docstring).
+
+    Parameters
+    ----------
+    free, constrained : ImpedanceGains
+        Gain sets of free and constrained motion.
+    s : float
+        Blend in [0, 1], the filtered hysteresis switch (5.1).
+    """
     v = free.flat() + (constrained.flat() - free.flat()) * float(s)
     return ImpedanceGains.from_flat(v)
 

@@ -174,6 +174,13 @@ def write_table(columns: dict[str, np.ndarray], path: str | os.PathLike) -> Path
 
     Floats are written in the shortest form that reads back to the same
     double; gzip output has no timestamp (deterministic bytes).
+
+    Parameters
+    ----------
+    columns : dict of str to array, shape (n,)
+        Named columns of equal length.
+    path : str or path-like
+        ``.csv``, ``.csv.gz`` or ``.parquet``.
     """
     import pyarrow as pa
 
@@ -206,5 +213,11 @@ def write_log(log: DemonstrationLog, path: str | os.PathLike) -> Path:
     """Write a log atomically; the format follows the suffix (see :func:`read_log`).
 
     Columns: ``t,x,y,z,fx,fy,fz`` then the extra columns.
+
+    Parameters
+    ----------
+    log : DemonstrationLog
+    path : str or path-like
+        ``.csv``, ``.csv.gz`` or ``.parquet``.
     """
     return write_table(log.columns(), path)

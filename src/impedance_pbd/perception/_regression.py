@@ -104,7 +104,13 @@ def tustin_matrix_inverse(n_axes: int, sample_time: float) -> np.ndarray:
 
 
 def model_output(f_k: np.ndarray, f_k1: np.ndarray, f_k2: np.ndarray) -> np.ndarray:
-    """Model output ``phi_k = f_k + 2 f_{k-1} + f_{k-2}`` (3.14), N."""
+    """Model output ``phi_k = f_k + 2 f_{k-1} + f_{k-2}`` (3.14), N.
+
+    Parameters
+    ----------
+    f_k, f_k1, f_k2 : array, shape (d,)
+        Forces at k, k-1, k-2, N.
+    """
     return np.asarray(f_k) + 2.0 * np.asarray(f_k1) + np.asarray(f_k2)
 
 
@@ -115,6 +121,13 @@ def regressor(p_k: np.ndarray, p_k1: np.ndarray, p_k2: np.ndarray) -> np.ndarray
     ----------
     p_k, p_k1, p_k2 : array, shape (d,)
         VSF positions at k, k-1, k-2, m.
+
+    Parameters
+    ----------
+    p_k, p_k1, p_k2 : array, shape (d,)
+        VSF positions at k, k-1, k-2, m.
+    sample_time : float
+        T_s, s.
 
     Returns
     -------
@@ -131,6 +144,13 @@ def regressor_I(
     ``psi_I = [4, p_k + 2p_{k-1} + p_{k-2}, (2/T_s)(p_k - p_{k-2}),
     (4/T_s^2)(p_k - 2p_{k-1} + p_{k-2})]`` so that
     ``Theta^T psi = Theta_I^T psi_I``.
+
+    Parameters
+    ----------
+    p_k, p_k1, p_k2 : array, shape (d,)
+        VSF positions at k, k-1, k-2, m.
+    sample_time : float
+        T_s, s.
 
     Returns
     -------
@@ -160,6 +180,13 @@ def theta_from_theta_I(theta_I: np.ndarray, sample_time: float) -> np.ndarray:
     sample_time : float
         T_s, s.
 
+    Parameters
+    ----------
+    theta : array, shape (..., 1 + 3 d, d)
+        Tustin parameters Theta.
+    sample_time : float
+        T_s, s.
+
     Returns
     -------
     array, same shape: the Tustin parameters Theta."""
@@ -173,6 +200,13 @@ def theta_I_from_theta(theta: np.ndarray, sample_time: float) -> np.ndarray:
 
     Equivalent to ``c^T = theta_0/4``, ``K^T = (Th_1+Th_2+Th_3)/4``,
     ``B^T = T_s (Th_1-Th_3)/4``, ``M^T = T_s^2 (Th_1-Th_2+Th_3)/16``.
+
+    Parameters
+    ----------
+    theta : array, shape (..., 1 + 3 d, d)
+        Tustin parameters Theta.
+    sample_time : float
+        T_s, s.
     """
     theta = np.asarray(theta, dtype=float)
     d = theta.shape[-1]

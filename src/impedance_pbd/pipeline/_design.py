@@ -49,7 +49,15 @@ def contact_spans(segments, merge_gap: float) -> list[list]:
 
 
 def directional_matrix(normal: np.ndarray, along: float, across: float) -> np.ndarray:
-    """``along n n^T + across (I - n n^T)``, shape (3, 3)."""
+    """``along n n^T + across (I - n n^T)``, shape (3, 3).
+
+    Parameters
+    ----------
+    normal : array, shape (3,)
+        Direction n (normalised here).
+    along, across : float
+        Values along n and across it.
+    """
     n = np.asarray(normal, dtype=float)
     n = n / np.linalg.norm(n)
     P = np.outer(n, n)

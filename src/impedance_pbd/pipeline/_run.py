@@ -139,6 +139,27 @@ def predicted_force(plan: ReplayPlan, log: DemonstrationLog, environment: Enviro
     on a plane with stiffness ``k_E`` at signed distance ``offset`` the force
     is ``k_E k_f / (k_E + k_f) (F_demo / k_f + offset)``.  ``None`` for a
     tilted plane or a nonlinear law.
+
+    Parameters
+    ----------
+    plan : ReplayPlan
+    log : DemonstrationLog
+        The demonstration (unused beyond the plan's span, kept for symmetry).
+    environment : Environment
+        The surface replayed on.
+    k_f : float
+        Stiffness along the normal, N/m.
+    window : (float, float)
+        Steady window, s.
+
+    Parameters
+    ----------
+    task : TaskScenario
+    plan : ReplayPlan
+    log : DemonstrationLog
+        The demonstration the replays are compared with.
+    progress : callable, optional
+        Receives one line per replay.
     """
     law = environment.law
     if law is None or not hasattr(law, "stiffness") or type(law).__name__ != "KelvinVoigt":
@@ -163,7 +184,22 @@ def _window(plan: ReplayPlan, settle: float) -> tuple[tuple[float, float], tuple
 
 def replay_task(task: TaskScenario, plan: ReplayPlan, log: DemonstrationLog,
                 progress: Progress | None = None) -> tuple[list[ReplayOutcome], list[str]]:
-    """Replay ``plan`` on the task's nominal and perturbed environments and evaluate."""
+    """Replay ``plan`` on the task's nominal and perturbed environments and evaluate.
+
+    Parameters
+    ----------
+    task : TaskScenario
+    plan : ReplayPlan
+    log : DemonstrationLog
+        The demonstration the replays are compared with.
+    progress : callable, optional
+        Receives one line per replay.
+
+    Returns
+    -------
+    (list of ReplayOutcome, list of str)
+        The replays and the warnings (contact losses, torque limits).
+    """
     say = progress or (lambda _m: None)
     robot = task_robot(task)
     plant = task_plant(task)

@@ -30,7 +30,14 @@ def mpl():
 
 
 def figure_to_png(fig, path: str | os.PathLike) -> Path:
-    """Save a matplotlib figure as PNG atomically (deterministic metadata) and close it."""
+    """Save a matplotlib figure as PNG atomically (deterministic metadata) and close it.
+
+    Parameters
+    ----------
+    fig : matplotlib Figure
+    path : str or path-like
+        Output PNG file.
+    """
     import io
 
     from impedance_pbd._io import atomic_write_bytes

@@ -31,7 +31,15 @@ _AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
 
 
 def time_grid(duration: float, time_step: float) -> np.ndarray:
-    """``0, dt, ..., duration`` (duration rounded to whole steps), s."""
+    """``0, dt, ..., duration`` (duration rounded to whole steps), s.
+
+    Parameters
+    ----------
+    duration : float
+        s.
+    time_step : float
+        s.
+    """
     n = int(round(duration / time_step)) + 1
     return np.arange(n, dtype=np.float64) * time_step
 

@@ -42,7 +42,31 @@ def spec(kind: str, *, minimum: float | None = None, maximum: float | None = Non
          exclusive_minimum: bool = False, choices=None, length: int | None = None,
          size: int | None = None, sub: type | None = None, allow_inf: bool = False,
          scalar_ok: bool = False, unit: str = "", doc: str = "") -> dict[str, Any]:
-    """Field metadata for :func:`parse_table` (see the module docstring)."""
+    """Field metadata for :func:`parse_table` (see the module docstring).
+
+    Parameters
+    ----------
+    kind : str
+        ``float``, ``int``, ``bool``, ``str``, ``vector``, ``matrix``, ``strings``,
+        ``table`` or ``tables``.
+    minimum, maximum : float, optional
+        Allowed range (``exclusive_minimum`` makes the minimum strict).
+    exclusive_minimum : bool
+    choices : sequence of str, optional
+        Allowed strings.
+    length : int, optional
+        Required vector length.
+    size : int, optional
+        Required square-matrix size.
+    sub : type, optional
+        Dataclass of a sub-table.
+    allow_inf : bool
+        Accept ``inf``.
+    scalar_ok : bool
+        Accept a bare number for a vector.
+    unit, doc : str
+        Documentation.
+    """
     return {"kind": kind, "minimum": minimum, "maximum": maximum,
             "exclusive_minimum": exclusive_minimum, "choices": choices, "length": length,
             "size": size, "sub": sub, "allow_inf": allow_inf, "scalar_ok": scalar_ok,

@@ -70,6 +70,20 @@ def closed_loop_derivative(setup: SimulationSetup, y: np.ndarray, ref: np.ndarra
 
     ``ref`` is the reference vector (REF_NPARAM,) at this instant.  Returns
     ``(dy, obs)`` with ``obs`` a dict of ``tau, tau_m, x, xd, f_env, f_n, f_hand``.
+
+    Parameters
+    ----------
+    setup : SimulationSetup
+    y : array, shape (10,)
+        State q, qd, theta, thetad, s, sd.
+    ref : array, shape (REF_NPARAM,)
+        Reference vector at this instant.
+    gains : ImpedanceGains
+        Gains in force.
+    Q : float
+        Hysteresis switch (0 or 1).
+    held_tau_m : array, shape (2,), optional
+        Motor torque held by a sampled controller (None: evaluate the law).
     """
     robot, env, cfg = setup.robot, setup.environment, setup.controller
     K = np.asarray(robot.joint_stiffness, dtype=np.float64)

@@ -178,7 +178,14 @@ def _vec2(name: str, value) -> np.ndarray:
 
 
 def static_motor_position(robot: Robot, q: np.ndarray) -> np.ndarray:
-    """``theta = h(q) = q + K^{-1} g(q)`` (4.14), rad."""
+    """``theta = h(q) = q + K^{-1} g(q)`` (4.14), rad.
+
+    Parameters
+    ----------
+    robot : Robot
+    q : array, shape (2,)
+        Link position, rad.
+    """
     q = np.asarray(q, dtype=np.float64)
     return q + robot.gravity(q) / np.asarray(robot.joint_stiffness, dtype=np.float64)
 
