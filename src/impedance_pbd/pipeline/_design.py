@@ -137,7 +137,8 @@ def design_plan(
         impact -- form one constrained span, designed with the normal of its
         longest segment.
     min_contact : float
-        Spans shorter than this (s) are brief touches, replayed as free motion.
+        Spans shorter than this (s), or whose median demonstrated normal force
+        stays below ``f_high``, are touches, replayed as free motion.
     ramp, ramp_out : float
         The setpoint offset of (F.4) is faded in over the first ``ramp`` and
         out over the last ``ramp_out`` seconds of each constrained span by a
@@ -182,6 +183,8 @@ def design_plan(
             continue
         nrm = np.asarray(best.normal, dtype=float)
         sl = slice(span[0].start_index, span[-1].end_index + 1)
+        if np.median(-(frc[sl] @ nrm)) < f_high:
+            continue  # a light touch: the replay could not even enter contact control
         P = np.outer(nrm, nrm)
         # the (F.4) offset acts while the demonstrated normal force is above f_high:
         # after its last crossing the setpoint returns to the demonstrated path, so
