@@ -193,3 +193,19 @@ def test_demonstration_sensor_chain(result):
     k = 5000
     v = (th[k] - th[k - 10]) / (10 * 1e-3)
     np.testing.assert_allclose([demo.log.extra["thetad1"][k], demo.log.extra["thetad2"][k]], v)
+
+
+@pytest.mark.parametrize("seed", [2, 7, 13])
+def test_other_demonstrations_of_the_laboratory_task(seed):
+    # a different human (hand-path seed): the surface is still found within 1 mm, and
+    # the replays on the nominal and the lowered surface keep contact without bouncing
+    import re
+
+    text = re.sub(r"seed = \d+\n", f"seed = {seed}\n", builtin_task_text("wipe-laboratory"),
+                  count=1)
+    res = run_task(parse_task(text, f"seed{seed}.toml"))
+    env = task_environment(res.task)
+    main = max(res.identification.contact_segments, key=lambda s: s.end_time - s.start_time)
+    assert abs(float((main.surface_point - env.plane.point) @ env.plane.normal)) < 1e-3
+    for name in ("nominal", "lowered"):
+        assert _replay(res, name).evaluation.contact_losses == 0
