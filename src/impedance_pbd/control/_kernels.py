@@ -11,6 +11,8 @@ reference vector ``r`` (REF_NPARAM) is
 
 from __future__ import annotations
 
+import math
+
 from numba import njit
 
 from impedance_pbd.robots import _kernels as rk
@@ -22,7 +24,8 @@ REF_NPARAM = 18
 # ``robots._kernels`` are ordinary calls that LLVM does not inline (the
 # laboratory branch is large), and every call then pays atomic reference
 # counting of the parameter array; these wrappers keep the hot loop call-free
-# for the simulation arm.  A new arm needs one more branch here.
+# for the simulation arm.  A new arm needs one more branch here.  The ``*_cs``
+# forms take the cosines and sines of the joint angles instead of the angles.
 @njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def kinematics(arm, prm, q1, q2):
     """Inlined :func:`impedance_pbd.robots._kernels.kinematics`."""
@@ -56,55 +59,173 @@ def gravity_jacobian(arm, prm, q1, q2):
 
 
 @njit(cache=True, fastmath=False, error_model="numpy", inline="always")
-def static_link_position(arm, prm, k1, k2, th1, th2, n, solver):
-    """``q_bar(theta)``: ``n`` fixed-point steps (5.10)-(5.11) from ``q_hat_0 = theta``
-    (``solver == 0``), or ``n`` Newton steps on ``q + K^-1 g(q) = theta`` (``solver == 1``)."""
-    c1 = 1.0 / k1
-    c2 = 1.0 / k2
+def kinematics_cs(arm, prm, c1, s1, c2, s2):
+    """Inlined :func:`impedance_pbd.robots._kernels.kinematics_cs`."""
+    if arm == rk.SIM_ARM:
+        return rk.sim_arm_kinematics_cs(prm, c1, s1, c2, s2)
+    return rk.lab_arm_kinematics_cs(prm, c1, s1, c2, s2)
+
+
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
+def dynamics_cs(arm, prm, c1, s1, c2, s2, qd1, qd2):
+    """Inlined :func:`impedance_pbd.robots._kernels.dynamics_cs`."""
+    if arm == rk.SIM_ARM:
+        return rk.sim_arm_dynamics_cs(prm, c1, s1, c2, s2, qd1, qd2)
+    return rk.lab_arm_dynamics_cs(prm, c1, s1, c2, s2, qd1, qd2)
+
+
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
+def gravity_cs(arm, prm, c1, s1, c2, s2):
+    """Inlined :func:`impedance_pbd.robots._kernels.gravity_cs`."""
+    if arm == rk.SIM_ARM:
+        return rk.sim_arm_gravity_cs(prm, c1, s1, c2, s2)
+    return rk.lab_arm_gravity_cs(prm, c1, s1, c2, s2)
+
+
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
+def gravity_jacobian_cs(arm, prm, c1, s1, c2, s2):
+    """Inlined :func:`impedance_pbd.robots._kernels.gravity_jacobian_cs`."""
+    if arm == rk.SIM_ARM:
+        return rk.sim_arm_gravity_jacobian_cs(prm, c1, s1, c2, s2)
+    return rk.lab_arm_gravity_jacobian_cs(prm, c1, s1, c2, s2)
+
+
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
+def static_link_position_cs(arm, prm, k1, k2, th1, th2, ct1, st1, ct2, st2, a1, a2, ca1, sa1,
+                            ca2, sa2, n, solver):
+    """:func:`static_link_position` with the sines and cosines.
+
+    ``ct1, st1, ct2, st2`` are ``cos/sin`` of ``theta``; ``a1, a2`` an angle
+    pair near ``theta`` (within a few hundredths of a radian, e.g. ``theta``
+    itself) with ``cos/sin`` ``ca1, sa1, ca2, sa2``, from which those of the
+    iterates are obtained by :func:`~impedance_pbd.robots._kernels.sincos_near`
+    (the iterates differ from ``theta`` by ``K^-1 g``, milliradians).
+
+    Returns
+    -------
+    q1, q2 : float
+        ``q_bar``, rad.
+    c1, s1, c2, s2 : float
+        ``cos/sin`` of ``q_bar``.
+    """
+    ic1 = 1.0 / k1
+    ic2 = 1.0 / k2
     q1 = th1
     q2 = th2
+    c1 = ct1
+    s1 = st1
+    c2 = ct2
+    s2 = st2
+    if solver == 0.0 and arm == rk.SIM_ARM:
+        return rk.sim_arm_fixed_point_cs(prm, ic1, ic2, th1, th2, a1, a2, ca1, sa1, ca2, sa2,
+                                         n)
     if solver == 0.0:
         for _ in range(n):
-            g1, g2 = gravity(arm, prm, q1, q2)
-            q1 = th1 - c1 * g1
-            q2 = th2 - c2 * g2
+            g1, g2 = gravity_cs(arm, prm, c1, s1, c2, s2)
+            q1 = th1 - ic1 * g1
+            q2 = th2 - ic2 * g2
+            c1, s1 = rk.sincos_near(q1, a1, ca1, sa1)
+            c2, s2 = rk.sincos_near(q2, a2, ca2, sa2)
     else:
         for _ in range(n):
-            g1, g2 = gravity(arm, prm, q1, q2)
-            G11, G12, G21, G22 = gravity_jacobian(arm, prm, q1, q2)
-            f1 = q1 + c1 * g1 - th1
-            f2 = q2 + c2 * g2 - th2
-            a11 = 1.0 + c1 * G11
-            a12 = c1 * G12
-            a21 = c2 * G21
-            a22 = 1.0 + c2 * G22
+            g1, g2 = gravity_cs(arm, prm, c1, s1, c2, s2)
+            G11, G12, G21, G22 = gravity_jacobian_cs(arm, prm, c1, s1, c2, s2)
+            f1 = q1 + ic1 * g1 - th1
+            f2 = q2 + ic2 * g2 - th2
+            a11 = 1.0 + ic1 * G11
+            a12 = ic1 * G12
+            a21 = ic2 * G21
+            a22 = 1.0 + ic2 * G22
             idet = 1.0 / (a11 * a22 - a12 * a21)
             q1 -= (a22 * f1 - a12 * f2) * idet
             q2 -= (a11 * f2 - a21 * f1) * idet
-    return q1, q2
+            c1, s1 = rk.sincos_near(q1, a1, ca1, sa1)
+            c2, s2 = rk.sincos_near(q2, a2, ca2, sa2)
+    return q1, q2, c1, s1, c2, s2
+
+
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
+def static_link_position(arm, prm, k1, k2, th1, th2, n, solver):
+    """``q_bar(theta)``: ``n`` fixed-point steps (5.10)-(5.11) from ``q_hat_0 = theta``
+    (``solver == 0``), or ``n`` Newton steps on ``q + K^-1 g(q) = theta`` (``solver == 1``)."""
+    ct1 = math.cos(th1)
+    st1 = math.sin(th1)
+    ct2 = math.cos(th2)
+    st2 = math.sin(th2)
+    r = static_link_position_cs(arm, prm, k1, k2, th1, th2, ct1, st1, ct2, st2, th1, th2,
+                                ct1, st1, ct2, st2, n, solver)
+    return r[0], r[1]
 
 
 @njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def controller_torque(arm, prm, k1, k2, b1, b2, ctrl, gn, r, th1, th2, thd1, thd2,
                       tau1, tau2):
     """Motor torque ``tau_m`` of (4.9) with ``u`` of (4.10), (4.24) or (4.30)."""
+    ct1 = math.cos(th1)
+    st1 = math.sin(th1)
+    ct2 = math.cos(th2)
+    st2 = math.sin(th2)
+    return controller_torque_cs(arm, prm, k1, k2, b1, b2, ctrl, gn, r, th1, th2, thd1, thd2,
+                                tau1, tau2, ct1, st1, ct2, st2, th1, th2, ct1, st1, ct2, st2)
+
+
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
+def controller_torque_cs(arm, prm, k1, k2, b1, b2, ctrl, gn, r, th1, th2, thd1, thd2,
+                         tau1, tau2, ct1, st1, ct2, st2, a1, a2, ca1, sa1, ca2, sa2):
+    """:func:`controller_torque` with ``cos/sin`` of ``theta`` (``ct1 ... st2``) and of
+    a nearby angle pair ``a1, a2`` (``ca1 ... sa2``) for the fixed-point iterates,
+    see :func:`static_link_position_cs`: :func:`controller_law` of
+    :func:`controller_geometry`."""
+    geo = controller_geometry(arm, prm, k1, k2, ctrl, th1, th2, ct1, st1, ct2, st2, a1, a2,
+                              ca1, sa1, ca2, sa2)
+    return controller_law(b1, b2, ctrl, gn, r, th1, th2, thd1, thd2, tau1, tau2, geo)
+
+
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
+def controller_geometry(arm, prm, k1, k2, ctrl, th1, th2, ct1, st1, ct2, st2, a1, a2, ca1, sa1,
+                        ca2, sa2):
+    """The part of the controller that depends on the motor positions only.
+
+    Arguments as :func:`controller_torque_cs`.  The gravity compensation, the
+    Cartesian error and its Jacobian at one configuration share its sines and
+    cosines; on the simulation arm the fixed-point iteration runs in the rotated
+    form of :func:`~impedance_pbd.robots._kernels.sim_arm_fixed_point_cs`.
+
+    Returns
+    -------
+    geo : tuple (11)
+        ``x`` (3, m) and Jacobian ``J`` (row-major 3 x 2, m/rad) of the
+        Cartesian error (``Lambda(q_bar)`` and ``J_bar``, or at ``theta``, per
+        ``error_at``; zeros for the joint law) and the gravity compensation
+        ``g_c`` (2, N m).
+    """
     law = ctrl[0]
     gmode = ctrl[1]
     nit = int(ctrl[2])
     emode = ctrl[3]
     cart = law == 1.0 or law == 2.0
-    # Position and Jacobian of the Cartesian error, and the gravity
-    # compensation.  The evaluations at the same point sit in one block so
-    # that the compiler shares their sines and cosines.
+    at_bar = cart and emode != 0.0  # Cartesian error at q_bar(theta)
+    # one evaluation site per kernel (compile time): select the configuration
+    if at_bar or gmode == 2.0:
+        _, _, cb1, sb1, cb2, sb2 = static_link_position_cs(
+            arm, prm, k1, k2, th1, th2, ct1, st1, ct2, st2, a1, a2, ca1, sa1, ca2, sa2, nit,
+            ctrl[12])
+    else:
+        cb1 = ct1
+        sb1 = st1
+        cb2 = ct2
+        sb2 = st2
     x0 = x1 = x2 = 0.0
     J00 = J01 = J10 = J11 = J20 = J21 = 0.0
-    if cart and emode != 0.0:
-        qb1, qb2 = static_link_position(arm, prm, k1, k2, th1, th2, nit, ctrl[12])
-        gq1, gq2 = gravity(arm, prm, qb1, qb2)
-        x0, x1, x2, J00, J01, J10, J11, J20, J21 = kinematics(arm, prm, qb1, qb2)
+    if cart:
+        if at_bar:
+            kc1, ks1, kc2, ks2 = cb1, sb1, cb2, sb2
+        else:
+            kc1, ks1, kc2, ks2 = ct1, st1, ct2, st2
+        x0, x1, x2, J00, J01, J10, J11, J20, J21 = kinematics_cs(arm, prm, kc1, ks1, kc2, ks2)
         if emode == 1.0:
             # exact gradient of Lambda(q_bar(theta)): J (I + K^-1 G)^-1
-            G11, G12, G21, G22 = gravity_jacobian(arm, prm, qb1, qb2)
+            G11, G12, G21, G22 = gravity_jacobian_cs(arm, prm, cb1, sb1, cb2, sb2)
             c1 = 1.0 / k1
             c2 = 1.0 / k2
             a11 = 1.0 + c1 * G11
@@ -119,25 +240,24 @@ def controller_torque(arm, prm, k1, k2, b1, b2, ctrl, gn, r, th1, th2, thd1, thd
             J00, J01 = J00 * i11 + J01 * i21, J00 * i12 + J01 * i22
             J10, J11 = J10 * i11 + J11 * i21, J10 * i12 + J11 * i22
             J20, J21 = J20 * i11 + J21 * i21, J20 * i12 + J21 * i22
+    gc1 = 0.0
+    gc2 = 0.0
+    if gmode != 0.0:
         if gmode == 2.0:
-            gc1 = gq1
-            gc2 = gq2
-        elif gmode == 1.0:
-            gc1, gc2 = gravity(arm, prm, th1, th2)
+            gc_1, gs_1, gc_2, gs_2 = cb1, sb1, cb2, sb2
         else:
-            gc1 = 0.0
-            gc2 = 0.0
-    else:
-        if cart:
-            x0, x1, x2, J00, J01, J10, J11, J20, J21 = kinematics(arm, prm, th1, th2)
-        if gmode == 2.0:
-            qb1, qb2 = static_link_position(arm, prm, k1, k2, th1, th2, nit, ctrl[12])
-            gc1, gc2 = gravity(arm, prm, qb1, qb2)
-        elif gmode == 1.0:
-            gc1, gc2 = gravity(arm, prm, th1, th2)
-        else:
-            gc1 = 0.0
-            gc2 = 0.0
+            gc_1, gs_1, gc_2, gs_2 = ct1, st1, ct2, st2
+        gc1, gc2 = gravity_cs(arm, prm, gc_1, gs_1, gc_2, gs_2)
+    return x0, x1, x2, J00, J01, J10, J11, J20, J21, gc1, gc2
+
+
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
+def controller_law(b1, b2, ctrl, gn, r, th1, th2, thd1, thd2, tau1, tau2, geo):
+    """Motor torque (4.9) from :func:`controller_geometry`'s ``geo`` and the
+    velocities, references, gains and joint torques."""
+    law = ctrl[0]
+    cart = law == 1.0 or law == 2.0
+    x0, x1, x2, J00, J01, J10, J11, J20, J21, gc1, gc2 = geo
     bt1 = gn[26]
     bt2 = gn[27]
     u1 = gc1

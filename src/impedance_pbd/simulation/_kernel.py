@@ -11,13 +11,25 @@ Performance notes: the whole time loop is one compiled function; the helpers
 are inlined at numba-IR level (``inline="always"``) and take the parameter
 vectors, references and gains as tuples of floats and the state as a tuple,
 because every array passed to a helper costs two atomic reference-count
-updates per call (this halved the cost per step).  Scalar-style 2x2 algebra,
-no allocation inside the loop.  Per step: six closed-loop evaluations, each
-with the controller's fixed-point iteration (five sequential gravity
-evaluations, latency-bound on ``sincos``).  About 1.7 us per step for the
-Cartesian law on one core.  Note that numba's cache does not see changes in
-other modules' kernels (``robots/_kernels.py``): delete the ``*.nbi``/``*.nbc``
-files under ``__pycache__`` after editing them.
+updates per call.  Scalar-style 2x2 algebra, no allocation inside the loop.
+Per step: six closed-loop evaluations, each with the controller's fixed-point
+iteration (five sequential gravity evaluations).  Sines and cosines: libm is
+called four times per step, for the link and motor angles at the start of the
+step (``_base``); every other angle of the step (the stage angles, the
+fixed-point iterates, ``q_bar``) lies within milliradians of those, and its
+sine and cosine follow by angle addition with a Taylor series of the small
+difference (``robots._kernels.sincos_near``, exact to round-off; libm again
+beyond 0.05 rad).  On the simulation arm the fixed-point iteration carries
+the gravity terms themselves, which rotate with the angles
+(``robots._kernels.sim_arm_fixed_point_cs``): a shorter chain of dependent
+operations, which is what bounds the iteration's speed.  FMA contraction
+(``fastmath={"contract"}``, no reassociation) shortens it further.  The
+results equal those of evaluating every kernel with libm to round-off (the
+differences are of the size that a one-ulp change of the initial state
+makes).  About 0.85 us per step for the Cartesian law on one core (1.8 us
+with libm everywhere).  Note that numba's cache does not see changes in
+other modules' kernels (``robots/_kernels.py``, ``control/_kernels.py``):
+delete the ``*.nbi``/``*.nbc`` files under ``__pycache__`` after editing them.
 
 Output columns (NOUT = 28) of :func:`simulate_kernel`, one row per sample:
 0 t, 1-2 q, 3-4 qd, 5-6 theta, 7-8 thetad, 9-10 tau (joint torque),
@@ -35,7 +47,13 @@ import numpy as np
 from numba import njit
 
 from impedance_pbd.contact._kernels import contact_force
-from impedance_pbd.control._kernels import controller_torque, dynamics, gravity, kinematics
+from impedance_pbd.control._kernels import (
+    controller_torque_cs,
+    dynamics_cs,
+    gravity_cs,
+    kinematics_cs,
+)
+from impedance_pbd.robots._kernels import sincos_near
 
 NSTATE = 10
 NOUT = 28
@@ -53,30 +71,35 @@ B1, B3, B4, B5, B6 = 35.0 / 384.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784
 
 
 @njit(cache=True, fastmath=False, error_model="numpy", inline="always")
-def _interp(refs, k, c):
+def _lerp(refs, k, k1, c, j):
+    return refs[k, j] + c * (refs[k1, j] - refs[k, j])
+
+
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
+def _interp(refs, k, c, joint, hand):
     """Row ``k`` of ``refs`` linearly interpolated toward row ``k + 1`` at fraction
-    ``c``, as a tuple (REF_NPARAM)."""
+    ``c``, as a tuple (REF_NPARAM).  The joint references (6-9) only if ``joint``
+    (joint and joint-approximation laws), the hand path (12-17) only if ``hand``;
+    zeros otherwise (unused then)."""
     k1 = k + 1 if (c != 0.0 and k + 1 < refs.shape[0]) else k
-    return (
-        refs[k, 0] + c * (refs[k1, 0] - refs[k, 0]),
-        refs[k, 1] + c * (refs[k1, 1] - refs[k, 1]),
-        refs[k, 2] + c * (refs[k1, 2] - refs[k, 2]),
-        refs[k, 3] + c * (refs[k1, 3] - refs[k, 3]),
-        refs[k, 4] + c * (refs[k1, 4] - refs[k, 4]),
-        refs[k, 5] + c * (refs[k1, 5] - refs[k, 5]),
-        refs[k, 6] + c * (refs[k1, 6] - refs[k, 6]),
-        refs[k, 7] + c * (refs[k1, 7] - refs[k, 7]),
-        refs[k, 8] + c * (refs[k1, 8] - refs[k, 8]),
-        refs[k, 9] + c * (refs[k1, 9] - refs[k, 9]),
-        refs[k, 10] + c * (refs[k1, 10] - refs[k, 10]),
-        refs[k, 11] + c * (refs[k1, 11] - refs[k, 11]),
-        refs[k, 12] + c * (refs[k1, 12] - refs[k, 12]),
-        refs[k, 13] + c * (refs[k1, 13] - refs[k, 13]),
-        refs[k, 14] + c * (refs[k1, 14] - refs[k, 14]),
-        refs[k, 15] + c * (refs[k1, 15] - refs[k, 15]),
-        refs[k, 16] + c * (refs[k1, 16] - refs[k, 16]),
-        refs[k, 17] + c * (refs[k1, 17] - refs[k, 17]),
-    )
+    r6 = r7 = r8 = r9 = 0.0
+    if joint:
+        r6 = _lerp(refs, k, k1, c, 6)
+        r7 = _lerp(refs, k, k1, c, 7)
+        r8 = _lerp(refs, k, k1, c, 8)
+        r9 = _lerp(refs, k, k1, c, 9)
+    r12 = r13 = r14 = r15 = r16 = r17 = 0.0
+    if hand:
+        r12 = _lerp(refs, k, k1, c, 12)
+        r13 = _lerp(refs, k, k1, c, 13)
+        r14 = _lerp(refs, k, k1, c, 14)
+        r15 = _lerp(refs, k, k1, c, 15)
+        r16 = _lerp(refs, k, k1, c, 16)
+        r17 = _lerp(refs, k, k1, c, 17)
+    return (_lerp(refs, k, k1, c, 0), _lerp(refs, k, k1, c, 1), _lerp(refs, k, k1, c, 2),
+            _lerp(refs, k, k1, c, 3), _lerp(refs, k, k1, c, 4), _lerp(refs, k, k1, c, 5),
+            r6, r7, r8, r9, _lerp(refs, k, k1, c, 10), _lerp(refs, k, k1, c, 11),
+            r12, r13, r14, r15, r16, r17)
 
 
 @njit(cache=True, fastmath=False, error_model="numpy", inline="always")
@@ -189,8 +212,13 @@ def _friction(plant, i, w):
 
 
 @njit(cache=True, fastmath=False, error_model="numpy", inline="always")
-def _rhs(arm, prm, plant, env, ctrl, gn, r, y, Q, held, tmh1, tmh2):
+def _rhs(arm, prm, plant, env, ctrl, gn, r, y, Q, held, tmh1, tmh2, base):
     """Closed-loop derivative of the state tuple ``y`` and the observed signals.
+
+    ``base`` = ``(q1, q2, theta1, theta2)`` at the start of the step and their
+    cosines and sines ``(cos q1, sin q1, cos q2, sin q2, cos theta1, ...)``: the
+    stage angles and the fixed-point iterates lie within milliradians of them,
+    and their sines and cosines follow by angle addition (``sincos_near``).
 
     Returns
     -------
@@ -213,15 +241,10 @@ def _rhs(arm, prm, plant, env, ctrl, gn, r, y, Q, held, tmh1, tmh2):
     # joint torque (4.3)/(4.5)
     tau1 = k1 * (th1 - q1) + plant[4] * (thd1 - qd1)
     tau2 = k2 * (th2 - q2) + plant[5] * (thd2 - qd2)
-    # controller, continuous (evaluated at this stage) or held (sampled)
-    if held:
-        tm1 = tmh1
-        tm2 = tmh2
-    else:
-        tm1, tm2 = controller_torque(arm, prm, k1, k2, b1, b2, ctrl, gn, r, th1, th2,
-                                     thd1, thd2, tau1, tau2)
     # end-effector, contact and hand forces on the robot, mapped by J^T (4.4)
-    x0, x1, x2, J00, J01, J10, J11, J20, J21 = kinematics(arm, prm, q1, q2)
+    cq1, sq1 = sincos_near(q1, base[0], base[4], base[5])
+    cq2, sq2 = sincos_near(q2, base[1], base[6], base[7])
+    x0, x1, x2, J00, J01, J10, J11, J20, J21 = kinematics_cs(arm, prm, cq1, sq1, cq2, sq2)
     v0 = J00 * qd1 + J01 * qd2
     v1 = J10 * qd1 + J11 * qd2
     v2 = J20 * qd1 + J21 * qd2
@@ -248,13 +271,24 @@ def _rhs(arm, prm, plant, env, ctrl, gn, r, y, Q, held, tmh1, tmh2):
     te1 = J00 * f0 + J10 * f1 + J20 * f2
     te2 = J01 * f0 + J11 * f1 + J21 * f2
     # link side (4.1): M qdd = tau + tau_ext - C qd - g
-    m11, m12, m22, h1, h2 = dynamics(arm, prm, q1, q2, qd1, qd2)
-    g1, g2 = gravity(arm, prm, q1, q2)
+    m11, m12, m22, h1, h2 = dynamics_cs(arm, prm, cq1, sq1, cq2, sq2, qd1, qd2)
+    g1, g2 = gravity_cs(arm, prm, cq1, sq1, cq2, sq2)
     r1 = tau1 + te1 - h1 - g1
     r2 = tau2 + te2 - h2 - g2
     idet = 1.0 / (m11 * m22 - m12 * m12)
     qdd1 = (m22 * r1 - m12 * r2) * idet
     qdd2 = (m11 * r2 - m12 * r1) * idet
+    # controller, continuous (evaluated at this stage) or held (sampled)
+    if held:
+        tm1 = tmh1
+        tm2 = tmh2
+    else:
+        ct1, st1 = sincos_near(th1, base[2], base[8], base[9])
+        ct2, st2 = sincos_near(th2, base[3], base[10], base[11])
+        tm1, tm2 = controller_torque_cs(arm, prm, k1, k2, b1, b2, ctrl, gn, r, th1, th2,
+                                        thd1, thd2, tau1, tau2, ct1, st1, ct2, st2,
+                                        base[2], base[3], base[8], base[9], base[10],
+                                        base[11])
     lim1 = plant[16]
     lim2 = plant[17]
     if tm1 > lim1:
@@ -276,15 +310,23 @@ def _rhs(arm, prm, plant, env, ctrl, gn, r, y, Q, held, tmh1, tmh2):
 
 
 @njit(cache=True, fastmath=False, error_model="numpy", inline="always")
-def _normal_force(arm, prm, env, y):
-    x0, x1, x2, J00, J01, J10, J11, J20, J21 = kinematics(arm, prm, y[0], y[1])
+def _base(y):
+    """Angles of the state ``y`` and their cosines and sines (see :func:`_rhs`)."""
+    return (y[0], y[1], y[4], y[5], math.cos(y[0]), math.sin(y[0]), math.cos(y[1]),
+            math.sin(y[1]), math.cos(y[4]), math.sin(y[4]), math.cos(y[5]), math.sin(y[5]))
+
+
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
+def _normal_force(arm, prm, env, y, base):
+    x0, x1, x2, J00, J01, J10, J11, J20, J21 = kinematics_cs(arm, prm, base[4], base[5],
+                                                             base[6], base[7])
     v0 = J00 * y[2] + J01 * y[3]
     v1 = J10 * y[2] + J11 * y[3]
     v2 = J20 * y[2] + J21 * y[3]
     return contact_force(env, x0, x1, x2, v0, v1, v2)[3]
 
 
-@njit(cache=True, fastmath=False, error_model="numpy")
+@njit(cache=True, fastmath={"contract"}, error_model="numpy")
 def simulate_kernel(arm, prm, plant_a, env_a, ctrl_a, gains, refs, y0, dt, n):
     """Integrate ``n - 1`` fixed steps of size ``dt`` from ``y0``.
 
@@ -348,6 +390,8 @@ def simulate_kernel(arm, prm, plant_a, env_a, ctrl_a, gains, refs, y0, dt, n):
     c = np.array([0.0, C2, C3, C4, C5, 1.0])
     b = np.array([B1, 0.0, B3, B4, B5, B6])
     transition = ctrl[4] != 0.0
+    joint_refs = ctrl[0] == 0.0 or ctrl[0] == 2.0  # joint, joint-approximation laws
+    hand = plant[18] != 0.0
     Q = ctrl[5]
     sampled = ctrl[6] != 0.0
     ratio = int(ctrl[7])
@@ -360,8 +404,9 @@ def simulate_kernel(arm, prm, plant_a, env_a, ctrl_a, gains, refs, y0, dt, n):
     gn = _gains(gains, 0, 0.0, 0.0)
     for k in range(n):
         sample = k % ratio == 0
+        base = _base(y)
         if transition and sample:
-            fn = _normal_force(arm, prm, env, y)
+            fn = _normal_force(arm, prm, env, y, base)
             if Q == 0.0 and fn > fhi:
                 Q = 1.0
             elif Q == 1.0 and fn <= flo:
@@ -392,11 +437,11 @@ def simulate_kernel(arm, prm, plant_a, env_a, ctrl_a, gains, refs, y0, dt, n):
                   + a4 * kk[4, 8],
                   y[9] + a0 * kk[0, 9] + a1 * kk[1, 9] + a2 * kk[2, 9] + a3 * kk[3, 9]
                   + a4 * kk[4, 9])
-            r = _interp(refs, k, c[st])
+            r = _interp(refs, k, c[st], joint_refs, hand)
             if vary_gains:
                 gn = _gains(gains, k, c[st], yt[8])
             held = sampled and (st > 0 or not sample)
-            dy, obs = _rhs(arm, prm, plant, env, ctrl, gn, r, yt, Q, held, tmh1, tmh2)
+            dy, obs = _rhs(arm, prm, plant, env, ctrl, gn, r, yt, Q, held, tmh1, tmh2, base)
             for j in range(NSTATE):
                 kk[st, j] = dy[j]
             if st == 0:
