@@ -181,3 +181,35 @@ def test_fast_simulator_equals_the_libm_twin_on_the_sliding_scenario():
     for key in a:
         scale = max(float(np.abs(b[key]).max()), 1e-3)
         np.testing.assert_allclose(a[key], b[key], rtol=0, atol=1e-11 * scale, err_msg=key)
+
+
+@pytest.mark.parametrize("name", ["thesis-5.2-slide", "thesis-5.1"])
+def test_time_loop_allocates_nothing(name):
+    # numba runtime allocation counters: the same count for 10 and 2000 steps
+    nrt = pytest.importorskip("numba.core.runtime._nrt_python")
+    from numba.core.runtime import rtsys
+
+    from impedance_pbd.simulation._kernel import simulate_kernel
+    from impedance_pbd.simulation._runner import pack_inputs
+
+    p = pack_inputs(*build_simulation(load_scenario(name)))
+
+    def run(n):
+        simulate_kernel(p["arm"], p["prm"], p["plant"], p["env"], p["ctrl"], p["gains"],
+                        p["refs"], p["y0"], p["dt"], n)
+
+    run(10)
+    was = nrt.memsys_stats_enabled()
+    nrt.memsys_enable_stats()
+    try:
+        counts = []
+        for n in (10, 2000):
+            s0 = rtsys.get_allocation_stats()
+            run(n)
+            s1 = rtsys.get_allocation_stats()
+            counts.append((s1.alloc - s0.alloc, s1.free - s0.free))
+    finally:
+        if not was:
+            nrt.memsys_disable_stats()
+    assert counts[0] == counts[1]
+    assert counts[0][0] > 0  # the counters do count (output and work arrays)
