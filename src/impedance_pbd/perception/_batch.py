@@ -22,7 +22,7 @@ import numpy as np
 
 from impedance_pbd.errors import InputError
 from impedance_pbd.perception._params import EstimatorParams
-from impedance_pbd.perception._regression import split_theta_I, theta_from_theta_I
+from impedance_pbd.perception._regression import ParameterBlocks, theta_from_theta_I
 from impedance_pbd.perception._vsf import virtual_soft_finger
 
 __all__ = ["BatchEstimate", "batch_estimate", "batch_from_vsf"]
@@ -31,7 +31,7 @@ _CHUNK = 65536
 
 
 @dataclass(frozen=True)
-class BatchEstimate:
+class BatchEstimate(ParameterBlocks):
     """Batch estimate of one segment (``d`` components, ``n = 1 + 3d``).
 
     Attributes
@@ -70,42 +70,6 @@ class BatchEstimate:
     def theta(self) -> np.ndarray:
         """Raw Tustin parameter matrix ``Theta = T Theta_I`` (3.16)."""
         return theta_from_theta_I(self.theta_I, self.sample_time)
-
-    @property
-    def c(self) -> np.ndarray:
-        """Bias (d,), N."""
-        return split_theta_I(self.theta_I)[0]
-
-    @property
-    def K(self) -> np.ndarray:
-        """Stiffness (d, d), Theta_I layout ``K[a, b] = dF_b/dp_a``, N/m."""
-        return split_theta_I(self.theta_I)[1]
-
-    @property
-    def B(self) -> np.ndarray:
-        """Damping (d, d), N s/m."""
-        return split_theta_I(self.theta_I)[2]
-
-    @property
-    def M(self) -> np.ndarray:
-        """Inertia (d, d), kg."""
-        return split_theta_I(self.theta_I)[3]
-
-    @property
-    def sigma_c(self) -> np.ndarray:
-        return split_theta_I(self.sigma_I)[0]
-
-    @property
-    def sigma_K(self) -> np.ndarray:
-        return split_theta_I(self.sigma_I)[1]
-
-    @property
-    def sigma_B(self) -> np.ndarray:
-        return split_theta_I(self.sigma_I)[2]
-
-    @property
-    def sigma_M(self) -> np.ndarray:
-        return split_theta_I(self.sigma_I)[3]
 
 
 def _rows(p: np.ndarray, f: np.ndarray, k0: int, k1: int, ts: float) -> np.ndarray:

@@ -19,7 +19,7 @@ import numpy as np
 from impedance_pbd.errors import InputError
 from impedance_pbd.perception import _kernel as kn
 from impedance_pbd.perception._params import AXIS_NAMES, EstimatorParams
-from impedance_pbd.perception._regression import split_theta_I
+from impedance_pbd.perception._regression import ParameterBlocks
 
 __all__ = [
     "Discontinuity",
@@ -76,7 +76,7 @@ class Discontinuity(NamedTuple):
 
 
 @dataclass(frozen=True)
-class StepOutput:
+class StepOutput(ParameterBlocks):
     """Output of one :meth:`RecursiveEstimator.step` (``d`` axes, ``n = 1 + 3d``).
 
     Attributes
@@ -121,29 +121,9 @@ class StepOutput:
     position: np.ndarray
     discontinuities: tuple[Discontinuity, ...]
 
-    @property
-    def c(self) -> np.ndarray:
-        """Bias ``c`` (d,), N."""
-        return split_theta_I(self.theta_I)[0]
-
-    @property
-    def K(self) -> np.ndarray:
-        """Stiffness block (d, d) in Theta_I layout (``K[a, b] = dF_b/dp_a``), N/m."""
-        return split_theta_I(self.theta_I)[1]
-
-    @property
-    def B(self) -> np.ndarray:
-        """Damping block (d, d), N s/m."""
-        return split_theta_I(self.theta_I)[2]
-
-    @property
-    def M(self) -> np.ndarray:
-        """Inertia block (d, d), kg."""
-        return split_theta_I(self.theta_I)[3]
-
 
 @dataclass(frozen=True)
-class RecursiveResult:
+class RecursiveResult(ParameterBlocks):
     """Per-sample outputs of the recursive estimator (possibly decimated).
 
     ``m`` is the number of stored samples (every ``decimation``-th), ``d`` the
@@ -198,41 +178,6 @@ class RecursiveResult:
     def axes(self) -> tuple[int, ...]:
         return self.params.axes
 
-    @property
-    def c(self) -> np.ndarray:
-        """Bias (m, d), N."""
-        return split_theta_I(self.theta_I)[0]
-
-    @property
-    def K(self) -> np.ndarray:
-        """Stiffness (m, d, d), Theta_I layout ``K[:, a, b] = dF_b/dp_a``, N/m."""
-        return split_theta_I(self.theta_I)[1]
-
-    @property
-    def B(self) -> np.ndarray:
-        """Damping (m, d, d), N s/m."""
-        return split_theta_I(self.theta_I)[2]
-
-    @property
-    def M(self) -> np.ndarray:
-        """Inertia (m, d, d), kg."""
-        return split_theta_I(self.theta_I)[3]
-
-    @property
-    def sigma_c(self) -> np.ndarray:
-        return split_theta_I(self.sigma_I)[0]
-
-    @property
-    def sigma_K(self) -> np.ndarray:
-        return split_theta_I(self.sigma_I)[1]
-
-    @property
-    def sigma_B(self) -> np.ndarray:
-        return split_theta_I(self.sigma_I)[2]
-
-    @property
-    def sigma_M(self) -> np.ndarray:
-        return split_theta_I(self.sigma_I)[3]
 
     def columns(self) -> dict[str, np.ndarray]:
         """Named columns for a table (``recursive.csv``), in a fixed order.

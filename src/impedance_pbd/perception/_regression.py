@@ -244,3 +244,55 @@ def join_theta_I(c: np.ndarray, K: np.ndarray, B: np.ndarray, M: np.ndarray) -> 
     """Inverse of :func:`split_theta_I`: stack ``[c; K; B; M]`` (Theta_I layout)."""
     c = np.asarray(c, dtype=float)
     return np.concatenate([c[..., None, :], K, B, M], axis=-2)
+
+
+class ParameterBlocks:
+    """Mixin: the c, K, B, M blocks (and their uncertainties) of ``theta_I``.
+
+    For classes with ``theta_I`` and ``sigma_I`` arrays of shape (..., 1 + 3 d, d);
+    the blocks keep the Theta_I layout (``K[..., a, b] = dF_b/dp_a``).  Units: c in
+    N, K in N/m, B in N s/m, M in kg.
+    """
+
+    theta_I: np.ndarray
+    sigma_I: np.ndarray
+
+    @property
+    def c(self) -> np.ndarray:
+        """Bias, shape (..., d), N."""
+        return split_theta_I(self.theta_I)[0]
+
+    @property
+    def K(self) -> np.ndarray:
+        """Stiffness, shape (..., d, d), ``K[..., a, b] = dF_b/dp_a``, N/m."""
+        return split_theta_I(self.theta_I)[1]
+
+    @property
+    def B(self) -> np.ndarray:
+        """Damping, shape (..., d, d), N s/m."""
+        return split_theta_I(self.theta_I)[2]
+
+    @property
+    def M(self) -> np.ndarray:
+        """Inertia, shape (..., d, d), kg."""
+        return split_theta_I(self.theta_I)[3]
+
+    @property
+    def sigma_c(self) -> np.ndarray:
+        """Uncertainty of c, N."""
+        return split_theta_I(self.sigma_I)[0]
+
+    @property
+    def sigma_K(self) -> np.ndarray:
+        """Uncertainty of K, N/m."""
+        return split_theta_I(self.sigma_I)[1]
+
+    @property
+    def sigma_B(self) -> np.ndarray:
+        """Uncertainty of B, N s/m."""
+        return split_theta_I(self.sigma_I)[2]
+
+    @property
+    def sigma_M(self) -> np.ndarray:
+        """Uncertainty of M, kg."""
+        return split_theta_I(self.sigma_I)[3]
