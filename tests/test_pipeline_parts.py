@@ -130,3 +130,18 @@ def test_evaluate_replay_separates_tangent_and_normal_errors():
     assert ev.position_error.steady == pytest.approx(0.002)
     assert ev.position_error.max == pytest.approx(np.hypot(0.002, 0.003))
     assert ev.contact_losses == 0
+
+
+def test_upsampled_gains_are_held_and_setpoint_interpolated():
+    from impedance_pbd.pipeline import upsample_plan
+
+    p = _plan()
+    p.stiffness[p.phase == 0] = p.free_gains.stiffness  # free samples carry the free gains
+    t, x, _, K, _, phase = upsample_plan(p, 1e-3)
+    assert t[0] == p.t[0] and t[-1] == pytest.approx(p.t[-1])
+    # every constrained 1 kHz sample has exactly the plan's constrained design, no blend
+    np.testing.assert_array_equal(K[phase == 1], np.broadcast_to(p.stiffness[p.phase == 1][0],
+                                                                 K[phase == 1].shape))
+    # the setpoint is linear between plan samples: halfway is the mean
+    k = 5  # 5 ms after plan sample 0 (10 ms spacing)
+    np.testing.assert_allclose(x[k], 0.5 * (p.setpoint[0] + p.setpoint[1]), rtol=1e-12)

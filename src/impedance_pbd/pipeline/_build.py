@@ -2,18 +2,19 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
 
-from impedance_pbd.contact import CoulombFriction, Environment, HuntCrossley, KelvinVoigt, Plane
+from impedance_pbd.contact import Environment
 from impedance_pbd.errors import InputError
 from impedance_pbd.pipeline._task import PerturbationSpec, TaskScenario
-from impedance_pbd.robots import Robot, get_robot
-from impedance_pbd.simulation import FlexibleJointPlant, MotorFriction
+from impedance_pbd.robots import Robot
+from impedance_pbd.scenarios._build import environment_from_spec, plant_from_spec, robot_from_spec
+from impedance_pbd.simulation import FlexibleJointPlant
 
-__all__ = ["task_robot", "task_environment", "task_plant", "axis_indices", "perturbed"]
+__all__ = ["task_robot", "task_environment", "task_plant", "axis_indices", "perturbed",
+           "on_workspace"]
 
 _AXIS = {"x": 0, "y": 1, "z": 2}
 
@@ -25,28 +26,12 @@ def axis_indices(axes) -> tuple[int, ...]:
 
 def task_robot(task: TaskScenario) -> Robot:
     """The task's arm, with its gravity vector and plant overrides applied."""
-    robot = get_robot(task.task.robot)
-    changes = {}
-    if task.task.gravity is not None:
-        changes["gravity_vector"] = tuple(float(v) for v in task.task.gravity)
-    if task.plant.joint_stiffness is not None:
-        changes["joint_stiffness"] = np.asarray(task.plant.joint_stiffness, dtype=float)
-    if task.plant.rotor_inertia is not None:
-        changes["rotor_inertia"] = np.asarray(task.plant.rotor_inertia, dtype=float)
-    return dataclasses.replace(robot, **changes) if changes else robot
+    return robot_from_spec(task.task.robot, task.plant, task.task.gravity)
 
 
 def task_plant(task: TaskScenario) -> FlexibleJointPlant:
     """Joint damping, motor friction and torque limits of the task."""
-    pl = task.plant
-    return FlexibleJointPlant(
-        joint_damping=np.array(pl.joint_damping),
-        friction=MotorFriction(viscous=np.array(pl.viscous_friction),
-                               coulomb=np.array(pl.coulomb_friction),
-                               static=np.array(pl.static_friction),
-                               stribeck_velocity=np.array(pl.stribeck_velocity),
-                               smoothing_velocity=np.array(pl.friction_smoothing)),
-        torque_limit=np.array(pl.torque_limit))
+    return plant_from_spec(task.plant)
 
 
 def task_environment(task: TaskScenario, perturbation: PerturbationSpec | None = None
@@ -65,23 +50,40 @@ def task_environment(task: TaskScenario, perturbation: PerturbationSpec | None =
     p = perturbation or PerturbationSpec(name="nominal")
     n = np.asarray(e.normal, dtype=float)
     n = n / np.linalg.norm(n)
-    point = np.asarray(e.point, dtype=float) + p.offset * n
     if p.tilt:
-        idx = axis_indices(task.task.axes)
-        free_axis = 3 - sum(idx)
         k = np.zeros(3)
-        k[free_axis] = 1.0
+        k[3 - sum(axis_indices(task.task.axes))] = 1.0
         a = math.radians(p.tilt)
         # Rodrigues rotation of the normal about k
         n = n * math.cos(a) + np.cross(k, n) * math.sin(a) + k * (k @ n) * (1 - math.cos(a))
-    stiff = e.stiffness * p.stiffness_scale
-    damp = e.damping * p.stiffness_scale
-    if e.model == "kelvin-voigt":
-        law = KelvinVoigt(stiff, damp, e.unilateral)
-    else:
-        law = HuntCrossley(stiff, damp, e.exponent, e.unilateral)
-    mu = e.friction if p.friction < 0 else p.friction
-    return Environment(Plane(point, n), law, CoulombFriction(mu, e.friction_velocity))
+    return environment_from_spec(e, offset=p.offset, normal=n,
+                                 stiffness_scale=p.stiffness_scale,
+                                 friction=None if p.friction < 0 else p.friction)
+
+
+def on_workspace(robot: Robot, x: np.ndarray, axes: tuple[int, ...], where: str) -> np.ndarray:
+    """The point of the arm's workspace sphere with ``x``'s controlled coordinates.
+
+    The uncontrolled coordinate follows from the kinematics; its sign is that of
+    ``x``'s (negative when it is 0).
+
+    Parameters
+    ----------
+    robot : Robot
+    x : array, shape (3,), m
+    axes : tuple of int
+        The two controlled axes.
+    where : str
+        Names ``x`` in the error message.
+    """
+    other = 3 - sum(axes)
+    rest = robot.workspace_radius**2 - sum(float(x[i]) ** 2 for i in axes)
+    if rest < 0:
+        raise InputError(f"{where} {np.round(np.asarray(x, float), 4).tolist()} is out of the "
+                         f"arm's reach (workspace radius {robot.workspace_radius:.4f} m)")
+    p = np.array(x, dtype=float)
+    p[other] = np.copysign(np.sqrt(rest), x[other] if x[other] != 0 else -1.0)
+    return p
 
 
 def perturbed(task: TaskScenario) -> list[PerturbationSpec]:

@@ -17,7 +17,13 @@ import numpy as np
 from impedance_pbd.control import ControllerConfig, ImpedanceGains
 from impedance_pbd.errors import InputError
 from impedance_pbd.logs import DemonstrationLog
-from impedance_pbd.pipeline._build import axis_indices, task_environment, task_plant, task_robot
+from impedance_pbd.pipeline._build import (
+    axis_indices,
+    on_workspace,
+    task_environment,
+    task_plant,
+    task_robot,
+)
 from impedance_pbd.pipeline._hand import HandPath, human_path
 from impedance_pbd.pipeline._task import TaskScenario
 from impedance_pbd.signals import (
@@ -33,10 +39,9 @@ from impedance_pbd.simulation import (
     SimResult,
     SimulationSetup,
     simulate,
-    track_cartesian,
 )
 
-__all__ = ["Demonstration", "demonstrate", "contact_interval"]
+__all__ = ["Demonstration", "demonstrate"]
 
 
 @dataclass(frozen=True)
@@ -65,23 +70,6 @@ class Demonstration:
     contact: tuple[float, float]
 
 
-def contact_interval(t: np.ndarray, normal_force: np.ndarray, level: float = 0.0
-                     ) -> tuple[float, float]:
-    """First and last instant the normal force exceeds ``level`` (N); NaN if never."""
-    on = np.flatnonzero(np.asarray(normal_force) > level)
-    if on.size == 0:
-        return float("nan"), float("nan")
-    return float(t[on[0]]), float(t[on[-1]])
-
-
-def _complete(robot, axes_idx, points: np.ndarray, q_start: np.ndarray) -> np.ndarray:
-    """Fill the uncontrolled coordinate of ``points`` from the kinematics."""
-    zeros = np.zeros_like(points)
-    names = tuple("xyz"[i] for i in axes_idx)
-    lr = track_cartesian(robot, points, zeros, zeros, names, q_start)
-    return lr.x, lr.q
-
-
 def demonstrate(task: TaskScenario) -> Demonstration:
     """Run the task's simulated kinesthetic demonstration.
 
@@ -108,17 +96,9 @@ def demonstrate(task: TaskScenario) -> Demonstration:
     hp = human_path(wp, dur, sample_time=dt, hold_start=d.hold, hold_end=d.hold,
                     speed_variation=d.speed_variation, tremor_amplitude=d.tremor, seed=d.seed)
     # initial configuration: the start point on the workspace (branch 1)
-    start = np.asarray(d.start, dtype=float)
-    radius = robot.workspace_radius
-    other = 3 - sum(idx)
-    rest = radius**2 - sum(start[i] ** 2 for i in idx)
-    if rest < 0:
-        raise InputError(f"{task.name}: [demonstration] start {list(d.start)} is out of reach "
-                         f"(workspace radius {radius:.4f} m)")
-    guess = start.copy()
-    # the uncontrolled coordinate follows from the kinematics; its sign from ``start``
-    guess[other] = np.copysign(np.sqrt(rest), start[other] if start[other] != 0 else -1.0)
-    q0 = robot.inverse_kinematics(guess, branch=1, tol=1e-6)
+    start = on_workspace(robot, np.asarray(d.start, dtype=float), idx,
+                         f"{task.name}: [demonstration] start")
+    q0 = robot.inverse_kinematics(start, branch=1, tol=1e-6)
     hand_pos = np.zeros_like(hp.position)
     hand_pos[:, list(idx)] = hp.position[:, list(idx)]
     hand_vel = np.zeros_like(hp.velocity)
@@ -135,8 +115,8 @@ def demonstrate(task: TaskScenario) -> Demonstration:
     refs = ReferenceInputs(t=hp.t, hand_position=hand_pos, hand_velocity=hand_vel)
     sim = simulate(setup, InitialState(q=q0), refs,
                    metadata={"task": task.name, "stage": "demonstration"})
-    contact = contact_interval(sim.t, sim.normal_force)
-    if not np.isfinite(contact[0]):
+    intervals = sim.contact_intervals(0.0)
+    if not intervals:
         raise InputError(f"{task.name}: the demonstration never touches the surface; move the "
                          f"[[demonstration.waypoint]] positions through it")
     s = task.sensors
@@ -162,4 +142,5 @@ def demonstrate(task: TaskScenario) -> Demonstration:
         extra={"q1": sim.q[:, 0], "q2": sim.q[:, 1], "theta1": theta[:, 0],
                "theta2": theta[:, 1], "thetad1": thetad[:, 0], "thetad2": thetad[:, 1]},
         source=f"{task.name} (simulated demonstration)")
-    return Demonstration(log=log, sim=sim, hand=hp, contact=contact)
+    return Demonstration(log=log, sim=sim, hand=hp,
+                         contact=(intervals[0][0], intervals[-1][1]))

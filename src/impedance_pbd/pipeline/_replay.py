@@ -16,6 +16,7 @@ import numpy as np
 from impedance_pbd.contact import Environment
 from impedance_pbd.control import ControllerConfig, ImpedanceGains, Transition
 from impedance_pbd.errors import InputError
+from impedance_pbd.pipeline._build import on_workspace
 from impedance_pbd.pipeline._plan import ReplayPlan
 from impedance_pbd.robots import Robot
 from impedance_pbd.simulation import (
@@ -36,7 +37,10 @@ _NAMES = "xyz"
 
 
 def upsample_plan(plan: ReplayPlan, time_step: float, tail: float = 0.0):
-    """Interpolate the plan's series linearly onto a ``time_step`` grid.
+    """Resample the plan onto a ``time_step`` grid.
+
+    The setpoint and its velocity are interpolated linearly; the stiffness,
+    damping and phase are held.
 
     Parameters
     ----------
@@ -63,8 +67,10 @@ def upsample_plan(plan: ReplayPlan, time_step: float, tail: float = 0.0):
 
     vel = interp(plan.setpoint_velocity)
     vel[t > plan.t[-1]] = 0.0
+    # the gain schedule and the phase are held (zero-order hold), so that every
+    # constrained sample carries its segment's design exactly, never a blend
     idx = np.clip(np.searchsorted(plan.t, t, side="right") - 1, 0, len(plan.t) - 1)
-    return (t, interp(plan.setpoint), vel, interp(plan.stiffness), interp(plan.damping),
+    return (t, interp(plan.setpoint), vel, plan.stiffness[idx], plan.damping[idx],
             plan.phase[idx])
 
 
@@ -144,11 +150,11 @@ def replay(
     if plan.robot != robot.name:
         raise InputError(f"plan was made for the {plan.robot!r} arm, not {robot.name!r}")
     axes = tuple(_NAMES[i] for i in plan.controlled_axes)
-    t, x, xd, K, D, _ = upsample_plan(plan, time_step, tail)
+    t, x, xd, K, D, phase_k = upsample_plan(plan, time_step, tail)
     n = t.size
     xdd = np.zeros_like(xd)  # no acceleration feed-forward from a 100 Hz plan
-    q_start = robot.inverse_kinematics(_on_workspace(robot, x[0], plan.controlled_axes),
-                                       branch=1, tol=1e-6)
+    q_start = robot.inverse_kinematics(
+        on_workspace(robot, x[0], plan.controlled_axes, "plan setpoint"), branch=1, tol=1e-6)
     lr = track_cartesian(robot, x, xd, xdd, axes, q_start)
     theta, thetad, thetadd = motor_side_reference(robot, lr.q, lr.qd, lr.qdd)
     fg, cg = plan.free_gains, plan.constrained_gains
@@ -158,11 +164,10 @@ def replay(
                          inertia_scaling=cg.inertia_scaling)
     # per-sample constrained design (one per contact segment): constrained samples of the
     # plan carry their segment's design; free samples carry the nearest contact design
-    phase_k = np.interp(t, plan.t, plan.phase.astype(float)) > 0.5
     Kc = np.repeat(cg.stiffness[None], n, axis=0)
     Dc = np.repeat(cg.damping[None], n, axis=0)
-    if phase_k.any():
-        on = np.flatnonzero(phase_k)
+    if np.any(phase_k == 1):
+        on = np.flatnonzero(phase_k == 1)
         nearest = on[np.clip(np.searchsorted(on, np.arange(n)), 0, on.size - 1)]
         Kc, Dc = K[nearest], D[nearest]
     ctrl = ControllerConfig(
@@ -177,13 +182,3 @@ def replay(
         constrained_schedule=GainSchedule(stiffness_x=Kc, damping_x=Dc))
     return simulate(setup, InitialState(q=lr.q[0]), refs, metadata=metadata or {})
 
-
-def _on_workspace(robot: Robot, x: np.ndarray, axes: tuple[int, ...]) -> np.ndarray:
-    """The point of the workspace sphere with ``x``'s controlled coordinates."""
-    other = 3 - sum(axes)
-    rest = robot.workspace_radius**2 - sum(float(x[i]) ** 2 for i in axes)
-    if rest < 0:
-        raise InputError(f"plan setpoint {np.round(x, 4).tolist()} is out of the arm's reach")
-    p = np.array(x, dtype=float)
-    p[other] = np.copysign(np.sqrt(rest), x[other] if x[other] != 0 else -1.0)
-    return p

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from impedance_pbd.contact import Environment
+from impedance_pbd.contact import Environment, KelvinVoigt
 from impedance_pbd.control import apparent_stiffness
 from impedance_pbd.logs import DemonstrationLog
 from impedance_pbd.perception import EstimatorParams, Identification, identify
@@ -131,8 +131,8 @@ def plan_from_log(task: TaskScenario, log: DemonstrationLog
     return ident, plan
 
 
-def predicted_force(plan: ReplayPlan, log: DemonstrationLog, environment: Environment,
-                    k_f: float, window: tuple[float, float]) -> float | None:
+def predicted_force(plan: ReplayPlan, environment: Environment, k_f: float,
+                    window: tuple[float, float]) -> float | None:
     """Steady normal force that (6.7) predicts on ``environment``.
 
     The setpoint lies ``F_demo / k_f`` inside the demonstrated surface (F.4);
@@ -143,8 +143,6 @@ def predicted_force(plan: ReplayPlan, log: DemonstrationLog, environment: Enviro
     Parameters
     ----------
     plan : ReplayPlan
-    log : DemonstrationLog
-        The demonstration (unused beyond the plan's span, kept for symmetry).
     environment : Environment
         The surface replayed on.
     k_f : float
@@ -162,7 +160,7 @@ def predicted_force(plan: ReplayPlan, log: DemonstrationLog, environment: Enviro
         Receives one line per replay.
     """
     law = environment.law
-    if law is None or not hasattr(law, "stiffness") or type(law).__name__ != "KelvinVoigt":
+    if not isinstance(law, KelvinVoigt):
         return None
     n_env = environment.plane.normal / np.linalg.norm(environment.plane.normal)
     n_plan = np.asarray(plan.contacts[0]["normal"], dtype=float)
@@ -224,7 +222,7 @@ def replay_task(task: TaskScenario, plan: ReplayPlan, log: DemonstrationLog,
             warnings.append(f"{p.name} surface: the replay lost contact {ev.contact_losses} "
                             f"time(s) during the constrained phase")
         out.append(ReplayOutcome(p, env, sim, ev,
-                                 predicted_force(plan, log, env, task.design.k_f, steady)))
+                                 predicted_force(plan, env, task.design.k_f, steady)))
     if np.any(np.isfinite(plant.torque_limit)):
         from impedance_pbd.simulation import track_cartesian
 

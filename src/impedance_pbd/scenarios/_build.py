@@ -10,7 +10,7 @@ from impedance_pbd.contact import CoulombFriction, Environment, HuntCrossley, Ke
 from impedance_pbd.control import ControllerConfig, ImpedanceGains, Transition
 from impedance_pbd.errors import InputError
 from impedance_pbd.robots import get_robot
-from impedance_pbd.scenarios._schema import GainSpec, Scenario
+from impedance_pbd.scenarios._schema import EnvironmentSpec, GainSpec, PlantSpec, Scenario
 from impedance_pbd.simulation import (
     FlexibleJointPlant,
     HandGuide,
@@ -25,7 +25,8 @@ from impedance_pbd.simulation import (
 )
 from impedance_pbd.trajectory import point_to_point
 
-__all__ = ["build_simulation", "simulate_scenario", "time_grid", "cartesian_gain"]
+__all__ = ["build_simulation", "simulate_scenario", "time_grid", "cartesian_gain",
+           "robot_from_spec", "plant_from_spec", "environment_from_spec"]
 
 _AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
 
@@ -88,26 +89,86 @@ def _gains(spec: GainSpec, axes, robot, where: str) -> ImpedanceGains:
         raise InputError(f"{where} {exc}") from None
 
 
-def _robot(sc: Scenario):
-    robot = get_robot(sc.scenario.robot)
+def robot_from_spec(name: str, plant: PlantSpec, gravity=None):
+    """The named arm with the ``[plant]`` joint stiffness / rotor inertia overrides.
+
+    Parameters
+    ----------
+    name : str
+        ``"simulation"`` or ``"laboratory"``.
+    plant : PlantSpec
+    gravity : sequence of 3 float, optional
+        Gravity vector in the base frame, m/s^2 (default: the arm's).
+    """
+    robot = get_robot(name)
     changes = {}
-    if sc.plant.joint_stiffness is not None:
-        changes["joint_stiffness"] = np.asarray(sc.plant.joint_stiffness, dtype=np.float64)
-    if sc.plant.rotor_inertia is not None:
-        changes["rotor_inertia"] = np.asarray(sc.plant.rotor_inertia, dtype=np.float64)
+    if gravity is not None:
+        changes["gravity_vector"] = tuple(float(v) for v in gravity)
+    if plant.joint_stiffness is not None:
+        changes["joint_stiffness"] = np.asarray(plant.joint_stiffness, dtype=np.float64)
+    if plant.rotor_inertia is not None:
+        changes["rotor_inertia"] = np.asarray(plant.rotor_inertia, dtype=np.float64)
     return dataclasses.replace(robot, **changes) if changes else robot
 
 
-def _environment(sc: Scenario) -> Environment:
-    e = sc.environment
+def _robot(sc: Scenario):
+    return robot_from_spec(sc.scenario.robot, sc.plant)
+
+
+def plant_from_spec(pl: PlantSpec) -> FlexibleJointPlant:
+    """Joint damping, motor friction and torque limits of a ``[plant]`` table.
+
+    Parameters
+    ----------
+    pl : PlantSpec
+    """
+    return FlexibleJointPlant(
+        joint_damping=np.array(pl.joint_damping),
+        friction=MotorFriction(viscous=np.array(pl.viscous_friction),
+                               coulomb=np.array(pl.coulomb_friction),
+                               static=np.array(pl.static_friction),
+                               stribeck_velocity=np.array(pl.stribeck_velocity),
+                               smoothing_velocity=np.array(pl.friction_smoothing)),
+        torque_limit=np.array(pl.torque_limit))
+
+
+def environment_from_spec(e: EnvironmentSpec | None, offset: float = 0.0, normal=None,
+                          stiffness_scale: float = 1.0, friction: float | None = None
+                          ) -> Environment:
+    """The surface of an ``[environment]`` table, optionally changed.
+
+    Parameters
+    ----------
+    e : EnvironmentSpec or None
+        ``None`` or model ``"none"`` is free space.
+    offset : float
+        Move the plane along its outward normal, m.
+    normal : array, shape (3,), optional
+        Replace the normal (after the offset), e.g. a tilted one.
+    stiffness_scale : float
+        Scale stiffness and damping.
+    friction : float, optional
+        Replace the Coulomb coefficient.
+    """
     if e is None or e.model == "none":
         return Environment(law=None)
+    k, b = e.stiffness * stiffness_scale, e.damping * stiffness_scale
     if e.model == "kelvin-voigt":
-        law = KelvinVoigt(e.stiffness, e.damping, e.unilateral)
+        law = KelvinVoigt(k, b, e.unilateral)
     else:
-        law = HuntCrossley(e.stiffness, e.damping, e.exponent, e.unilateral)
-    return Environment(Plane(np.array(e.point), np.array(e.normal)), law,
-                       CoulombFriction(e.friction, e.friction_velocity))
+        law = HuntCrossley(k, b, e.exponent, e.unilateral)
+    n0 = np.asarray(e.normal, dtype=np.float64)
+    n0 = n0 / np.linalg.norm(n0)
+    point = np.asarray(e.point, dtype=np.float64)
+    if offset:
+        point = point + offset * n0
+    n = np.asarray(e.normal if normal is None else normal, dtype=np.float64)
+    mu = e.friction if friction is None else friction
+    return Environment(Plane(point, n), law, CoulombFriction(mu, e.friction_velocity))
+
+
+def _environment(sc: Scenario) -> Environment:
+    return environment_from_spec(sc.environment)
 
 
 def _controller(sc: Scenario, robot) -> ControllerConfig:
@@ -163,15 +224,7 @@ def build_simulation(sc: Scenario):
     """
     robot = _robot(sc)
     ctrl = _controller(sc, robot)
-    pl = sc.plant
-    plant = FlexibleJointPlant(
-        joint_damping=np.array(pl.joint_damping),
-        friction=MotorFriction(viscous=np.array(pl.viscous_friction),
-                               coulomb=np.array(pl.coulomb_friction),
-                               static=np.array(pl.static_friction),
-                               stribeck_velocity=np.array(pl.stribeck_velocity),
-                               smoothing_velocity=np.array(pl.friction_smoothing)),
-        torque_limit=np.array(pl.torque_limit))
+    plant = plant_from_spec(sc.plant)
     hand = None
     if sc.hand is not None:
         hand = HandGuide(np.asarray(sc.hand.stiffness, dtype=np.float64),
