@@ -2,8 +2,13 @@
 
 Each command lives in its own module ``impedance_pbd.cli._<name>`` that exposes
 ``register(subparsers)``; the command's handler is stored as ``func`` on the
-parsed namespace.  Input errors (:class:`impedance_pbd.InputError`) become one
-line on standard error and exit status 2, without a traceback.
+parsed namespace.  Building the parser imports only the command modules, whose
+top level and ``register`` import nothing beyond the standard library: numpy,
+scipy, numba and the rest of the package are imported inside the handlers, so
+``impedance-pbd --help`` and every ``COMMAND --help`` answer at once
+(``tests/test_cli_help.py`` checks the import set).  Input errors
+(:class:`impedance_pbd.InputError`) become one line on standard error and exit
+status 2, without a traceback.
 """
 
 from __future__ import annotations

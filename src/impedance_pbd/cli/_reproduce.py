@@ -17,14 +17,12 @@ __all__ = ["register", "handler"]
 
 
 def register(subparsers) -> None:
-    """Add the ``reproduce`` command."""
-    from impedance_pbd.scenarios._reproduce import THESIS_SCENARIOS
-
+    """Add the ``reproduce`` command (cheap: the scenarios are imported by the handler)."""
     p = subparsers.add_parser(
         "reproduce",
         help="run the thesis's simulations (sections 5.1, 5.2) and compare with its figures",
-        description="Reproduce the thesis's simulation results. Scenarios: "
-                    + ", ".join(THESIS_SCENARIOS) + ".",
+        description="Reproduce the thesis's simulation results. Scenarios: the built-in "
+                    "thesis-5.1 and thesis-5.2-* scenarios ('impedance-pbd scenarios list').",
     )
     p.add_argument("names", nargs="*", metavar="NAME",
                    help="thesis scenarios to run (default: all)")

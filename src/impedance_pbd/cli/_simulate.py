@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
 __all__ = ["register", "handler", "summarize"]
 
 
@@ -33,6 +31,8 @@ def register(subparsers) -> None:
 
 def summarize(result) -> dict:
     """Key figures of a simulation (JSON-able)."""
+    import numpy as np
+
     e = result.x - result.x_ref
     out = {
         "scenario": result.metadata.get("scenario"),
@@ -54,6 +54,8 @@ def summarize(result) -> dict:
 
 def handler(args: argparse.Namespace) -> int:
     """Load, simulate, write."""
+    import numpy as np
+
     from impedance_pbd._io import staged_dir, write_json
     from impedance_pbd.scenarios import load_scenario, simulate_scenario
 
