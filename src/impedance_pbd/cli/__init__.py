@@ -16,8 +16,9 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+import warnings
 
-from impedance_pbd.errors import InputError
+from impedance_pbd.errors import InputError, InputWarning
 
 __all__ = ["main", "build_parser"]
 
@@ -62,12 +63,29 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+_SHOWWARNING = warnings.showwarning
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Print an :class:`InputWarning` as one line on stderr; others as usual."""
+    if isinstance(message, InputWarning) or (isinstance(category, type)
+                                             and issubclass(category, InputWarning)):
+        text = " ".join(str(message).split())
+        print(f"impedance-pbd: warning: {text}", file=sys.stderr, flush=True)
+        return
+    _SHOWWARNING(message, category, filename, lineno, file, line)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the command line; returns the exit status."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        rc = args.func(args)
+        with warnings.catch_warnings():
+            # doubtful input (a likely unit mistake, a resampled log): one line on stderr
+            warnings.simplefilter("always", InputWarning)
+            warnings.showwarning = _show_warning
+            rc = args.func(args)
     except InputError as exc:
         msg = str(exc).splitlines()[0] if str(exc) else exc.__class__.__name__
         print(f"impedance-pbd: error: {msg}", file=sys.stderr)

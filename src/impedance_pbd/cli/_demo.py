@@ -63,15 +63,16 @@ def _print_summary(summary: dict, out: Path) -> None:
 
 
 def run_demo(args: argparse.Namespace) -> int:
-    from impedance_pbd._io import staged_dir
+    from impedance_pbd._io import check_out_dir, staged_dir
     from impedance_pbd.pipeline import load_task, run_task
 
+    check_out_dir(args.out, [args.scenario])
     start = time.perf_counter()
     say = _progress(start)
     task = load_task(args.scenario)
     say(f"task {task.name}: {task.task.description}")
     out = Path(args.out)
-    with staged_dir(out) as stage:
+    with staged_dir(out, [args.scenario]) as stage:
         result = run_task(task, progress=say)
         summary = write_task_outputs(result, stage, say)
     say("done")

@@ -138,7 +138,7 @@ def register(subparsers) -> None:
 
 def handler(args: argparse.Namespace) -> int:
     """Run the identification and write the outputs (atomically)."""
-    from impedance_pbd._io import staged_dir, write_json
+    from impedance_pbd._io import check_out_dir, staged_dir, write_json
     from impedance_pbd.errors import InputError
     from impedance_pbd.logs import read_log, write_table
     from impedance_pbd.perception import EstimatorParams, identify
@@ -146,6 +146,7 @@ def handler(args: argparse.Namespace) -> int:
     def say(msg: str) -> None:
         print(msg, file=sys.stdout, flush=True)
 
+    check_out_dir(args.out, [args.log])
     log = read_log(args.log)
     ts = log.sample_time
     say(f"read {args.log}: {log.n_samples} samples, T_s = {ts * 1e3:.6g} ms, "
@@ -183,7 +184,7 @@ def handler(args: argparse.Namespace) -> int:
             say(f"  contact {s.start_time:.3f}-{s.end_time:.3f} s: k_app = "
                 f"{s.apparent_stiffness:.4g} N/m, normal = "
                 f"[{', '.join(f'{v:.3f}' for v in s.normal)}]")
-    with staged_dir(args.out) as stage:
+    with staged_dir(args.out, [args.log]) as stage:
         write_json(stage / "identification.json", ident.to_dict())
         write_table(ident.recursive.columns(), stage / "recursive.csv")
         n_fig = 0

@@ -24,15 +24,16 @@ def register(subparsers) -> None:
 
 
 def run_plan(args: argparse.Namespace) -> int:
-    from impedance_pbd._io import staged_dir, write_json
+    from impedance_pbd._io import check_out_dir, staged_dir, write_json
     from impedance_pbd.logs import read_log
     from impedance_pbd.pipeline import load_task, plan_from_log
 
+    check_out_dir(args.out, [args.log, args.scenario])
     task = load_task(args.scenario)
     log = read_log(args.log)
     print(f"read {log.n_samples} samples ({log.duration:.3g} s) from {args.log}", flush=True)
     ident, plan = plan_from_log(task, log)
-    with staged_dir(Path(args.out)) as stage:
+    with staged_dir(Path(args.out), [args.log, args.scenario]) as stage:
         plan.write(stage)
         write_json(stage / "identification.json", ident.to_dict())
     for c in plan.contacts:

@@ -23,11 +23,12 @@ def register(subparsers) -> None:
 
 
 def run_replay(args: argparse.Namespace) -> int:
-    from impedance_pbd._io import staged_dir
+    from impedance_pbd._io import check_out_dir, staged_dir
     from impedance_pbd.cli._demo import _print_summary, _progress, write_task_outputs
     from impedance_pbd.logs import read_log
     from impedance_pbd.pipeline import TaskResult, load_task, plan_from_log, replay_task
 
+    check_out_dir(args.out, [args.log, args.scenario])
     say = _progress(time.perf_counter())
     task = load_task(args.scenario)
     log = read_log(args.log)
@@ -37,7 +38,7 @@ def run_replay(args: argparse.Namespace) -> int:
     result = TaskResult(task=task, demonstration=None, log=log, identification=ident,
                         plan=plan, replays=replays, warnings=warnings)
     out = Path(args.out)
-    with staged_dir(out) as stage:
+    with staged_dir(out, [args.log, args.scenario]) as stage:
         summary = write_task_outputs(result, stage, say)
     _print_summary(summary, out)
     return 0

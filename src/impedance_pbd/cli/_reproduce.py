@@ -35,10 +35,11 @@ def register(subparsers) -> None:
 
 def handler(args: argparse.Namespace) -> int:
     """Run the scenarios and write the outputs."""
-    from impedance_pbd._io import staged_dir, write_json
+    from impedance_pbd._io import check_out_dir, staged_dir, write_json
     from impedance_pbd.errors import InputError
     from impedance_pbd.scenarios._reproduce import THESIS_SCENARIOS, reproduce
 
+    check_out_dir(args.out)
     names = list(args.names) or list(THESIS_SCENARIOS)
     bad = [n for n in names if n not in THESIS_SCENARIOS]
     if bad:

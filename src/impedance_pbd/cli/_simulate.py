@@ -56,14 +56,15 @@ def handler(args: argparse.Namespace) -> int:
     """Load, simulate, write."""
     import numpy as np
 
-    from impedance_pbd._io import staged_dir, write_json
+    from impedance_pbd._io import check_out_dir, staged_dir, write_json
     from impedance_pbd.scenarios import load_scenario, simulate_scenario
 
+    check_out_dir(args.out, [args.scenario])
     sc = load_scenario(args.scenario)
     print(f"{sc.name}: simulating {sc.scenario.duration:g} s at "
           f"{sc.scenario.time_step * 1e3:g} ms ...", flush=True)
     r = simulate_scenario(sc)
-    with staged_dir(args.out) as stage:
+    with staged_dir(args.out, [args.scenario]) as stage:
         if args.format in ("csv", "both"):
             r.to_csv(stage / "simulation.csv")
         if args.format in ("parquet", "both"):
