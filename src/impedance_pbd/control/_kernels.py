@@ -16,78 +16,9 @@ import math
 from numba import njit
 
 from impedance_pbd.robots import _kernels as rk
+from impedance_pbd.robots._kernels import gravity_cs, gravity_jacobian_cs, kinematics_cs
 
 REF_NPARAM = 18
-
-
-# Arm dispatch inlined at numba-IR level.  The dispatchers of
-# ``robots._kernels`` are ordinary calls that LLVM does not inline (the
-# laboratory branch is large), and every call then pays atomic reference
-# counting of the parameter array; these wrappers keep the hot loop call-free
-# for the simulation arm.  A new arm needs one more branch here.  The ``*_cs``
-# forms take the cosines and sines of the joint angles instead of the angles.
-@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
-def kinematics(arm, prm, q1, q2):
-    """Inlined :func:`impedance_pbd.robots._kernels.kinematics`."""
-    if arm == rk.SIM_ARM:
-        return rk.sim_arm_kinematics(prm, q1, q2)
-    return rk.lab_arm_kinematics(prm, q1, q2)
-
-
-@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
-def dynamics(arm, prm, q1, q2, qd1, qd2):
-    """Inlined :func:`impedance_pbd.robots._kernels.dynamics`."""
-    if arm == rk.SIM_ARM:
-        return rk.sim_arm_dynamics(prm, q1, q2, qd1, qd2)
-    return rk.lab_arm_dynamics(prm, q1, q2, qd1, qd2)
-
-
-@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
-def gravity(arm, prm, q1, q2):
-    """Inlined :func:`impedance_pbd.robots._kernels.gravity`."""
-    if arm == rk.SIM_ARM:
-        return rk.sim_arm_gravity(prm, q1, q2)
-    return rk.lab_arm_gravity(prm, q1, q2)
-
-
-@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
-def gravity_jacobian(arm, prm, q1, q2):
-    """Inlined :func:`impedance_pbd.robots._kernels.gravity_jacobian`."""
-    if arm == rk.SIM_ARM:
-        return rk.sim_arm_gravity_jacobian(prm, q1, q2)
-    return rk.lab_arm_gravity_jacobian(prm, q1, q2)
-
-
-@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
-def kinematics_cs(arm, prm, c1, s1, c2, s2):
-    """Inlined :func:`impedance_pbd.robots._kernels.kinematics_cs`."""
-    if arm == rk.SIM_ARM:
-        return rk.sim_arm_kinematics_cs(prm, c1, s1, c2, s2)
-    return rk.lab_arm_kinematics_cs(prm, c1, s1, c2, s2)
-
-
-@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
-def dynamics_cs(arm, prm, c1, s1, c2, s2, qd1, qd2):
-    """Inlined :func:`impedance_pbd.robots._kernels.dynamics_cs`."""
-    if arm == rk.SIM_ARM:
-        return rk.sim_arm_dynamics_cs(prm, c1, s1, c2, s2, qd1, qd2)
-    return rk.lab_arm_dynamics_cs(prm, c1, s1, c2, s2, qd1, qd2)
-
-
-@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
-def gravity_cs(arm, prm, c1, s1, c2, s2):
-    """Inlined :func:`impedance_pbd.robots._kernels.gravity_cs`."""
-    if arm == rk.SIM_ARM:
-        return rk.sim_arm_gravity_cs(prm, c1, s1, c2, s2)
-    return rk.lab_arm_gravity_cs(prm, c1, s1, c2, s2)
-
-
-@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
-def gravity_jacobian_cs(arm, prm, c1, s1, c2, s2):
-    """Inlined :func:`impedance_pbd.robots._kernels.gravity_jacobian_cs`."""
-    if arm == rk.SIM_ARM:
-        return rk.sim_arm_gravity_jacobian_cs(prm, c1, s1, c2, s2)
-    return rk.lab_arm_gravity_jacobian_cs(prm, c1, s1, c2, s2)
 
 
 @njit(cache=True, fastmath=False, error_model="numpy", inline="always")

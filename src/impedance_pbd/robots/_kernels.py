@@ -405,11 +405,17 @@ def lab_arm_gravity_jacobian(prm, q1, q2):
 
 
 # ---------------------------------------------------------------------------
-# Dispatchers
+# Dispatchers: the one compiled arm dispatch, used by the controller, contact
+# and simulator kernels and by the tests.  Inlined at numba-IR level
+# (``inline="always"``): as ordinary calls LLVM does not inline them (the
+# laboratory branch is large), and every call would then pay atomic reference
+# counting of the parameter array; inlined, the hot loop stays call-free for
+# the simulation arm.  A new arm needs one more branch in each.  Called from
+# Python they behave as ordinary compiled functions.
 # ---------------------------------------------------------------------------
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def kinematics(arm, prm, q1, q2):
     """Dispatch to the arm's forward kinematics and translational Jacobian."""
     if arm == SIM_ARM:
@@ -417,7 +423,7 @@ def kinematics(arm, prm, q1, q2):
     return lab_arm_kinematics(prm, q1, q2)
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def dynamics(arm, prm, q1, q2, qd1, qd2):
     """Dispatch to the arm's M(q) and C(q, qd) qd."""
     if arm == SIM_ARM:
@@ -425,7 +431,7 @@ def dynamics(arm, prm, q1, q2, qd1, qd2):
     return lab_arm_dynamics(prm, q1, q2, qd1, qd2)
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def gravity(arm, prm, q1, q2):
     """Dispatch to the arm's gravity torque."""
     if arm == SIM_ARM:
@@ -433,7 +439,7 @@ def gravity(arm, prm, q1, q2):
     return lab_arm_gravity(prm, q1, q2)
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def gravity_jacobian(arm, prm, q1, q2):
     """Dispatch to the arm's gravity-torque Jacobian dg/dq."""
     if arm == SIM_ARM:
@@ -441,7 +447,7 @@ def gravity_jacobian(arm, prm, q1, q2):
     return lab_arm_gravity_jacobian(prm, q1, q2)
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def kinematics_cs(arm, prm, c1, s1, c2, s2):
     """:func:`kinematics` from ``cos q1, sin q1, cos q2, sin q2``."""
     if arm == SIM_ARM:
@@ -449,7 +455,7 @@ def kinematics_cs(arm, prm, c1, s1, c2, s2):
     return lab_arm_kinematics_cs(prm, c1, s1, c2, s2)
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def dynamics_cs(arm, prm, c1, s1, c2, s2, qd1, qd2):
     """:func:`dynamics` from ``cos q1, sin q1, cos q2, sin q2``."""
     if arm == SIM_ARM:
@@ -457,7 +463,7 @@ def dynamics_cs(arm, prm, c1, s1, c2, s2, qd1, qd2):
     return lab_arm_dynamics_cs(prm, c1, s1, c2, s2, qd1, qd2)
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def gravity_cs(arm, prm, c1, s1, c2, s2):
     """:func:`gravity` from ``cos q1, sin q1, cos q2, sin q2``."""
     if arm == SIM_ARM:
@@ -465,7 +471,7 @@ def gravity_cs(arm, prm, c1, s1, c2, s2):
     return lab_arm_gravity_cs(prm, c1, s1, c2, s2)
 
 
-@njit(cache=True, fastmath=False)
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def gravity_jacobian_cs(arm, prm, c1, s1, c2, s2):
     """:func:`gravity_jacobian` from ``cos q1, sin q1, cos q2, sin q2``."""
     if arm == SIM_ARM:

@@ -47,13 +47,8 @@ import numpy as np
 from numba import njit
 
 from impedance_pbd.contact._kernels import contact_force
-from impedance_pbd.control._kernels import (
-    controller_torque_cs,
-    dynamics_cs,
-    gravity_cs,
-    kinematics_cs,
-)
-from impedance_pbd.robots._kernels import sincos_near
+from impedance_pbd.control._kernels import controller_torque_cs
+from impedance_pbd.robots._kernels import dynamics_cs, gravity_cs, kinematics_cs, sincos_near
 
 NSTATE = 10
 NOUT = 28

@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from impedance_pbd.control._kernels import gravity, gravity_jacobian, kinematics
 from impedance_pbd.errors import InputError
+from impedance_pbd.robots._kernels import gravity, gravity_jacobian, kinematics
 
 __all__ = ["LinkReference", "track_cartesian", "motor_side_reference"]
 
