@@ -3,8 +3,11 @@
 Recursive estimates are solid lines, batch estimates horizontal dash-dot
 lines over their segment (contact segments; all segments when there is no
 contact), the uncertainty ``theta +- sigma`` a gray band, and the
-discontinuities (their onsets) dotted vertical lines.  matplotlib is imported
-lazily with the Agg backend.
+discontinuities (their onsets) dotted vertical lines.  Every ``plot_*``
+function draws into a given ``fig`` (or ``ax``), or a new
+:class:`matplotlib.figure.Figure`, and returns the Figure; saving is the
+caller's (:func:`write_perception_figures` saves them all as PNG).  matplotlib
+is imported lazily and no backend is selected.
 """
 
 from __future__ import annotations
@@ -14,12 +17,16 @@ from pathlib import Path
 
 import numpy as np
 
+from impedance_pbd.report._html import axes_in, figure_to_png, styled, subplots_in
+
 __all__ = [
     "plot_parameter_block",
     "plot_output",
     "plot_speed",
     "plot_force",
     "plot_contact_directions",
+    "direction_angles",
+    "perception_figures",
     "write_perception_figures",
 ]
 
@@ -65,7 +72,8 @@ def _batch_segments(ident):
     return segs
 
 
-def plot_parameter_block(ident, block: str, out_dir: str | os.PathLike) -> Path:
+@styled
+def plot_parameter_block(ident, block: str, fig=None):
     """Recursive and batch estimates of one block of ``Theta_I`` with uncertainty.
 
     Parameters
@@ -73,16 +81,15 @@ def plot_parameter_block(ident, block: str, out_dir: str | os.PathLike) -> Path:
     ident : Identification
     block : {"c", "K", "B", "M"}
         Bias (Fig. 5.5), stiffness (5.6), damping (5.7) or mass (F.1).
-    out_dir : path
-        Directory; the file is ``<bias|stiffness|damping|mass>.png``.
+    fig : matplotlib Figure, optional
+        An empty figure to draw into; a new one when None.
 
     Returns
     -------
-    Path
+    matplotlib.figure.Figure
     """
-    from impedance_pbd.report._html import figure_to_png, mpl
+    from matplotlib.ticker import ScalarFormatter
 
-    plt = mpl()
     rec = ident.recursive
     prm = ident.params
     d = prm.n_axes
@@ -92,8 +99,7 @@ def plot_parameter_block(ident, block: str, out_dir: str | os.PathLike) -> Path:
     rows = [0] if block == "c" else list(range(d))
     st = _stride(len(rec.t))
     tt = rec.t[::st]
-    fig, axs = plt.subplots(len(rows), d, figsize=(4.2 * d, 2.6 * len(rows) + 0.6),
-                            squeeze=False, sharex=True)
+    fig, axs = subplots_in(fig, (4.4 * d, 2.5 * len(rows) + 0.8), len(rows), d, sharex=True)
     bsegs = _batch_segments(ident)
     for ri, a in enumerate(rows):
         for b in range(d):
@@ -114,26 +120,39 @@ def plot_parameter_block(ident, block: str, out_dir: str | os.PathLike) -> Path:
             if lim is not None:
                 ax.set_ylim(*lim)
             label = f"c_{letters[b]}" if block == "c" else f"{block}_{letters[a]}{letters[b]}"
-            ax.set_title(label)
-            ax.set_ylabel(unit)
+            # the unit in the title, not beside the tick labels (which it crowded)
+            ax.set_title(f"{label} [{unit}]")
+            fmt = ScalarFormatter(useMathText=True)
+            fmt.set_powerlimits((-3, 4))
+            ax.yaxis.set_major_formatter(fmt)
             if ri == len(rows) - 1:
                 ax.set_xlabel("t [s]")
     axs[0][0].legend(loc="best", fontsize=7)
     fig.suptitle(f"Estimated {name} (K_ab = dF_b/dp_a), A = {prm.A:g}")
-    return figure_to_png(fig, Path(out_dir) / f"{name}.png")
+    fig.set_layout_engine("constrained")
+    return fig
 
 
-def plot_output(ident, out_dir: str | os.PathLike) -> Path:
-    """Measured ``phi`` versus model output ``phi_hat`` and the error (Fig. 5.8)."""
-    from impedance_pbd.report._html import figure_to_png, mpl
+@styled
+def plot_output(ident, fig=None):
+    """Measured ``phi`` versus model output ``phi_hat`` and the error (Fig. 5.8).
 
-    plt = mpl()
+    Parameters
+    ----------
+    ident : Identification
+    fig : matplotlib Figure, optional
+        An empty figure to draw into; a new one when None.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     rec = ident.recursive
     d = ident.params.n_axes
     letters = _letters(ident.params.axes)
     st = _stride(len(rec.t))
     tt = rec.t[::st]
-    fig, axs = plt.subplots(2, d, figsize=(4.2 * d, 5.2), squeeze=False, sharex=True)
+    fig, axs = subplots_in(fig, (4.2 * d, 5.2), 2, d, sharex=True)
     for b in range(d):
         ph = rec.phi[::st, b]
         phh = rec.phi_hat[::st, b]
@@ -154,18 +173,28 @@ def plot_output(ident, out_dir: str | os.PathLike) -> Path:
         ax.set_title(f"error phi_{letters[b]} - phi_hat_{letters[b]}")
         ax.set_ylabel("N")
         ax.set_xlabel("t [s]")
-    return figure_to_png(fig, Path(out_dir) / "output.png")
+    fig.set_layout_engine("constrained")
+    return fig
 
 
-def plot_speed(ident, out_dir: str | os.PathLike) -> Path:
-    """Norm of the VSF velocity and the low-speed bound ``X_H/T_H`` (Fig. 5.4)."""
-    from impedance_pbd.report._html import figure_to_png, mpl
+@styled
+def plot_speed(ident, ax=None):
+    """Norm of the VSF velocity and the low-speed bound ``X_H/T_H`` (Fig. 5.4).
 
-    plt = mpl()
+    Parameters
+    ----------
+    ident : Identification
+    ax : matplotlib Axes, optional
+        Axes to draw into; a new figure when None.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     rec = ident.recursive
     prm = ident.params
     st = _stride(len(rec.t))
-    fig, ax = plt.subplots(figsize=(7, 3))
+    fig, ax = axes_in(ax, (7, 3))
     ax.plot(rec.t[::st], rec.speed[::st], color="C0", linewidth=1.0, label="|dp/dt| (VSF)")
     ax.axhline(prm.X_H / prm.T_H, color="C3", linestyle="--", label="X_H / T_H")
     _discontinuity_lines(ax, ident)
@@ -173,17 +202,26 @@ def plot_speed(ident, out_dir: str | os.PathLike) -> Path:
     ax.set_ylabel("m/s")
     ax.set_title(f"End-effector speed ({prm.axis_names})")
     ax.legend(loc="best", fontsize=7)
-    return figure_to_png(fig, Path(out_dir) / "speed.png")
+    return fig
 
 
-def plot_force(ident, out_dir: str | os.PathLike) -> Path:
-    """Identified force components and discontinuities (Fig. 5.2)."""
-    from impedance_pbd.report._html import figure_to_png, mpl
+@styled
+def plot_force(ident, ax=None):
+    """Identified force components and discontinuities (Fig. 5.2).
 
-    plt = mpl()
+    Parameters
+    ----------
+    ident : Identification
+    ax : matplotlib Axes, optional
+        Axes to draw into; a new figure when None.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     prm = ident.params
     st = _stride(len(ident.time))
-    fig, ax = plt.subplots(figsize=(7, 3))
+    fig, ax = axes_in(ax, (7, 3))
     for b, lb in enumerate(_letters(prm.axes)):
         ax.plot(ident.time[::st], ident.force[::st, b], linewidth=1.0, label=f"f_{lb}")
     nf = np.linalg.norm(ident.force[::st], axis=1)
@@ -196,37 +234,92 @@ def plot_force(ident, out_dir: str | os.PathLike) -> Path:
     ax.set_ylabel("N")
     ax.set_title("Force applied to the environment")
     ax.legend(loc="best", fontsize=7)
-    return figure_to_png(fig, Path(out_dir) / "force.png")
+    return fig
 
 
-def plot_contact_directions(ident, out_dir: str | os.PathLike) -> Path | None:
+def direction_angles(U: np.ndarray) -> np.ndarray:
+    """Angles of the singular vectors, free of the sign ambiguity of the SVD.
+
+    A singular vector ``u`` and ``-u`` are the same direction; taken as they
+    come, their angle to the first axis jumps between ``alpha`` and
+    ``180 - alpha`` (0 and 180 degrees for a vector along that axis).  Here a
+    vector is a line: with two axes its angle from the first axis toward the
+    second is taken modulo 180 degrees within +-90 degrees of its (circular)
+    median, the median itself in [-45, 135) degrees (a normal along the second
+    axis reads 90, a tangent along the first 0), so a settled direction never
+    jumps; with three axes the
+    angle between the line and the first axis, ``arccos |u . e_1|`` in
+    [0, 90].
+
+    Parameters
+    ----------
+    U : array, shape (m, d, d)
+        Left singular vectors (columns); rows of NaN are kept as NaN.
+
+    Returns
+    -------
+    ndarray, shape (m, d)
+        Degrees.
+    """
+    U = np.asarray(U, dtype=float)
+    m, d, _ = U.shape
+    if d != 2:
+        return np.degrees(np.arccos(np.clip(np.abs(U[:, 0, :]), 0.0, 1.0)))
+    out = np.full((m, d), np.nan)
+    for i in range(d):
+        ang = np.mod(np.degrees(np.arctan2(U[:, 1, i], U[:, 0, i])), 180.0)
+        ok = np.isfinite(ang)
+        if not ok.any():
+            continue
+        # the median of the line angle (circular, period 180), moved into [-45, 135)
+        z = np.exp(2j * np.radians(ang[ok]))
+        med = np.degrees(np.angle(np.median(z.real) + 1j * np.median(z.imag))) / 2.0
+        med = np.mod(med + 45.0, 180.0) - 45.0
+        # every sample within +-90 of it: the settled direction never jumps
+        out[ok, i] = med + np.mod(ang[ok] - med + 90.0, 180.0) - 90.0
+    return out
+
+
+@styled
+def plot_contact_directions(ident, fig=None):
     """Angles of the singular vectors to the first axis and singular values in
     contact (Figs. F.25-F.26), plus the designed ``K_x`` (F.27).
 
-    Returns None when no sample is in contact.
+    Parameters
+    ----------
+    ident : Identification
+    fig : matplotlib Figure, optional
+        An empty figure to draw into; a new one when None.
+
+    Returns
+    -------
+    matplotlib.figure.Figure or None
+        None when no sample is in contact.
     """
     from impedance_pbd.perception._design import contact_directions, stiffness_design
-    from impedance_pbd.report._html import figure_to_png, mpl
 
     rec = ident.recursive
     prm = ident.params
     if not np.any(rec.contact):
         return None
-    plt = mpl()
     st = _stride(len(rec.t))
     tt = rec.t[::st]
     K = rec.K[::st].copy()
     inc = rec.contact[::st]
     K[~inc] = np.nan
-    U, s, ang = contact_directions(K)
+    U, s, _ = contact_directions(K)
+    ang = direction_angles(U)
     letters = _letters(prm.axes)
     d = prm.n_axes
-    fig, axs = plt.subplots(3, 1, figsize=(7, 7.5), sharex=True)
+    fig, axs = subplots_in(fig, (7, 7.5), 3, 1, sharex=True)
+    axs = axs[:, 0]
     for i in range(d):
         axs[0].plot(tt, ang[:, i], ".", markersize=1.5, label=f"u_{i + 1}")
         axs[1].plot(tt, s[:, i], linewidth=1.0, label=f"sigma_{i + 1}")
     axs[0].set_ylabel("deg")
-    axs[0].set_title(f"angle of the singular vectors to the {letters[0]} axis (F.2)")
+    what = (f"angle from the {letters[0]} axis toward {letters[1]} (mod 180)"
+            if d == 2 else f"angle between the line and the {letters[0]} axis")
+    axs[0].set_title(f"singular vectors of K (F.2): {what}")
     axs[1].set_ylabel("N/m")
     axs[1].set_title("singular values of K")
     # designed controller stiffness K_x (F.3) along the recursive normal
@@ -245,8 +338,33 @@ def plot_contact_directions(ident, out_dir: str | os.PathLike) -> Path | None:
     axs[2].set_xlabel("t [s]")
     for ax in axs:
         _discontinuity_lines(ax, ident)
-        ax.legend(loc="best", fontsize=7)
-    return figure_to_png(fig, Path(out_dir) / "contact_directions.png")
+        ax.legend(loc="best", fontsize=7, markerscale=4)
+    fig.set_layout_engine("constrained")
+    return fig
+
+
+def perception_figures(ident) -> dict:
+    """Every perception figure of an :class:`Identification`, by file stem.
+
+    Parameters
+    ----------
+    ident : Identification
+
+    Returns
+    -------
+    dict of str to matplotlib Figure
+        ``force`` (5.2), ``speed`` (5.4), ``bias`` (5.5), ``stiffness`` (5.6),
+        ``damping`` (5.7), ``mass`` (F.1), ``output`` (5.8) and, when there is
+        contact, ``contact_directions`` (F.25-F.27).
+    """
+    figs = {"force": plot_force(ident), "speed": plot_speed(ident)}
+    for blk in ("c", "K", "B", "M"):
+        figs[_BLOCKS[blk][0]] = plot_parameter_block(ident, blk)
+    figs["output"] = plot_output(ident)
+    f = plot_contact_directions(ident)
+    if f is not None:
+        figs["contact_directions"] = f
+    return figs
 
 
 def write_perception_figures(ident, out_dir: str | os.PathLike) -> list[Path]:
@@ -257,17 +375,16 @@ def write_perception_figures(ident, out_dir: str | os.PathLike) -> list[Path]:
     ``output.png`` (5.8) and, when there is contact, ``contact_directions.png``
     (F.25-F.27).
 
+    Parameters
+    ----------
+    ident : Identification
+    out_dir : path
+        Directory, created if missing.
+
     Returns
     -------
     list of Path
     """
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    paths = [plot_force(ident, out), plot_speed(ident, out)]
-    for blk in ("c", "K", "B", "M"):
-        paths.append(plot_parameter_block(ident, blk, out))
-    paths.append(plot_output(ident, out))
-    p = plot_contact_directions(ident, out)
-    if p is not None:
-        paths.append(p)
-    return paths
+    return [figure_to_png(f, out / f"{stem}.png") for stem, f in perception_figures(ident).items()]

@@ -1,7 +1,14 @@
-"""Figures and the HTML report of the demonstration pipeline (``impedance-pbd demo``)."""
+"""Figures and the HTML report of the demonstration pipeline (``impedance-pbd demo``).
+
+The ``plot_*`` functions return :class:`matplotlib.figure.Figure` objects (drawn
+into a given ``fig``/``ax`` or a new figure, never through pyplot); the
+``interactive_*`` functions return plotly figures for the report's zoomable time
+series; :func:`write_pipeline_report` saves the PNGs and writes ``report.html``.
+"""
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 from pathlib import Path
@@ -9,10 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from impedance_pbd.report._html import HtmlReport, figure_to_png, mpl
+from impedance_pbd.report._html import HtmlReport, figure_to_png, styled, subplots_in
 
 __all__ = ["plot_demonstration", "plot_replay", "plot_stiffness_schedule", "plot_errors",
+           "interactive_demonstration", "interactive_identification", "interactive_replay",
            "write_pipeline_report"]
+
+_log = logging.getLogger("impedance_pbd.report")
 
 _COLORS = {"demo": "0.25", "replay": "tab:blue", "ref": "tab:orange"}
 
@@ -27,13 +37,25 @@ def _contact_lines(ax, plan) -> None:
             ax.axvline(tt, color="k", ls=":", lw=0.8)
 
 
-def plot_demonstration(result, out_dir: str | os.PathLike) -> Path:
-    """Demonstrated positions (controlled axes), hand path and normal force."""
-    plt = mpl()
+@styled
+def plot_demonstration(result, fig=None):
+    """Demonstrated positions (controlled axes), hand path and normal force.
+
+    Parameters
+    ----------
+    result : TaskResult
+    fig : matplotlib Figure, optional
+        An empty figure to draw into; a new one when None.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     log, plan = result.log, result.plan
     axes = plan.controlled_axes
     n_true = np.asarray(result.replays[0].environment.plane.normal)
-    fig, ax = plt.subplots(len(axes) + 1, 1, figsize=(9, 2.2 * (len(axes) + 1)), sharex=True)
+    fig, ax = subplots_in(fig, (9, 2.2 * (len(axes) + 1)), len(axes) + 1, 1, sharex=True)
+    ax = ax[:, 0]
     demo = result.demonstration
     for k, a in enumerate(axes):
         ax[k].plot(log.t, log.position[:, a], color=_COLORS["demo"], lw=1, label="measured")
@@ -49,16 +71,33 @@ def plot_demonstration(result, out_dir: str | os.PathLike) -> Path:
     ax[-1].set_xlabel("time [s]")
     _contact_lines(ax[-1], plan)
     ax[0].set_title("Demonstration (dotted: identified constrained phase)")
-    return figure_to_png(fig, Path(out_dir) / "demonstration.png")
+    return fig
 
 
-def plot_replay(result, outcome, out_dir: str | os.PathLike) -> Path:
-    """Replayed vs demonstrated positions and normal force on one surface."""
-    plt = mpl()
+@styled
+def plot_replay(result, outcome, fig=None):
+    """Replayed vs demonstrated positions and normal force on one surface.
+
+    The contact phase Q of the hysteresis switch (0 free, 1 constrained) is on
+    the right axis of the force panel and in its legend.
+
+    Parameters
+    ----------
+    result : TaskResult
+    outcome : ReplayOutcome
+        One of ``result.replays``.
+    fig : matplotlib Figure, optional
+        An empty figure to draw into; a new one when None.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     log, plan, sim = result.log, result.plan, outcome.sim
     axes = plan.controlled_axes
     n = np.asarray(outcome.environment.plane.normal)
-    fig, ax = plt.subplots(len(axes) + 1, 1, figsize=(9, 2.2 * (len(axes) + 1)), sharex=True)
+    fig, ax = subplots_in(fig, (9, 2.2 * (len(axes) + 1)), len(axes) + 1, 1, sharex=True)
+    ax = ax[:, 0]
     for k, a in enumerate(axes):
         ax[k].plot(log.t, log.position[:, a], color=_COLORS["demo"], lw=1, label="demonstrated")
         ax[k].plot(sim.t, sim.x_ref[:, a], color=_COLORS["ref"], lw=0.8, ls="--",
@@ -73,22 +112,39 @@ def plot_replay(result, outcome, out_dir: str | os.PathLike) -> Path:
         ax[-1].axhline(outcome.predicted_force, color="tab:red", ls="-.", lw=0.8,
                        label="predicted (6.7)")
     ax2 = ax[-1].twinx()
-    ax2.plot(sim.t, sim.phase, color="tab:purple", lw=0.6, alpha=0.6)
-    ax2.set_ylabel("phase Q", color="tab:purple")
-    ax2.set_ylim(-0.1, 3.0)
+    ax2.plot(sim.t, sim.phase, color="tab:purple", lw=0.7, alpha=0.7,
+             drawstyle="steps-post", label="phase Q (right)")
+    ax2.set_ylabel("phase Q (0 free, 1 contact)", color="tab:purple")
+    ax2.set_ylim(-0.05, 1.05)
+    ax2.set_yticks([0, 1])
+    ax2.grid(False)
     ax[-1].set_ylabel("normal force [N]")
     ax[-1].set_xlabel("time [s]")
-    ax[-1].legend(loc="upper right", fontsize=8)
+    h1, l1 = ax[-1].get_legend_handles_labels()
+    h2, l2 = ax2.get_legend_handles_labels()
+    ax2.legend(h1 + h2, l1 + l2, loc="upper right", fontsize=8)
     ax[0].set_title(f"Replay on the {outcome.perturbation.name} surface")
-    return figure_to_png(fig, Path(out_dir) / f"replay_{outcome.perturbation.name}.png")
+    return fig
 
 
-def plot_stiffness_schedule(result, out_dir: str | os.PathLike) -> Path:
-    """The plan's K_x(t) entries and the replay's gain blend."""
-    plt = mpl()
+@styled
+def plot_stiffness_schedule(result, fig=None):
+    """The plan's K_x(t) entries and the replay's gain blend.
+
+    Parameters
+    ----------
+    result : TaskResult
+    fig : matplotlib Figure, optional
+        An empty figure to draw into; a new one when None.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     plan = result.plan
     axes = plan.controlled_axes
-    fig, ax = plt.subplots(2, 1, figsize=(9, 4.4), sharex=True)
+    fig, ax = subplots_in(fig, (9, 4.4), 2, 1, sharex=True)
+    ax = ax[:, 0]
     for i in axes:
         for j in axes:
             if i <= j:
@@ -101,41 +157,279 @@ def plot_stiffness_schedule(result, out_dir: str | os.PathLike) -> Path:
     ax[1].plot(sim.t, sim.gain_blend, label="gain blend (5.1)", lw=1)
     ax[1].plot(plan.t, plan.phase, label="plan phase", lw=0.8, ls="--")
     ax[1].set_ylabel("constrained-motion share")
+    ax[1].set_ylim(-0.05, 1.05)
     ax[1].set_xlabel("time [s]")
     ax[1].legend(loc="best", fontsize=8)
     for a in ax:
         _contact_lines(a, plan)
     ax[0].set_title("Stiffness schedule (F.3) and contact-transition control")
-    return figure_to_png(fig, Path(out_dir) / "stiffness_schedule.png")
+    return fig
 
 
-def plot_errors(result, out_dir: str | os.PathLike) -> Path:
-    """Tangential position error and normal force error of every replay."""
-    plt = mpl()
+def _replay_errors(result, outcome, pos, frc):
+    """Time, tangential position error (m) and normal force error (N) of one replay."""
+    log, plan = result.log, result.plan
+    sim = outcome.sim
+    m = min(sim.t.size, log.t.size)
+    n = np.asarray(outcome.environment.plane.normal)
+    P_t = np.eye(3) - np.outer(n, n)
+    sel = np.zeros(3)
+    sel[list(plan.controlled_axes)] = 1.0
+    dx = ((sim.x[:m] - pos[:m]) * sel) @ P_t.T
+    return sim.t[:m], np.linalg.norm(dx, axis=1), sim.normal_force[:m] + frc[:m] @ n
+
+
+@styled
+def plot_errors(result, fig=None):
+    """Tangential position error and normal force error of every replay.
+
+    Parameters
+    ----------
+    result : TaskResult
+    fig : matplotlib Figure, optional
+        An empty figure to draw into; a new one when None.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     from impedance_pbd.pipeline._design import smooth_demonstration
 
-    log, plan = result.log, result.plan
-    pos, frc = smooth_demonstration(log)
-    fig, ax = plt.subplots(2, 1, figsize=(9, 4.6), sharex=True)
+    pos, frc = smooth_demonstration(result.log)
+    fig, ax = subplots_in(fig, (9, 4.6), 2, 1, sharex=True)
+    ax = ax[:, 0]
     for o in result.replays:
-        sim = o.sim
-        m = min(sim.t.size, log.t.size)
-        n = np.asarray(o.environment.plane.normal)
-        P_t = np.eye(3) - np.outer(n, n)
-        sel = np.zeros(3)
-        sel[list(plan.controlled_axes)] = 1.0
-        dx = ((sim.x[:m] - pos[:m]) * sel) @ P_t.T
-        ax[0].plot(sim.t[:m], 1e3 * np.linalg.norm(dx, axis=1), lw=0.8, label=o.perturbation.name)
-        ax[1].plot(sim.t[:m], sim.normal_force[:m] + frc[:m] @ n, lw=0.8,
-                   label=o.perturbation.name)
+        t, ep, ef = _replay_errors(result, o, pos, frc)
+        ax[0].plot(t, 1e3 * ep, lw=0.8, label=o.perturbation.name)
+        ax[1].plot(t, ef, lw=0.8, label=o.perturbation.name)
     ax[0].set_ylabel("tangential error [mm]")
     ax[1].set_ylabel("force error [N]")
     ax[1].set_xlabel("time [s]")
     ax[0].legend(loc="best", fontsize=8, ncol=3)
     for a in ax:
-        _contact_lines(a, plan)
+        _contact_lines(a, result.plan)
     ax[0].set_title("Replay errors against the demonstration")
-    return figure_to_png(fig, Path(out_dir) / "errors.png")
+    return fig
+
+
+# --------------------------------------------------------------------------- plotly
+
+_MAX_POINTS = 4000
+_PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#8c564b")
+
+
+def _decimate(t, y, n_max: int = _MAX_POINTS):
+    """Keep each bucket's minimum and maximum (peaks survive), as float32.
+
+    Parameters
+    ----------
+    t, y : array, shape (m,)
+    n_max : int
+        About the number of points kept.
+    """
+    t = np.asarray(t, dtype=float)
+    y = np.asarray(y, dtype=float)
+    m = t.size
+    if m > n_max:
+        w = int(math.ceil(2 * m / n_max))
+        nb = m // w
+        blk = y[:nb * w].reshape(nb, w)
+        base = np.arange(nb) * w
+        fin = np.where(np.isfinite(blk), blk, 0.0)
+        idx = np.concatenate([base + np.argmin(fin, axis=1), base + np.argmax(fin, axis=1),
+                              np.arange(nb * w, m)])
+        idx = np.unique(idx)
+        t, y = t[idx], y[idx]
+    return t.astype(np.float32), y.astype(np.float32)
+
+
+def _line(go, t, y, name, color, dash=None, width=1.2, group=None, show=True, **kw):
+    """A decimated line trace; traces of one ``group`` toggle together from the legend."""
+    tt, yy = _decimate(t, y)
+    line = {"color": color, "width": width}
+    if "line_shape" in kw:
+        line["shape"] = kw.pop("line_shape")
+    if dash:
+        line["dash"] = dash
+    return go.Scatter(x=tt, y=yy, name=name, mode="lines", legendgroup=group or name,
+                      showlegend=show, line=line, **kw)
+
+
+def _layout(fig, title: str, height: int) -> None:
+    fig.update_layout(title={"text": title, "x": 0.01}, height=height, template="plotly_white",
+                      hovermode="x unified", margin={"l": 70, "r": 20, "t": 60, "b": 40},
+                      legend={"orientation": "h", "y": -0.08, "x": 0})
+
+
+def _shade_contacts(fig, plan, rows: int) -> None:
+    for c in plan.contacts:
+        for r in range(1, rows + 1):
+            fig.add_vrect(x0=c["start"], x1=c["end"], fillcolor="rgba(120,120,120,0.10)",
+                          line_width=0, layer="below", row=r, col=1)
+
+
+def interactive_demonstration(result):
+    """Zoomable demonstration: positions per controlled axis, hand path, normal force.
+
+    Parameters
+    ----------
+    result : TaskResult
+
+    Returns
+    -------
+    plotly.graph_objects.Figure
+        Gray bands: the identified constrained phases.
+    """
+    import plotly.graph_objects as go
+    from plotly.subplots import make_subplots
+
+    log, plan = result.log, result.plan
+    axes = plan.controlled_axes
+    n_true = np.asarray(result.replays[0].environment.plane.normal)
+    rows = len(axes) + 1
+    fig = make_subplots(rows=rows, cols=1, shared_xaxes=True, vertical_spacing=0.04)
+    demo = result.demonstration
+    for k, a in enumerate(axes):
+        fig.add_trace(_line(go, log.t, log.position[:, a], "measured", "#404040",
+                            show=k == 0), row=k + 1, col=1)
+        if demo is not None:
+            fig.add_trace(_line(go, demo.hand.t, demo.hand.position[:, a], "virtual hand",
+                                "#2ca02c", dash="dash", width=1, show=k == 0), row=k + 1, col=1)
+        fig.update_yaxes(title_text=f"{'xyz'[a]} [m]", row=k + 1, col=1)
+    fig.add_trace(_line(go, log.t, -(log.force @ n_true), "normal force", "#404040", width=1),
+                  row=rows, col=1)
+    fig.update_yaxes(title_text="normal force [N]", row=rows, col=1)
+    fig.update_xaxes(title_text="time [s]", row=rows, col=1)
+    _shade_contacts(fig, plan, rows)
+    _layout(fig, "Demonstration (gray: identified constrained phase)", 220 * rows + 60)
+    return fig
+
+
+def interactive_identification(result):
+    """Zoomable recursive estimates of K (and the force) with their uncertainty bands.
+
+    Parameters
+    ----------
+    result : TaskResult
+
+    Returns
+    -------
+    plotly.graph_objects.Figure
+        One row for the force components, one per stiffness element ``K_ab``:
+        the recursive estimate, the band ``theta +- sigma``, the batch estimate
+        per contact segment; dotted lines at the discontinuities' onsets.
+    """
+    import plotly.graph_objects as go
+    from plotly.subplots import make_subplots
+
+    ident = result.identification
+    rec, prm = ident.recursive, ident.params
+    d = prm.n_axes
+    letters = ["xyz"[a] for a in prm.axes]
+    pairs = [(a, b) for a in range(d) for b in range(d)]
+    rows = 1 + len(pairs)
+    fig = make_subplots(rows=rows, cols=1, shared_xaxes=True, vertical_spacing=0.03)
+    for b in range(d):
+        fig.add_trace(_line(go, ident.time, ident.force[:, b], f"f_{letters[b]}",
+                            _PALETTE[b + 1], width=1), row=1, col=1)
+    if prm.detector == "threshold":
+        fig.add_hline(y=prm.force_threshold, line={"color": "#d62728", "dash": "dash",
+                                                   "width": 1}, row=1, col=1)
+    fig.update_yaxes(title_text="force [N]", row=1, col=1)
+    segs = [s for s in ident.segments if s.batch is not None and s.in_contact]
+    for r, (a, b) in enumerate(pairs, start=2):
+        th = rec.theta_I[:, 1 + a, b]
+        sg = rec.sigma_I[:, 1 + a, b]
+        tt, lo = _decimate(rec.t, th - sg)
+        _, hi = _decimate(rec.t, th + sg)
+        first = r == 2
+        fig.add_trace(go.Scatter(x=tt, y=hi, mode="lines", line={"width": 0},
+                                 legendgroup="band", showlegend=False, hoverinfo="skip",
+                                 name="theta + sigma"), row=r, col=1)
+        fig.add_trace(go.Scatter(x=tt, y=lo, mode="lines", line={"width": 0},
+                                 fill="tonexty", fillcolor="rgba(150,150,150,0.45)",
+                                 legendgroup="band", showlegend=first,
+                                 name="uncertainty +- sigma"), row=r, col=1)
+        fig.add_trace(_line(go, rec.t, th, "recursive", "#1f77b4", width=1, show=first),
+                      row=r, col=1)
+        for k, s in enumerate(segs):
+            val = float(s.batch.theta_I[1 + a, b])
+            fig.add_trace(go.Scatter(x=[s.start_time, s.end_time], y=[val, val], mode="lines",
+                                     line={"color": "#d62728", "dash": "dashdot", "width": 2},
+                                     name="batch", legendgroup="batch",
+                                     showlegend=first and k == 0), row=r, col=1)
+        lo_hi = np.percentile(th[np.isfinite(th)], [2.0, 98.0]) if np.isfinite(th).any() \
+            else None
+        if lo_hi is not None:
+            pts = [*lo_hi, *[float(s.batch.theta_I[1 + a, b]) for s in segs]]
+            span = max(max(pts) - min(pts), 1e-9 + 0.1 * abs(max(pts)))
+            fig.update_yaxes(range=[min(pts) - 0.2 * span, max(pts) + 0.2 * span], row=r,
+                             col=1)
+        fig.update_yaxes(title_text=f"K_{letters[a]}{letters[b]} [N/m]", row=r, col=1)
+    for dsc in ident.discontinuities:
+        for r in range(1, rows + 1):
+            fig.add_vline(x=dsc.onset_time, line={"color": "black", "dash": "dot",
+                                                  "width": 1}, row=r, col=1)
+    fig.update_xaxes(title_text="time [s]", row=rows, col=1)
+    _layout(fig, f"Identification: recursive stiffness estimates (K_ab = dF_b/dp_a, "
+                 f"A = {prm.A:g}); dotted: discontinuities", 200 * rows + 60)
+    return fig
+
+
+def interactive_replay(result, outcome):
+    """Zoomable replay on one surface: positions, setpoints, normal force, phase.
+
+    Parameters
+    ----------
+    result : TaskResult
+    outcome : ReplayOutcome
+
+    Returns
+    -------
+    plotly.graph_objects.Figure
+    """
+    import plotly.graph_objects as go
+    from plotly.subplots import make_subplots
+
+    log, plan, sim = result.log, result.plan, outcome.sim
+    axes = plan.controlled_axes
+    n = np.asarray(outcome.environment.plane.normal)
+    rows = len(axes) + 2
+    fig = make_subplots(rows=rows, cols=1, shared_xaxes=True, vertical_spacing=0.04,
+                        row_heights=[1.0] * (rows - 1) + [0.4])
+    for k, a in enumerate(axes):
+        first = k == 0
+        fig.add_trace(_line(go, log.t, log.position[:, a], "demonstrated", "#404040",
+                            show=first), row=k + 1, col=1)
+        fig.add_trace(_line(go, sim.t, sim.x_ref[:, a], "setpoint (F.4)", "#ff7f0e",
+                            dash="dash", width=1, show=first), row=k + 1, col=1)
+        fig.add_trace(_line(go, sim.t, sim.x[:, a], "replayed", "#1f77b4", show=first),
+                      row=k + 1, col=1)
+        fig.update_yaxes(title_text=f"{'xyz'[a]} [m]", row=k + 1, col=1)
+    r = len(axes) + 1
+    fig.add_trace(_line(go, log.t, -(log.force @ n), "demonstrated", "#404040", width=1,
+                        show=False), row=r, col=1)
+    fig.add_trace(_line(go, sim.t, sim.normal_force, "replayed", "#1f77b4", show=False),
+                  row=r, col=1)
+    if outcome.predicted_force is not None:
+        fig.add_trace(go.Scatter(x=[float(sim.t[0]), float(sim.t[-1])],
+                                 y=[outcome.predicted_force] * 2, mode="lines",
+                                 name="predicted (6.7)",
+                                 line={"color": "#d62728", "dash": "dashdot", "width": 1}),
+                      row=r, col=1)
+    fig.update_yaxes(title_text="normal force [N]", row=r, col=1)
+    fig.add_trace(_line(go, sim.t, sim.phase, "phase Q", "#9467bd", width=1,
+                        line_shape="hv"), row=rows, col=1)
+    fig.add_trace(_line(go, sim.t, sim.gain_blend, "gain blend (5.1)", "#17becf", width=1),
+                  row=rows, col=1)
+    fig.update_yaxes(title_text="phase", range=[-0.05, 1.05], tickvals=[0, 1], row=rows, col=1)
+    fig.update_xaxes(title_text="time [s]", row=rows, col=1)
+    peak = getattr(getattr(outcome.evaluation, "impact", None), "peak", None)
+    title = f"Replay on the {outcome.perturbation.name} surface"
+    if peak is not None and math.isfinite(peak):
+        title += f" (impact peak {peak:.3g} N: zoom in at touch-down)"
+    _layout(fig, title, 200 * rows + 80)
+    return fig
 
 
 def _fmt(v: Any, scale: float = 1.0, digits: int = 3) -> str:
@@ -144,18 +438,51 @@ def _fmt(v: Any, scale: float = 1.0, digits: int = 3) -> str:
     return f"{v * scale:.{digits}g}"
 
 
-def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike) -> Path:
-    """Write every figure into ``out_dir/figures`` and ``out_dir/report.html``."""
-    from impedance_pbd.report._perception_figures import write_perception_figures
+def _c8_replay(summary: dict) -> str | None:
+    """The replay compared with the thesis's C8: the lowered surface when there is one."""
+    reps = summary.get("replays", {})
+    if "lowered" in reps:
+        return "lowered"
+    return "nominal" if "nominal" in reps else next(iter(reps), None)
+
+
+def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
+                          interactive: bool = True) -> Path:
+    """Write every figure into ``out_dir/figures`` and ``out_dir/report.html``.
+
+    Parameters
+    ----------
+    result : TaskResult
+    summary : dict
+        :func:`impedance_pbd.pipeline.summarize` of ``result``.
+    out_dir : path
+    interactive : bool
+        Add the interactive (plotly) time series; plotly.js is inlined, so the
+        page stays self-contained and works offline.
+
+    Returns
+    -------
+    Path
+        ``out_dir/report.html``.
+    """
+    from impedance_pbd.report._perception_figures import perception_figures
 
     out = Path(out_dir)
     figdir = out / "figures"
     figdir.mkdir(parents=True, exist_ok=True)
+
+    def png(fig, name: str) -> Path:
+        path = figure_to_png(fig, figdir / name)
+        _log.debug("wrote %s", path)
+        return path
+
     task = result.task
     rep = HtmlReport(f"impedance-pbd demo: {task.name}")
     rep.section("Summary")
     rep.paragraph(task.task.description or task.name)
     nominal = summary["replays"].get("nominal", {})
+    c8_name = _c8_replay(summary)
+    c8 = summary["replays"].get(c8_name, {}) if c8_name else {}
     cs = summary["identification"]["contact_segments"]
     main = max(cs, key=lambda s: s["end"] - s["start"]) if cs else {}
     rows = [
@@ -168,18 +495,27 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike) -> 
          _fmt(summary["true_surface"].get("apparent_stiffness_expected")), "N/m"],
         ["impact peak / duration (nominal replay)", _fmt(nominal.get("impact", {}).get("peak")),
          _fmt(nominal.get("impact", {}).get("duration")), "N / s"],
-        ["thesis C8 impact peak / duration", "31", "0.02", "N / s"],
+        [f"impact peak / duration ({c8_name} replay)", _fmt(c8.get("impact", {}).get("peak")),
+         _fmt(c8.get("impact", {}).get("duration")), "N / s"],
+        ["thesis C8 impact peak / duration (object about 2 cm lower)", "31", "0.02", "N / s"],
     ]
     rep.table(rows, ["quantity", "value", "value", "unit"])
     if result.warnings:
         rep.paragraph("Warnings: " + "; ".join(result.warnings))
+    if interactive:
+        rep.paragraph("Interactive figures: drag to zoom (double-click to reset), hover for "
+                      "values, click a legend entry to hide or show its traces.")
 
     rep.section("Demonstration")
     rep.paragraph("The arm runs in zero-gravity mode while a virtual hand (a spring-damper "
                   "on the controlled axes) guides it through approach, pressing and wiping, "
                   "and retreat. The log holds what the sensors measure: Lambda(theta) from "
                   "quantised encoders and the F/T force with noise.")
-    rep.figure(plot_demonstration(result, figdir), "Demonstrated positions and force.")
+    if interactive:
+        rep.interactive(interactive_demonstration(result),
+                        "Demonstrated positions and normal force (interactive).")
+    rep.figure(png(plot_demonstration(result), "demonstration.png"),
+               "Demonstrated positions and force.")
 
     rep.section("Identification")
     seg_rows = [[s["start"], s["end"], _fmt(s.get("apparent_stiffness")),
@@ -189,6 +525,10 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike) -> 
                 for s in cs]
     rep.table(seg_rows, ["start [s]", "end [s]", "k_app [N/m]", "+- [N/m]", "k_E [N/m]",
                          "normal err [deg]", "surface err [mm]"])
+    if interactive:
+        rep.interactive(interactive_identification(result),
+                        "Recursive stiffness estimates with their uncertainty bands, batch "
+                        "estimates and discontinuities (interactive).")
     captions = {
         "force": "Measured force (thesis Fig. 5.2 style).",
         "speed": "Speed of the VSF position and the low-speed bound X_H/T_H (Fig. 5.4).",
@@ -199,9 +539,8 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike) -> 
         "output": "Measured vs model output (Fig. 5.8).",
         "contact_directions": "Contact directions by SVD (Figs. F.25-F.27).",
     }
-    for p in write_perception_figures(result.identification, figdir):
-        key = next((k for k in captions if k in p.stem), None)
-        rep.figure(p, captions.get(key, p.stem))
+    for stem, f in perception_figures(result.identification).items():
+        rep.figure(png(f, f"{stem}.png"), captions.get(stem, stem))
 
     rep.section("Plan")
     rep.paragraph("Constrained phases get K_x = k_f n n^T + k_p (I - n n^T) (F.3) and the "
@@ -209,7 +548,8 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike) -> 
                   "phases keep the demonstrated path with the free-motion gains. Positions "
                   "are smoothed (2nd-order 20 Hz), forces (1st-order 5 Hz), both zero-phase, "
                   "then downsampled by 10 (plan.csv).")
-    rep.figure(plot_stiffness_schedule(result, figdir), "Stiffness schedule and gain blend.")
+    rep.figure(png(plot_stiffness_schedule(result), "stiffness_schedule.png"),
+               "Stiffness schedule and gain blend.")
 
     rep.section("Replays")
     ev_rows = []
@@ -224,10 +564,15 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike) -> 
                         "force rms [N]", "force steady [N]", "mean force [N]",
                         "predicted (6.7) [N]", "impact [N]", "impact width [s]",
                         "contact losses"])
-    rep.figure(plot_errors(result, figdir), "Tangential position and normal force errors.")
+    rep.figure(png(plot_errors(result), "errors.png"),
+               "Tangential position and normal force errors.")
     for o in result.replays:
-        rep.figure(plot_replay(result, o, figdir), f"Replay on the {o.perturbation.name} "
-                   f"surface.")
+        name = o.perturbation.name
+        if interactive:
+            rep.interactive(interactive_replay(result, o),
+                            f"Replay on the {name} surface (interactive).")
+        rep.figure(png(plot_replay(result, o), f"replay_{name}.png"),
+                   f"Replay on the {name} surface.")
 
     rep.section("Simulation and the thesis's experiment")
     rep.paragraph(
@@ -236,18 +581,24 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike) -> 
         "tracking and poor force tracking, because the object stood about 2 cm lower than "
         "in the demonstration and the demonstrated force was noisy. The 'lowered' replay "
         "reproduces the first cause: the force drops by about k_E k_f/(k_E + k_f) times the "
-        "offset, as (6.7)/(6.8) predict. The simulation has no motor friction, no "
-        "transmission play and exact gravity compensation, and its encoder and force noise "
-        "are models, so its errors are smaller than the experiment's; the impact peak "
-        "depends on the setpoint fade-in (0 gives the thesis's literal design).")
-    rows = [["C5 max x error / max force error", "3.1 mm / 3.89 N",
-             f"{_fmt(nominal.get('position_error', {}).get('max'), 1e3)} mm / "
-             f"{_fmt(nominal.get('force_error', {}).get('max'))} N"],
-            ["C6 steady x error / force error", "1.76 mm / 1.76 N",
-             f"{_fmt(nominal.get('position_error', {}).get('steady'), 1e3)} mm / "
-             f"{_fmt(nominal.get('force_error', {}).get('steady'))} N"],
-            ["C8 impact peak / duration", "31 N / 0.02 s",
-             f"{_fmt(nominal.get('impact', {}).get('peak'))} N / "
-             f"{_fmt(nominal.get('impact', {}).get('duration'))} s"]]
-    rep.table(rows, ["figure", "thesis (experiment)", "this replay (nominal surface)"])
-    return rep.write(out / "report.html")
+        "offset, as (6.7)/(6.8) predict, so the C8 row below compares it. The simulation has "
+        "no motor friction, no transmission play and exact gravity compensation, and its "
+        "encoder and force noise are models, so its errors are smaller than the experiment's "
+        "(C5, C6: nominal surface); the impact peak depends on the setpoint fade-in (0 gives "
+        "the thesis's literal design).")
+
+    def errors(ev: dict, which: str) -> str:
+        return (f"{_fmt(ev.get('position_error', {}).get(which), 1e3)} mm / "
+                f"{_fmt(ev.get('force_error', {}).get(which))} N")
+
+    rows = [["C5 max x error / max force error", "3.1 mm / 3.89 N", "nominal",
+             errors(nominal, "max")],
+            ["C6 steady x error / force error", "1.76 mm / 1.76 N", "nominal",
+             errors(nominal, "steady")],
+            ["C8 impact peak / duration", "31 N / 0.02 s", c8_name or "n/a",
+             f"{_fmt(c8.get('impact', {}).get('peak'))} N / "
+             f"{_fmt(c8.get('impact', {}).get('duration'))} s"]]
+    rep.table(rows, ["figure", "thesis (experiment)", "replay surface", "this simulation"])
+    path = rep.write(out / "report.html")
+    _log.debug("wrote %s (%.1f MB)", path, path.stat().st_size / 1e6)
+    return path

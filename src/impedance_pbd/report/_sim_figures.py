@@ -1,8 +1,10 @@
 """Figures of simulations, laid out like the thesis's figures 5.2-5.3 and 5.9-5.21.
 
 Solid lines are the simulated (link-side) signals, dash-dot lines the
-references, as in the thesis.  matplotlib is imported lazily (Agg backend).
-Every function writes one PNG into ``out_dir`` and returns its path.
+references, as in the thesis.  Every ``plot_*`` function draws into a given
+``fig`` (or ``ax``), or a new :class:`matplotlib.figure.Figure`, and returns
+the Figure; the ``write_*`` functions save PNG files.  matplotlib is imported
+lazily and no backend is selected.
 """
 
 from __future__ import annotations
@@ -11,6 +13,8 @@ import os
 from pathlib import Path
 
 import numpy as np
+
+from impedance_pbd.report._html import axes_in, figure_to_png, styled, subplots_in
 
 __all__ = [
     "plot_joint_tracking",
@@ -21,7 +25,8 @@ __all__ = [
     "plot_contact_forces",
     "plot_contact_errors",
     "plot_force_and_phase",
-    "plot_result_overview",
+    "result_overview_figures",
+    "write_result_overview",
     "write_reproduction_figures",
 ]
 
@@ -32,26 +37,42 @@ def _stride(n: int) -> int:
     return max(1, n // 4000)
 
 
-def _save(fig, out_dir, name: str) -> Path:
-    from impedance_pbd.report._html import figure_to_png
+def _force_components(ax, t, force, s) -> None:
+    """f_x, f_y, f_z with distinct styles, so that coinciding traces stay visible.
 
-    return figure_to_png(fig, Path(out_dir) / name)
+    A component that is zero throughout is labelled so (it lies under another).
+    """
+    styles = (("-", 2.2, 0.55), ("-", 1.2, 1.0), ("--", 1.2, 1.0))
+    peak = max(float(np.abs(force).max()), 1e-300)
+    for i, a in enumerate(_AX):
+        ls, lw, alpha = styles[i]
+        zero = float(np.abs(force[:, i]).max()) <= 1e-9 * peak
+        ax.plot(t, force[::s, i], f"C{i}", ls=ls, lw=lw, alpha=alpha,
+                label=f"f_{a} (= 0)" if zero else f"f_{a}")
 
 
-def plot_joint_tracking(result, out_dir, name: str = "fig_5_9.png", title: str = "",
-                        variants: dict | None = None) -> Path:
+@styled
+def plot_joint_tracking(result, title: str = "", variants: dict | None = None, fig=None):
     """Link positions and setpoints (left) and link errors (right), like Fig. 5.9/5.13.
 
-    ``variants`` maps a label to another SimResult; their errors are overlaid
-    and a third column shows ``|q - q_ref|`` on a log scale (the rest error).
-    """
-    from impedance_pbd.report._html import mpl
+    Parameters
+    ----------
+    result : SimResult
+    title : str
+    variants : dict of str to SimResult, optional
+        Other runs whose errors are overlaid; a third column then shows
+        ``|q - q_ref|`` on a log scale (the rest error).
+    fig : matplotlib Figure, optional
+        An empty figure to draw into; a new one when None.
 
-    plt = mpl()
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     s = _stride(result.n_samples)
     t = result.t[::s]
     ncol = 3 if variants else 2
-    fig, axs = plt.subplots(2, ncol, figsize=(4.5 * ncol, 5), sharex=True)
+    fig, axs = subplots_in(fig, (4.5 * ncol, 5), 2, ncol, sharex=True)
     runs = {"main": result, **(variants or {})}
     for j in range(2):
         axs[j, 0].plot(t, result.q[::s, j], "C0", label=f"q{j + 1}")
@@ -74,19 +95,30 @@ def plot_joint_tracking(result, out_dir, name: str = "fig_5_9.png", title: str =
         ax.set_xlabel("t [s]")
     fig.suptitle(title or "Link positions, references and errors")
     fig.tight_layout()
-    return _save(fig, out_dir, name)
+    return fig
 
 
-def plot_cartesian_tracking(result, out_dir, name: str, title: str = "",
-                            axes=_AX) -> Path:
-    """End-effector positions and references per axis (Fig. 5.11/5.14/5.16/5.19)."""
-    from impedance_pbd.report._html import mpl
+@styled
+def plot_cartesian_tracking(result, title: str = "", axes=_AX, fig=None):
+    """End-effector positions and references per axis (Fig. 5.11/5.14/5.16/5.19).
 
-    plt = mpl()
+    Parameters
+    ----------
+    result : SimResult
+    title : str
+    axes : sequence of {"x", "y", "z"}
+        Axes shown, one row each.
+    fig : matplotlib Figure, optional
+        An empty figure to draw into; a new one when None.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     s = _stride(result.n_samples)
     t = result.t[::s]
-    fig, axs = plt.subplots(len(axes), 1, figsize=(7, 1.9 * len(axes) + 0.6), sharex=True)
-    axs = np.atleast_1d(axs)
+    fig, axs = subplots_in(fig, (7, 1.9 * len(axes) + 0.6), len(axes), 1, sharex=True)
+    axs = axs[:, 0]
     for ax, a in zip(axs, axes, strict=True):
         i = _AX.index(a)
         ax.plot(t, result.x[::s, i], "C0", label=a)
@@ -96,19 +128,31 @@ def plot_cartesian_tracking(result, out_dir, name: str, title: str = "",
     axs[-1].set_xlabel("t [s]")
     fig.suptitle(title or "End-effector positions and references")
     fig.tight_layout()
-    return _save(fig, out_dir, name)
+    return fig
 
 
-def plot_cartesian_errors(result, out_dir, name: str, title: str = "", axes=_AX) -> Path:
-    """Link-side Cartesian errors ``Lambda(q) - x_ref`` (Fig. 5.12/5.15)."""
-    from impedance_pbd.report._html import mpl
+@styled
+def plot_cartesian_errors(result, title: str = "", axes=_AX, fig=None):
+    """Link-side Cartesian errors ``Lambda(q) - x_ref`` (Fig. 5.12/5.15).
 
-    plt = mpl()
+    Parameters
+    ----------
+    result : SimResult
+    title : str
+    axes : sequence of {"x", "y", "z"}
+        Axes shown (the controlled ones: an uncontrolled axis has no reference).
+    fig : matplotlib Figure, optional
+        An empty figure to draw into; a new one when None.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     s = _stride(result.n_samples)
     t = result.t[::s]
     e = result.x - result.x_ref
-    fig, axs = plt.subplots(len(axes), 1, figsize=(7, 1.9 * len(axes) + 0.6), sharex=True)
-    axs = np.atleast_1d(axs)
+    fig, axs = subplots_in(fig, (7, 1.9 * len(axes) + 0.6), len(axes), 1, sharex=True)
+    axs = axs[:, 0]
     for ax, a in zip(axs, axes, strict=True):
         i = _AX.index(a)
         ax.plot(t, e[::s, i] * 1e3, "C0")
@@ -117,19 +161,30 @@ def plot_cartesian_errors(result, out_dir, name: str, title: str = "", axes=_AX)
     axs[-1].set_xlabel("t [s]")
     fig.suptitle(title or "End-effector tracking errors")
     fig.tight_layout()
-    return _save(fig, out_dir, name)
+    return fig
 
 
-def plot_reference_profile(result, out_dir, name: str = "fig_5_10.png", axis: str = "x") -> Path:
-    """Position, velocity and acceleration of the point-to-point reference (Fig. 5.10)."""
-    from impedance_pbd.report._html import mpl
+@styled
+def plot_reference_profile(result, axis: str = "x", fig=None):
+    """Position, velocity and acceleration of the point-to-point reference (Fig. 5.10).
 
-    plt = mpl()
+    Parameters
+    ----------
+    result : SimResult
+    axis : {"x", "y", "z"}
+    fig : matplotlib Figure, optional
+        An empty figure to draw into; a new one when None.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     i = _AX.index(axis)
     s = _stride(result.n_samples)
     t = result.t
     acc = np.gradient(result.xd_ref[:, i], t)
-    fig, axs = plt.subplots(3, 1, figsize=(7, 5.5), sharex=True)
+    fig, axs = subplots_in(fig, (7, 5.5), 3, 1, sharex=True)
+    axs = axs[:, 0]
     for ax, y, lbl in zip(axs, (result.x_ref[:, i], result.xd_ref[:, i], acc),
                           (f"{axis}_ref [m]", "velocity [m/s]", "acceleration [m/s^2]"),
                           strict=True):
@@ -138,18 +193,32 @@ def plot_reference_profile(result, out_dir, name: str = "fig_5_10.png", axis: st
     axs[-1].set_xlabel("t [s]")
     fig.suptitle("Point-to-point reference, 4th-order filter (5.4)")
     fig.tight_layout()
-    return _save(fig, out_dir, name)
+    return fig
 
 
-def plot_contact_positions(result, out_dir, name: str, surface: float | None = None,
-                           normal_axis: str = "y", title: str = "") -> Path:
-    """Positions in the controlled directions with the surface (Fig. 5.16/5.19/5.3)."""
-    from impedance_pbd.report._html import mpl
+@styled
+def plot_contact_positions(result, surface: float | None = None, normal_axis: str = "y",
+                           title: str = "", fig=None):
+    """Positions in the controlled directions with the surface (Fig. 5.16/5.19/5.3).
 
-    plt = mpl()
+    Parameters
+    ----------
+    result : SimResult
+    surface : float, optional
+        Surface location along ``normal_axis``, m.
+    normal_axis : {"x", "y", "z"}
+    title : str
+    fig : matplotlib Figure, optional
+        An empty figure to draw into; a new one when None.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     s = _stride(result.n_samples)
     t = result.t[::s]
-    fig, axs = plt.subplots(2, 1, figsize=(7, 4.5), sharex=True)
+    fig, axs = subplots_in(fig, (7, 4.5), 2, 1, sharex=True)
+    axs = axs[:, 0]
     for ax, a in zip(axs, ("x", normal_axis), strict=True):
         i = _AX.index(a)
         ax.plot(t, result.x[::s, i], "C0", label=a)
@@ -161,41 +230,63 @@ def plot_contact_positions(result, out_dir, name: str, surface: float | None = N
     axs[-1].set_xlabel("t [s]")
     fig.suptitle(title or "End-effector positions and references")
     fig.tight_layout()
-    return _save(fig, out_dir, name)
+    return fig
 
 
-def plot_contact_forces(result, out_dir, name: str, desired: float | None = None,
-                        title: str = "") -> Path:
-    """Force on the environment and the desired force (Fig. 5.17/5.20)."""
-    from impedance_pbd.report._html import mpl
+@styled
+def plot_contact_forces(result, desired: float | None = None, title: str = "", ax=None):
+    """Force on the environment and the desired force (Fig. 5.17/5.20).
 
-    plt = mpl()
+    Parameters
+    ----------
+    result : SimResult
+    desired : float, optional
+        Desired force component, N (a horizontal line).
+    title : str
+    ax : matplotlib Axes, optional
+        Axes to draw into; a new figure when None.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     s = _stride(result.n_samples)
     t = result.t[::s]
-    fig, ax = plt.subplots(figsize=(7, 3))
-    for i, a in enumerate(_AX):
-        ax.plot(t, result.force[::s, i], f"C{i}", label=f"f_{a}")
+    fig, ax = axes_in(ax, (7, 3))
+    _force_components(ax, t, result.force, s)
     if desired is not None:
         ax.axhline(desired, color="C3", linestyle="-.", label="desired")
     ax.set_xlabel("t [s]")
     ax.set_ylabel("N")
     ax.legend(loc="best", fontsize=7)
     ax.set_title(title or "Force applied to the environment")
-    fig.tight_layout()
-    return _save(fig, out_dir, name)
+    return fig
 
 
-def plot_contact_errors(result, out_dir, name: str, desired_force: float,
-                        tangential_axis: str = "x", normal_axis: str = "y",
-                        title: str = "") -> Path:
-    """Tangential position error and normal force error (Fig. 5.18/5.21)."""
-    from impedance_pbd.report._html import mpl
+@styled
+def plot_contact_errors(result, desired_force: float, tangential_axis: str = "x",
+                        normal_axis: str = "y", title: str = "", fig=None):
+    """Tangential position error and normal force error (Fig. 5.18/5.21).
 
-    plt = mpl()
+    Parameters
+    ----------
+    result : SimResult
+    desired_force : float
+        Desired force along ``normal_axis``, N.
+    tangential_axis, normal_axis : {"x", "y", "z"}
+    title : str
+    fig : matplotlib Figure, optional
+        An empty figure to draw into; a new one when None.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     s = _stride(result.n_samples)
     t = result.t[::s]
     it, i_n = _AX.index(tangential_axis), _AX.index(normal_axis)
-    fig, axs = plt.subplots(2, 1, figsize=(7, 4.5), sharex=True)
+    fig, axs = subplots_in(fig, (7, 4.5), 2, 1, sharex=True)
+    axs = axs[:, 0]
     axs[0].plot(t, (result.x - result.x_ref)[::s, it] * 1e3, "C0")
     axs[0].set_ylabel(f"e_{tangential_axis} [mm]")
     axs[1].plot(t, result.force[::s, i_n] - desired_force, "C0")
@@ -205,85 +296,145 @@ def plot_contact_errors(result, out_dir, name: str, desired_force: float,
                     + np.array([-0.1, 0.1]))
     fig.suptitle(title or "Position error (unconstrained) and force error (constrained)")
     fig.tight_layout()
-    return _save(fig, out_dir, name)
+    return fig
 
 
-def plot_force_and_phase(result, out_dir, name: str = "fig_5_2.png", title: str = "") -> Path:
-    """Force on the environment with the hysteresis switch and gain blend (Fig. 5.2)."""
-    from impedance_pbd.report._html import mpl
+@styled
+def plot_force_and_phase(result, title: str = "", fig=None):
+    """Force on the environment with the hysteresis switch and gain blend (Fig. 5.2).
 
-    plt = mpl()
+    Parameters
+    ----------
+    result : SimResult
+    title : str
+    fig : matplotlib Figure, optional
+        An empty figure to draw into; a new one when None.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     s = _stride(result.n_samples)
     t = result.t[::s]
-    fig, axs = plt.subplots(2, 1, figsize=(7, 4.5), sharex=True,
-                            gridspec_kw={"height_ratios": [3, 1]})
-    for i, a in enumerate(_AX):
-        axs[0].plot(t, result.force[::s, i], f"C{i}", label=f"f_{a}")
+    fig, axs = subplots_in(fig, (7, 4.5), 2, 1, sharex=True,
+                           gridspec_kw={"height_ratios": [3, 1]})
+    axs = axs[:, 0]
+    _force_components(axs[0], t, result.force, s)
     axs[0].set_ylabel("N")
     axs[0].legend(loc="best", fontsize=7)
     axs[1].plot(t, result.phase[::s], "C3", drawstyle="steps-post", label="Q")
     axs[1].plot(t, result.gain_blend[::s], "C0", label="s (5.1)")
-    axs[1].set_ylabel("phase")
+    axs[1].set_ylim(-0.1, 1.1)
+    axs[1].set_yticks([0, 1])
+    axs[1].set_ylabel("phase (0 free, 1 contact)")
     axs[1].set_xlabel("t [s]")
     axs[1].legend(loc="best", fontsize=7)
     fig.suptitle(title or "End-effector force and contact phase")
     fig.tight_layout()
-    return _save(fig, out_dir, name)
+    return fig
 
 
-def plot_result_overview(result, out_dir) -> list[Path]:
-    """Figures for any simulation: positions, errors, forces (if any), joints."""
-    paths = [plot_cartesian_tracking(result, out_dir, "positions.png"),
-             plot_cartesian_errors(result, out_dir, "errors.png")]
+def result_overview_figures(result, axes=_AX) -> dict:
+    """Figures for any simulation: positions, errors, forces (if any), joints.
+
+    Parameters
+    ----------
+    result : SimResult
+    axes : sequence of {"x", "y", "z"}
+        The controlled (or referenced) Cartesian axes; the error figure shows
+        only these, since an uncontrolled axis has no meaningful reference.
+
+    Returns
+    -------
+    dict of str to matplotlib Figure
+        By file name: ``positions.png``, ``errors.png``, ``forces.png`` (with
+        contact), ``joints.png`` (with a joint reference).
+    """
+    axes = tuple(axes)
+    figs = {"positions.png": plot_cartesian_tracking(result),
+            "errors.png": plot_cartesian_errors(
+                result, f"End-effector tracking errors (controlled axes {', '.join(axes)})",
+                axes=axes)}
     if np.any(result.normal_force > 0):
-        paths.append(plot_force_and_phase(result, out_dir, "forces.png"))
+        figs["forces.png"] = plot_force_and_phase(result)
     if np.any(result.q_ref != 0):
-        paths.append(plot_joint_tracking(result, out_dir, "joints.png"))
-    return paths
+        figs["joints.png"] = plot_joint_tracking(result)
+    return figs
 
 
-def write_reproduction_figures(rep, out_dir: str | os.PathLike) -> list[Path]:
-    """The PNG figures of a :class:`~impedance_pbd.scenarios._reproduce.Reproduction`."""
+def write_result_overview(result, out_dir: str | os.PathLike, axes=_AX) -> list[Path]:
+    """Save :func:`result_overview_figures` as PNG in ``out_dir``.
+
+    Parameters
+    ----------
+    result : SimResult
+    out_dir : path
+    axes : sequence of {"x", "y", "z"}
+        The controlled Cartesian axes.
+
+    Returns
+    -------
+    list of Path
+    """
+    return [figure_to_png(f, Path(out_dir) / n)
+            for n, f in result_overview_figures(result, axes).items()]
+
+
+def _reproduction_figures(rep) -> dict:
     r = rep.runs["main"]
     name = rep.name
     if name == "thesis-5.2-setpoint":
-        return [plot_joint_tracking(
-            r, out_dir, "fig_5_9.png",
-            "Fig. 5.9: setpoint regulation, joint impedance without torque feedback",
+        return {"fig_5_9.png": plot_joint_tracking(
+            r, "Fig. 5.9: setpoint regulation, joint impedance without torque feedback",
             variants={"plain g(theta)": rep.runs["plain"],
-                      "plain g(theta), theta_ref = q_d": rep.runs["plain_no_offset"]})]
+                      "plain g(theta), theta_ref = q_d": rep.runs["plain_no_offset"]})}
     if name == "thesis-5.2-cartesian":
-        return [plot_reference_profile(r, out_dir, "fig_5_10.png"),
-                plot_cartesian_tracking(r, out_dir, "fig_5_11.png",
-                                        "Fig. 5.11: Cartesian impedance, positions"),
-                plot_cartesian_errors(r, out_dir, "fig_5_12.png",
-                                      "Fig. 5.12: Cartesian impedance, tracking errors")]
+        return {"fig_5_10.png": plot_reference_profile(r),
+                "fig_5_11.png": plot_cartesian_tracking(
+                    r, "Fig. 5.11: Cartesian impedance, positions"),
+                "fig_5_12.png": plot_cartesian_errors(
+                    r, "Fig. 5.12: Cartesian impedance, tracking errors")}
     if name == "thesis-5.2-joint-approx":
-        return [plot_joint_tracking(r, out_dir, "fig_5_13.png",
-                                    "Fig. 5.13: joint-space approximation (4.30), joints"),
-                plot_cartesian_tracking(r, out_dir, "fig_5_14.png",
-                                        "Fig. 5.14: joint-space approximation, positions"),
-                plot_cartesian_errors(r, out_dir, "fig_5_15.png",
-                                      "Fig. 5.15: joint-space approximation, errors")]
+        return {"fig_5_13.png": plot_joint_tracking(
+                    r, "Fig. 5.13: joint-space approximation (4.30), joints"),
+                "fig_5_14.png": plot_cartesian_tracking(
+                    r, "Fig. 5.14: joint-space approximation, positions"),
+                "fig_5_15.png": plot_cartesian_errors(
+                    r, "Fig. 5.15: joint-space approximation, errors")}
     if name in ("thesis-5.2-press", "thesis-5.2-slide"):
         f, a, b = ("5.16", "5.17", "5.18") if name.endswith("press") else ("5.19", "5.20",
                                                                           "5.21")
         des = -10.0  # f_y of the force on the environment: 10 N into the surface (-y)
-        return [plot_contact_positions(r, out_dir, f"fig_{f.replace('.', '_')}.png", 0.49497,
-                                       title=f"Fig. {f}: end-effector positions"),
-                plot_contact_forces(r, out_dir, f"fig_{a.replace('.', '_')}.png", des,
-                                    title=f"Fig. {a}: force on the environment"),
-                plot_contact_errors(r, out_dir, f"fig_{b.replace('.', '_')}.png", des,
-                                    title=f"Fig. {b}: position and force errors")]
+        return {f"fig_{f.replace('.', '_')}.png": plot_contact_positions(
+                    r, 0.49497, title=f"Fig. {f}: end-effector positions"),
+                f"fig_{a.replace('.', '_')}.png": plot_contact_forces(
+                    r, des, title=f"Fig. {a}: force on the environment"),
+                f"fig_{b.replace('.', '_')}.png": plot_contact_errors(
+                    r, des, title=f"Fig. {b}: position and force errors")}
     if name == "thesis-5.1":
-        paths = [plot_force_and_phase(r, out_dir, "fig_5_2.png",
-                                      "Fig. 5.2: end-effector force and contact phase"),
-                 plot_contact_positions(r, out_dir, "fig_5_3.png", 0.49497,
-                                        title="Fig. 5.3: end-effector positions and references")]
+        figs = {"fig_5_2.png": plot_force_and_phase(
+                    r, "Fig. 5.2: end-effector force and contact phase"),
+                "fig_5_3.png": plot_contact_positions(
+                    r, 0.49497, title="Fig. 5.3: end-effector positions and references")}
         ident = getattr(rep, "identification", None)
         if ident is not None:
-            from impedance_pbd.report._perception_figures import write_perception_figures
+            from impedance_pbd.report._perception_figures import perception_figures
 
-            paths += write_perception_figures(ident, out_dir)
-        return paths
-    return plot_result_overview(r, out_dir)
+            figs.update({f"{k}.png": v for k, v in perception_figures(ident).items()})
+        return figs
+    return result_overview_figures(r)
+
+
+def write_reproduction_figures(rep, out_dir: str | os.PathLike) -> list[Path]:
+    """Save the PNG figures of a :class:`~impedance_pbd.scenarios.Reproduction`.
+
+    Parameters
+    ----------
+    rep : Reproduction
+    out_dir : path
+
+    Returns
+    -------
+    list of Path
+    """
+    return [figure_to_png(f, Path(out_dir) / n) for n, f in _reproduction_figures(rep).items()]
