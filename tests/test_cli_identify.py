@@ -88,7 +88,7 @@ def _bad_logs(tmp_path):
         "nan.csv": HEADER + rows + "0.03,0.4,nan,-0.4,0,0,-1\n",
         "inf.csv": HEADER + rows + "0.03,0.4,0.1,-0.4,inf,0,-1\n",
         "decreasing.csv": HEADER + rows + "0.0285,0.4,0.1,-0.4,0,0,-1\n",
-        "irregular.csv": HEADER + rows + "0.0305,0.4,0.1,-0.4,0,0,-1\n",
+        "irregular.csv": HEADER + rows + "0.0405,0.4,0.1,-0.4,0,0,-1\n",  # a dropout
         "short.csv": HEADER + "".join(f"{k * 1e-3},0,0,0,0,0,0\n" for k in range(5)),
         "empty.csv": "",
         "garbage.parquet": "this is not parquet",

@@ -51,9 +51,9 @@ def test_csv_header_and_gzip_content(tmp_path):
 
 def test_columns_in_any_order_and_text_columns_ignored(tmp_path):
     p = tmp_path / "b.csv"
-    p.write_text("note,fz,fy,fx,z,y,x,t\nhello,1,2,3,4,5,6,0\nworld,1,2,3,4,5,6,0.002\n")
+    p.write_text("note,fz,fy,fx,z,y,x,t\nhello,1,2,3,0.4,0.5,0.6,0\nworld,1,2,3,0.4,0.5,0.6,0.002\n")
     log = read_log(p)
-    np.testing.assert_array_equal(log.position[0], [6, 5, 4])
+    np.testing.assert_array_equal(log.position[0], [0.6, 0.5, 0.4])
     np.testing.assert_array_equal(log.force[0], [3, 2, 1])
     assert log.extra == {}
     assert log.sample_time == pytest.approx(0.002)
@@ -75,10 +75,10 @@ def _write(tmp_path, name, text):
         (HEADER + "0,0,0,0,0,0,0\n0.001,0,0,0,abc,0,0\n", r"line 3, column 'fx': .*'abc'"),
         (HEADER + "0,0,0,0,0,0,0\n0.001,0,0,0,0,0,0\n0.001,0,0,0,0,0,0\n",
          r"line 4, column 't': expected strictly increasing"),
-        (HEADER + "".join(f"{t},0,0,0,0,0,0\n" for t in (0, 0.001, 0.002, 0.0035, 0.0045)),
-         r"line 5, column 't': expected uniform sampling"),
+        (HEADER + "".join(f"{t},0,0,0,0,0,0\n" for t in (0, 0.001, 0.002, 0.0065, 0.0075)),
+         r"line 5, column 't': a gap of 0.0045 s"),
         (HEADER + "0,0,0,0,0,0,0\n", "expected at least 2 samples"),
-        ("", "cannot read as csv"),
+        ("", "the file is empty"),
     ],
 )
 def test_bad_csv_gives_one_line_error_naming_file_line_column(tmp_path, body, match):
@@ -100,10 +100,10 @@ def test_bad_parquet_rows_and_unreadable_files(tmp_path):
     with pytest.raises(InputError, match=r"row 2, column 'fy'"):
         read_log(tmp_path / "n.parquet")
     (tmp_path / "junk.parquet").write_text("not parquet")
-    with pytest.raises(InputError, match="cannot read as parquet"):
+    with pytest.raises(InputError, match="is text, not a Parquet file"):
         read_log(tmp_path / "junk.parquet")
     (tmp_path / "junk.csv.gz").write_bytes(b"not gzip at all")
-    with pytest.raises(InputError, match="cannot read"):
+    with pytest.raises(InputError, match="is not gzip-compressed"):
         read_log(tmp_path / "junk.csv.gz")
     with pytest.raises(InputError, match="no such file"):
         read_log(tmp_path / "missing.csv")

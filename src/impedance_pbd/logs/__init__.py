@@ -2,7 +2,9 @@
 
 A log is a table with a header line and the columns ``t,x,y,z,fx,fy,fz``:
 time in s (strictly increasing, uniformly sampled -- every interval within
-1 % of the median), the end-effector position in the base frame in m, and
+1 % of the median; :func:`read_log` resamples jittered timestamps onto a
+uniform grid with a warning, and refuses gaps of more than ``MAX_GAP``
+intervals), the end-effector position in the base frame in m, and
 the force the end-effector exerts *on the environment* in the base frame in N
 (pressing down on a floor whose outward normal is +z gives ``fz < 0``; a
 sensor that reports the reaction force must be negated).  Other columns are
@@ -11,14 +13,26 @@ CSV (``.csv``), gzipped CSV (``.csv.gz``) and Parquet (``.parquet``) are read
 and written; the suffix picks the format.
 
 Bad input raises :class:`impedance_pbd.InputError` with one line naming the
-file, the line (CSV, header = line 1) or row (Parquet) and the column.
+file, the line (CSV, header = line 1) or row (Parquet) and the column;
+doubtful input (a likely unit mistake, a resampled log) issues an
+:class:`impedance_pbd.errors.InputWarning`.
 """
 
 from impedance_pbd.logs._files import log_format, read_log, write_log, write_table
 from impedance_pbd.logs._log import (
+    MAX_FORCE,
+    MAX_GAP,
+    MAX_POSITION,
+    MAX_SAMPLE_TIME,
+    MIN_SAMPLE_TIME,
     REQUIRED_COLUMNS,
     TIME_TOLERANCE,
+    WARN_POSITION,
+    WARN_SAMPLE_TIME,
     DemonstrationLog,
+    check_time,
+    resample_uniform,
+    unit_warnings,
     validate_samples,
 )
 
@@ -29,6 +43,16 @@ __all__ = [
     "write_table",
     "log_format",
     "validate_samples",
+    "check_time",
+    "resample_uniform",
+    "unit_warnings",
     "REQUIRED_COLUMNS",
     "TIME_TOLERANCE",
+    "MAX_POSITION",
+    "MAX_FORCE",
+    "MAX_SAMPLE_TIME",
+    "MIN_SAMPLE_TIME",
+    "MAX_GAP",
+    "WARN_POSITION",
+    "WARN_SAMPLE_TIME",
 ]
