@@ -56,14 +56,17 @@ from pathlib import Path
 
 from impedance_pbd.errors import InputError
 from impedance_pbd.scenarios._schema import (
+    SIM_BYTES_PER_STEP,
+    SIM_SECONDS_PER_STEP,
     EnvironmentSpec,
     GainSpec,
     PlantSpec,
     TransitionSpec,
 )
-from impedance_pbd.scenarios._validate import parse_table, spec
+from impedance_pbd.scenarios._validate import check_run_size, parse_table, spec
 
-__all__ = ["TaskScenario", "load_task", "parse_task", "builtin_tasks", "builtin_task_text"]
+__all__ = ["TaskScenario", "load_task", "parse_task", "builtin_tasks", "builtin_task_text",
+           "check_reach"]
 
 _AXES = ("x", "y", "z")
 
@@ -238,6 +241,61 @@ class TaskScenario:
     def name(self) -> str:
         return self.task.name
 
+    def __post_init__(self) -> None:
+        d = self.demonstration
+        dur = sum(w.duration for w in d.waypoint) + 2 * d.hold
+        n_demo = dur / self.task.time_step + 1
+        n_replay = (dur + self.replay.tail) / self.task.time_step * (1 + len(self.perturbation))
+        check_run_size(1, n_demo * TASK_BYTES_PER_DEMO_SAMPLE + n_replay * SIM_BYTES_PER_STEP,
+                       n_demo * TASK_SECONDS_PER_DEMO_SAMPLE + n_replay * SIM_SECONDS_PER_STEP,
+                       f"[demonstration] waypoint durations: {dur:g} s at [task] time_step "
+                       f"{self.task.time_step:g} s ({n_demo:.3g} samples, "
+                       f"{1 + len(self.perturbation)} replays)")
+
+
+#: Memory per demonstration sample besides the replays (simulation, log, the
+#: identification's per-sample output; about 2.5 kB measured), bytes.
+TASK_BYTES_PER_DEMO_SAMPLE = 4000.0
+#: Run time per demonstration sample besides the replays (simulation, sensor models,
+#: identification, design; about 20 us measured), s.
+TASK_SECONDS_PER_DEMO_SAMPLE = 4e-5
+
+
+def check_reach(task: TaskScenario, where: str) -> None:
+    """Every point of the demonstration within the arm's reach, before anything is simulated.
+
+    The hand moves along straight segments between ``start`` and the
+    waypoints; the arm reaches the disk of radius ``workspace_radius`` in the
+    plane of the controlled axes (the third coordinate follows from the
+    kinematics), so every segment stays within reach when its ends do.
+
+    Parameters
+    ----------
+    task : TaskScenario
+    where : str
+        Names the file in messages.
+
+    Raises
+    ------
+    InputError
+        Naming the first point out of reach, its distance and the reach.
+    """
+    from impedance_pbd.pipeline._build import axis_indices, task_robot
+
+    robot = task_robot(task)
+    idx = axis_indices(task.task.axes)
+    reach = robot.workspace_radius
+    d = task.demonstration
+    points = [("[demonstration] start", d.start)] + [
+        (f"[[demonstration.waypoint]] {i + 1} position", w.position)
+        for i, w in enumerate(d.waypoint)]
+    for label, pt in points:
+        r = sum(float(pt[i]) ** 2 for i in idx) ** 0.5
+        if not r + d.tremor < reach:
+            raise InputError(f"{where}: {label} {[float(v) for v in pt]} lies {r:.4g} m from "
+                             f"the base in the {''.join(task.task.axes)} plane, beyond the "
+                             f"{task.task.robot} arm's reach ({reach:.4g} m)")
+
 
 def builtin_tasks() -> list[str]:
     """Names of the built-in task scenarios."""
@@ -272,7 +330,9 @@ def parse_task(text: str, where: str = "<string>") -> TaskScenario:
     if "task" not in data:
         raise InputError(f"{where}: not a task scenario (no [task] table); simulation "
                          f"scenarios run with 'impedance-pbd simulate'")
-    return parse_table(TaskScenario, data, where)
+    task = parse_table(TaskScenario, data, where)
+    check_reach(task, where)
+    return task
 
 
 def load_task(source: str | Path) -> TaskScenario:

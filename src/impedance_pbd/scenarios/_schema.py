@@ -44,7 +44,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from impedance_pbd.errors import InputError
-from impedance_pbd.scenarios._validate import spec
+from impedance_pbd.scenarios._validate import check_run_size, spec
 
 __all__ = [
     "ScenarioInfo",
@@ -61,6 +61,12 @@ __all__ = [
 ]
 
 _AXES = ("x", "y", "z")
+
+#: Memory per simulated step (the SimResult's arrays, references and the CSV/Parquet
+#: writers: about 850 B measured on thesis-5.2-slide, rounded up), bytes.
+SIM_BYTES_PER_STEP = 1500.0
+#: Run time per simulated step including the outputs (about 1 us measured), s.
+SIM_SECONDS_PER_STEP = 5e-6
 
 
 @dataclass(frozen=True)
@@ -80,6 +86,10 @@ class ScenarioInfo:
         if self.time_step > self.duration:
             raise InputError(f"time_step: expected <= duration ({self.duration} s), "
                              f"got {self.time_step}")
+        n = self.duration / self.time_step + 1
+        check_run_size(n, SIM_BYTES_PER_STEP, SIM_SECONDS_PER_STEP,
+                       f"duration: {self.duration:g} s at time_step {self.time_step:g} s "
+                       f"({n:.3g} steps)")
 
 
 @dataclass(frozen=True)
@@ -290,3 +300,21 @@ class Scenario:
     def name(self) -> str:
         """The scenario's name."""
         return self.scenario.name
+
+    def __post_init__(self) -> None:
+        # every Cartesian waypoint within the arm's reach, before anything is simulated
+        ref = self.reference
+        if ref.space != "cartesian" or len(ref.axes) != 2:
+            return
+        from impedance_pbd.robots import LaboratoryArm, SimulationArm
+
+        arm = SimulationArm() if self.scenario.robot == "simulation" else LaboratoryArm()
+        reach = arm.workspace_radius  # geometry only: the plant overrides do not change it
+        points = ([("[reference] initial", ref.initial)] if ref.initial is not None else []) + [
+            (f"[[reference.step]] {i + 1} value", st.value) for i, st in enumerate(ref.step)]
+        for label, pt in points:
+            r = sum(float(v) ** 2 for v in pt) ** 0.5
+            if not r < reach:
+                raise InputError(f"{label} {[float(v) for v in pt]}: lies {r:.4g} m from the "
+                                 f"base in the {''.join(ref.axes)} plane, beyond the "
+                                 f"{self.scenario.robot} arm's reach ({reach:.4g} m)")

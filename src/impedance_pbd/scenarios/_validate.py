@@ -34,9 +34,13 @@ from typing import Any
 
 from impedance_pbd.errors import InputError
 
-__all__ = ["spec", "parse_table"]
+__all__ = ["spec", "parse_table", "check_run_size", "run_limits"]
 
-
+#: Environment variables that raise the limits of :func:`check_run_size`.
+MAX_MEMORY_ENV = "IMPEDANCE_PBD_MAX_MEMORY_GB"
+MAX_HOURS_ENV = "IMPEDANCE_PBD_MAX_HOURS"
+#: Default run-time limit, h.
+DEFAULT_MAX_HOURS = 1.0
 
 def spec(kind: str, *, minimum: float | None = None, maximum: float | None = None,
          exclusive_minimum: bool = False, choices=None, length: int | None = None,
@@ -71,6 +75,87 @@ def spec(kind: str, *, minimum: float | None = None, maximum: float | None = Non
             "exclusive_minimum": exclusive_minimum, "choices": choices, "length": length,
             "size": size, "sub": sub, "allow_inf": allow_inf, "scalar_ok": scalar_ok,
             "unit": unit, "doc": doc}
+
+
+def _bytes(n: float) -> str:
+    for unit, size in (("TiB", 2.0**40), ("GiB", 2.0**30), ("MiB", 2.0**20)):
+        if n >= size:
+            return f"{n / size:.3g} {unit}"
+    return f"{n / 1024:.3g} KiB"
+
+
+def _duration(sec: float) -> str:
+    if sec >= 3600:
+        return f"{sec / 3600:.3g} h"
+    if sec >= 60:
+        return f"{sec / 60:.3g} min"
+    return f"{sec:.3g} s"
+
+
+def run_limits() -> tuple[float, float, str]:
+    """Memory (bytes) and run time (s) a run may need on this machine, and where they come from.
+
+    The memory limit is half the machine's physical memory, the run time one
+    hour; the environment variables ``IMPEDANCE_PBD_MAX_MEMORY_GB`` and
+    ``IMPEDANCE_PBD_MAX_HOURS`` set other values.
+
+    Returns
+    -------
+    (float, float, str)
+        Bytes, seconds, and a phrase naming the source of the limits.
+    """
+    import os
+
+    try:
+        phys = float(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        phys = 8.0 * 2**30
+    mem, hours = 0.5 * phys, DEFAULT_MAX_HOURS
+    src = f"half this machine's memory; {MAX_MEMORY_ENV} and {MAX_HOURS_ENV} raise it"
+    for env in (MAX_MEMORY_ENV, MAX_HOURS_ENV):
+        text = os.environ.get(env)
+        if text:
+            try:
+                v = float(text)
+            except ValueError:
+                raise InputError(f"{env}: expected a positive number, got {text!r}") from None
+            if not (math.isfinite(v) and v > 0):
+                raise InputError(f"{env}: expected a positive number, got {text!r}")
+            if env == MAX_MEMORY_ENV:
+                mem = v * 2**30
+            else:
+                hours = v
+    return mem, hours * 3600.0, src
+
+
+def check_run_size(n_steps: float, bytes_per_step: float, seconds_per_step: float,
+                   what: str) -> None:
+    """Refuse a run whose memory or run time would be unreasonable on this machine.
+
+    Parameters
+    ----------
+    n_steps : float
+        Number of samples the run produces (may be astronomically large: it
+        is never allocated here).
+    bytes_per_step : float
+        Memory held per sample (every array of the run), bytes.
+    seconds_per_step : float
+        Run time per sample, s (measured on a 2-core machine, rounded up).
+    what : str
+        Describes the run in the message, e.g. ``"duration 1e9 s at time_step
+        0.001 s (1e12 samples)"``.
+
+    Raises
+    ------
+    InputError
+        ``"<what> would need 14.6 TiB / 55 h; the limit is 11.5 GiB / 1 h (...)"``.
+    """
+    mem, sec, src = run_limits()
+    need_b = float(n_steps) * bytes_per_step
+    need_s = float(n_steps) * seconds_per_step
+    if need_b > mem or need_s > sec:
+        raise InputError(f"{what} would need {_bytes(need_b)} / {_duration(need_s)}; the limit "
+                         f"is {_bytes(mem)} / {_duration(sec)} ({src})")
 
 
 def _is_number(v) -> bool:
