@@ -3,13 +3,23 @@
 from __future__ import annotations
 
 import argparse
-import sys
+import logging
 import time
 from pathlib import Path
+
+from impedance_pbd.cli._output import (
+    Stages,
+    add_output_options,
+    compile_notice,
+    configure,
+    ensure_configured,
+)
 
 __all__ = ["register", "run_demo", "write_task_outputs"]
 
 DEFAULT_TASK = "wipe-laboratory"
+
+_log = logging.getLogger("impedance_pbd.cli")
 
 
 def register(subparsers) -> None:
@@ -23,17 +33,22 @@ def register(subparsers) -> None:
     p.add_argument("--scenario", default=DEFAULT_TASK, metavar="NAME|FILE",
                    help="built-in task name or task TOML file (default: %(default)s; "
                         "built-in: see 'impedance-pbd scenarios')")
+    p.add_argument("--no-interactive", action="store_true",
+                   help="leave the interactive (plotly) figures out of report.html "
+                        "(about 4.7 MB smaller; default: include them)")
+    add_output_options(p)
     p.set_defaults(func=run_demo)
 
 
 def _progress(start: float):
-    def say(msg: str) -> None:
-        print(f"[{time.perf_counter() - start:6.1f} s] {msg}", flush=True)
+    """A stage-line callback without a bar (``[  1.2 s] message``), timed from ``start``."""
+    ensure_configured()
+    stages = Stages()
+    stages.start = start
+    return stages
 
-    return say
 
-
-def write_task_outputs(result, stage: Path, say) -> dict:
+def write_task_outputs(result, stage: Path, say, interactive: bool = True) -> dict:
     """Write summary.json, report.html, identification.json, the log and the plan."""
     from impedance_pbd._io import write_json
     from impedance_pbd.logs import write_log
@@ -46,35 +61,50 @@ def write_task_outputs(result, stage: Path, say) -> dict:
     write_log(result.log, stage / "demonstration.csv")
     write_json(stage / "identification.json", result.identification.to_dict())
     say("writing figures and report.html")
-    write_pipeline_report(result, summary, stage)
+    write_pipeline_report(result, summary, stage, interactive=interactive)
     write_json(stage / "summary.json", summary)
     return summary
 
 
 def _print_summary(summary: dict, out: Path) -> None:
+    ensure_configured()
     for name, ev in summary["replays"].items():
-        print(f"  {name:>9}: force error steady {ev['force_error']['steady']:.3g} N, "
-              f"max {ev['force_error']['max']:.3g} N; tangential error max "
-              f"{1e3 * ev['position_error']['max']:.3g} mm; impact "
-              f"{ev['impact']['peak']:.3g} N; contact losses {ev['contact_losses']}")
+        _log.info("  %9s: force error steady %.3g N, max %.3g N; tangential error max "
+                  "%.3g mm; impact %.3g N; contact losses %d", name,
+                  ev["force_error"]["steady"], ev["force_error"]["max"],
+                  1e3 * ev["position_error"]["max"], ev["impact"]["peak"],
+                  ev["contact_losses"])
     for w in summary["warnings"]:
-        print(f"impedance-pbd: warning: {w}", file=sys.stderr)
-    print(f"report: {out / 'report.html'}")
+        _log.warning("%s", w)
+    _log.info("report: %s", out / "report.html")
+
+
+def _n_stages(task) -> int:
+    """Stage lines of run_task + write_task_outputs: demonstration, identification,
+    one replay per surface, outputs, figures, done."""
+    from impedance_pbd.pipeline._build import perturbed
+
+    return 2 + len(perturbed(task)) + 3
 
 
 def run_demo(args: argparse.Namespace) -> int:
-    from impedance_pbd._io import check_out_dir, staged_dir
+    from impedance_pbd._io import staged_dir
     from impedance_pbd.pipeline import load_task, run_task
 
-    check_out_dir(args.out, [args.scenario])
+    configure(args)
     start = time.perf_counter()
-    say = _progress(start)
     task = load_task(args.scenario)
-    say(f"task {task.name}: {task.task.description}")
-    out = Path(args.out)
-    with staged_dir(out, [args.scenario]) as stage:
-        result = run_task(task, progress=say)
-        summary = write_task_outputs(result, stage, say)
-    say("done")
+    with Stages(_n_stages(task), quiet=args.quiet) as say:
+        say.start = start
+        say(f"task {task.name}: {task.task.description}")
+        compile_notice()
+        out = Path(args.out)
+        with staged_dir(out) as stage:
+            result = run_task(task, progress=say)
+            summary = write_task_outputs(result, stage, say,
+                                         interactive=not args.no_interactive)
+        say("done")
+    for k, v in result.timings.items():
+        _log.debug("time %s: %.2f s", k, v)
     _print_summary(summary, out)
     return 0

@@ -473,7 +473,7 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
 
     def png(fig, name: str) -> Path:
         path = figure_to_png(fig, figdir / name)
-        _log.debug("wrote %s", path)
+        _log.debug("wrote figures/%s", name)
         return path
 
     task = result.task
@@ -600,5 +600,5 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
              f"{_fmt(c8.get('impact', {}).get('duration'))} s"]]
     rep.table(rows, ["figure", "thesis (experiment)", "replay surface", "this simulation"])
     path = rep.write(out / "report.html")
-    _log.debug("wrote %s (%.1f MB)", path, path.stat().st_size / 1e6)
+    _log.debug("wrote report.html (%.1f MB)", path.stat().st_size / 1e6)
     return path
