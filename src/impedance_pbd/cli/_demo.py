@@ -88,9 +88,10 @@ def _n_stages(task) -> int:
 
 
 def run_demo(args: argparse.Namespace) -> int:
-    from impedance_pbd._io import staged_dir
+    from impedance_pbd._io import check_out_dir, staged_dir
     from impedance_pbd.pipeline import load_task, run_task
 
+    check_out_dir(args.out, [args.scenario])  # before any work (also --out '')
     configure(args)
     start = time.perf_counter()
     task = load_task(args.scenario)
@@ -99,7 +100,7 @@ def run_demo(args: argparse.Namespace) -> int:
         say(f"task {task.name}: {task.task.description}")
         compile_notice()
         out = Path(args.out)
-        with staged_dir(out) as stage:
+        with staged_dir(out, [args.scenario]) as stage:
             result = run_task(task, progress=say)
             summary = write_task_outputs(result, stage, say,
                                          interactive=not args.no_interactive)
