@@ -130,9 +130,13 @@ def test_soft_surface_contact_interval_starts_where_contact_began(noise):
     assert (gain.kind, loss.kind) == ("contact", "release")
     # the 0.5 N threshold is reached long after contact began ...
     assert gain.detection_time - t[c0] > 0.2
-    assert t[c1] - loss.detection_time > 0.15
-    # ... but the reported interval starts / ends where the force left / regained its floor
-    tol = 1e-9 if noise == 0.0 else 0.06
+    # a release is confirmed when the force is back at its no-contact level, always after
+    # its onset (the last sample above that level)
+    assert loss.detection_index == loss.onset_index + 1
+    # ... the reported interval starts / ends where the force left / regained its floor; on
+    # noise-free data that level is the 2.5 mN minimum (0.005 x threshold), which the sponge
+    # (87.5 N/m in series with the VSF, slow lift-off) reaches within 30 ms of the true end
+    tol = 0.03 if noise == 0.0 else 0.06
     assert abs(gain.onset_time - t[c0 - 1]) <= tol + 1e-12
     assert abs(loss.onset_time - t[c1]) <= tol + 1e-12
     seg = ident.contact_segments
@@ -150,14 +154,17 @@ def test_stiff_surface_environment_stiffness_is_poorly_determined():
     sc = PlaneContactScenario(stiffness=K_E, damping=B_E, force_noise=0.05, position_noise=1e-5)
     log, sc, t = _log(sc)
     s = identify(log, EstimatorParams.simulation(A=0.5)).contact_segments[0]
-    rel_app = s.apparent_stiffness_uncertainty / s.apparent_stiffness
-    # a 1 % error of k_app near K_v moves k_E by ~70 %: the uncertainty must say so
-    assert s.apparent_stiffness == pytest.approx(690.3, rel=0.015)
+    k_app = s.apparent_stiffness
+    a_lo, a_hi = s.quality["apparent_stiffness_interval"]
+    rel_app = (a_hi - a_lo) / (2 * k_app)
+    # a 1 % error of k_app near K_v moves k_E by K_v / (K_v - k_app) ~ 70 times as much:
+    # the interval of k_E must say so (closed form of k_E = k_app K_v / (K_v - k_app))
+    assert k_app == pytest.approx(K_E * K_V / (K_E + K_V), rel=0.015)
     lo, hi = s.environment_stiffness_interval
-    assert s.environment_stiffness_uncertainty > 30 * rel_app * s.environment_stiffness or (
-        hi == np.inf
-    )
-    assert hi / lo > 1.0 + 30 * rel_app
+    amplification = K_V / (K_V - k_app)
+    assert hi == np.inf or hi / lo > 1.0 + 0.9 * 2 * amplification * rel_app
+    # ... and it holds the truth
+    assert lo <= K_E <= hi
 
 
 def test_environment_stiffness_formula():
@@ -252,8 +259,11 @@ def test_stiffness_design_and_replay_setpoint():
     f = np.array([[1.0, 0.0, -10.0], [2.0, 0.0, -10.0]])
     xr = replay_setpoint(x, f, n, 200.0)
     np.testing.assert_allclose(xr, x + np.array([[0, 0, -0.05], [0, 0, -0.05]]))
+    # only the direction of the normal matters: a non-unit one is normalised, a zero one
+    # (or a non-finite one) is refused
+    np.testing.assert_allclose(stiffness_design(np.array([0.0, 0.0, 2.0])), Kx)
     with pytest.raises(InputError):
-        stiffness_design(np.array([0.0, 0.0, 2.0]))
+        stiffness_design(np.array([0.0, 0.0, 0.0]))
     with pytest.raises(InputError):
         replay_setpoint(x, f, n, -1.0)
 
@@ -280,8 +290,8 @@ def test_identify_validates_input():
         identify(log, EstimatorParams())
     log = SimpleNamespace(t=np.arange(20) * 2e-3, position=np.zeros((20, 3)),
                           force=np.zeros((20, 3)), source="g.csv")
-    with pytest.raises(InputError, match="sample_time"):
-        identify(log, EstimatorParams())
+    # the sample time comes from the log, whatever params say
+    assert identify(log, EstimatorParams()).sample_time == pytest.approx(2e-3)
     with pytest.raises(InputError, match="k_f"):
         identify(log, EstimatorParams(sample_time=2e-3), k_f=0.0)
     with pytest.raises(InputError, match="DemonstrationLog"):

@@ -151,7 +151,9 @@ def test_compiled_kernel_matches_plain_reference(detector, noise, rel):
     np.testing.assert_array_equal(res.position, ref["position"])
     # compare away from the ill-conditioned first samples after (re)starts
     ok = np.ones(len(t), bool)
-    for k0 in [0] + [d.detection_index for d in res.discontinuities]:
+    # resets: every detection, and (threshold detector) every threshold crossing
+    crossings = (np.flatnonzero(np.diff(np.asarray(res.contact, int)) != 0) + 1).tolist()
+    for k0 in [0] + [d.detection_index for d in res.discontinuities] + crossings:
         ok[k0 : k0 + 500] = False  # post-reset transient, R ill-conditioned (SPEC 2.7)
     # sigma depends on S = F - Q^T R^-1 Q, a difference of nearly equal numbers on noise-free
     # data, so it agrees to fewer digits than Theta

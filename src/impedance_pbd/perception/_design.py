@@ -13,6 +13,8 @@ import math
 
 import numpy as np
 
+from impedance_pbd import defaults as D
+from impedance_pbd._geometry import directional_matrix
 from impedance_pbd.errors import InputError
 
 __all__ = [
@@ -219,13 +221,13 @@ def embed_axes(values: np.ndarray, axes: tuple[int, ...], fill: np.ndarray | flo
     return out
 
 
-def stiffness_design(normal: np.ndarray, k_f: float = 200.0, k_p: float = 2000.0) -> np.ndarray:
+def stiffness_design(normal: np.ndarray, k_f: float = D.K_F, k_p: float = D.K_P) -> np.ndarray:
     """Controller stiffness ``K_x = k_f n n^T + k_p (I - n n^T)`` (F.3).
 
     Parameters
     ----------
     normal : array, shape (3,)
-        Unit contact normal, base frame (only ``n n^T`` matters).
+        Contact normal, base frame (normalised; only ``n n^T`` matters).
     k_f : float
         Stiffness along the constrained direction, N/m (thesis 200).
     k_p : float
@@ -236,18 +238,14 @@ def stiffness_design(normal: np.ndarray, k_f: float = 200.0, k_p: float = 2000.0
     ndarray, shape (3, 3)
         N/m.
     """
-    n = np.asarray(normal, dtype=float)
-    if n.shape != (3,) or not np.all(np.isfinite(n)) or abs(np.linalg.norm(n) - 1.0) > 1e-6:
-        raise InputError(f"normal: expected a finite unit 3-vector, got {n!r}")
     for name, v in (("k_f", k_f), ("k_p", k_p)):
         if not (math.isfinite(v) and v > 0):
             raise InputError(f"{name}: expected a positive finite stiffness in N/m, got {v!r}")
-    nn = np.outer(n, n)
-    return k_f * nn + k_p * (np.eye(3) - nn)
+    return directional_matrix(normal, k_f, k_p)
 
 
 def replay_setpoint(
-    x_demo: np.ndarray, f_demo: np.ndarray, normal: np.ndarray, k_f: float = 200.0
+    x_demo: np.ndarray, f_demo: np.ndarray, normal: np.ndarray, k_f: float = D.K_F
 ) -> np.ndarray:
     """Replay setpoint ``x_ref = x_demo + n n^T F_demo / k_f`` (F.4).
 

@@ -21,19 +21,20 @@ from typing import Any
 
 import numpy as np
 
+from impedance_pbd import defaults as D
 from impedance_pbd.errors import InputError
 from impedance_pbd.perception._batch import BatchEstimate, batch_from_vsf
 from impedance_pbd.perception._design import (
     contact_normal,
     embed_axes,
     environment_stiffness,
-    normal_stiffness,
     normal_stiffness_uncertainty,
     orient_normal,
     stiffness_design,
     surface_point,
 )
 from impedance_pbd.perception._params import EstimatorParams
+from impedance_pbd.perception._quality import excitation, linear_stderr, z_value
 from impedance_pbd.perception._recursive import (
     TIME_TOLERANCE,
     Discontinuity,
@@ -43,7 +44,8 @@ from impedance_pbd.perception._recursive import (
 )
 from impedance_pbd.perception._vsf import virtual_soft_finger
 
-__all__ = ["Segment", "Identification", "identify", "LAYOUT_NOTE"]
+__all__ = ["Segment", "Identification", "identify", "data_axes", "force_boundaries",
+           "no_contact_level", "LAYOUT_NOTE"]
 
 LAYOUT_NOTE = (
     "K, B, M are in the Theta_I layout of thesis (3.18): element [a][b] is dF_b/dp_a "
@@ -91,6 +93,18 @@ class Segment:
         ``k_E`` at ``k_app -+ sigma``, N/m.
     stiffness_design : ndarray, shape (3, 3) or None
         ``K_x = k_f n n^T + k_p (I - n n^T)`` (F.3), N/m.
+    quality : dict or None
+        What the data support (contact segments): ``excitation``
+        (principal directions of the VSF motion, base frame, with their RMS
+        amplitude and noise in m and whether each is excited),
+        ``unexcited_directions``, ``normal_excitation`` (fraction of the
+        normal in the excited subspace), ``force_normal`` and
+        ``normal_force_angle_deg`` (the mean contact force's direction and its
+        angle to the normal), and, when the normal is excited,
+        ``apparent_stiffness_stderr`` / ``_interval`` (N/m) and
+        ``surface_offset_stderr`` / ``_interval`` (m) at ``confidence``.
+    warnings : tuple of str
+        What this segment's result cannot be trusted for.
     """
 
     index: int
@@ -111,6 +125,8 @@ class Segment:
     environment_stiffness_uncertainty: float | None = None
     environment_stiffness_interval: tuple[float, float] | None = None
     stiffness_design: np.ndarray | None = None
+    quality: dict[str, Any] | None = None
+    warnings: tuple[str, ...] = ()
 
     @property
     def n_samples(self) -> int:
@@ -150,6 +166,8 @@ class Segment:
                 if self.environment_stiffness_interval is not None else None
             ),
             "stiffness_design": self.stiffness_design,
+            **(self.quality or {}),
+            "warnings": list(self.warnings),
         }
 
 
@@ -177,6 +195,12 @@ class Identification:
         Full-rate time of the log (for plotting), s.
     force : ndarray, shape (n_samples, d)
         Full-rate identified force components, N.
+    warnings : tuple of str
+        Every result the data cannot support (all segments).
+    merged_discontinuities : tuple of Discontinuity
+        Model-mismatch detections inside one physical contact that one
+        linear model explains (a change of excitation, not of environment):
+        not segment boundaries.
     """
 
     params: EstimatorParams
@@ -192,6 +216,8 @@ class Identification:
     segments: tuple[Segment, ...]
     time: np.ndarray
     force: np.ndarray
+    warnings: tuple[str, ...] = ()
+    merged_discontinuities: tuple[Discontinuity, ...] = ()
 
     @property
     def contact_segments(self) -> tuple[Segment, ...]:
@@ -223,19 +249,17 @@ class Identification:
             "layout": LAYOUT_NOTE,
             "parameter_names": parameter_names(self.params.axes),
             "parameters": prm,
-            "discontinuities": [
-                {
-                    "kind": d.kind,
-                    "onset_index": d.onset_index,
-                    "onset_time": d.onset_time,
-                    "detection_index": d.detection_index,
-                    "detection_time": d.detection_time,
-                    "provisional": d.provisional,
-                }
-                for d in self.discontinuities
-            ],
+            "discontinuities": [_event_dict(d) for d in self.discontinuities],
             "segments": [s.to_dict() for s in self.segments],
+            "merged_discontinuities": [_event_dict(d) for d in self.merged_discontinuities],
+            "warnings": list(self.warnings),
         }
+
+
+def _event_dict(d: Discontinuity) -> dict[str, Any]:
+    return {"kind": d.kind, "onset_index": d.onset_index, "onset_time": d.onset_time,
+            "detection_index": d.detection_index, "detection_time": d.detection_time,
+            "provisional": d.provisional}
 
 
 def _as_arrays(log: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
@@ -252,11 +276,42 @@ def _as_arrays(log: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, str]:
     return t, pos, frc, source
 
 
+def data_axes(position: np.ndarray, force: np.ndarray,
+              force_threshold: float = D.FORCE_THRESHOLD, motion: float = 1e-3
+              ) -> tuple[int, ...]:
+    """The axes a log's data span: those along which the tip moved or pushed.
+
+    An axis is identified when the end-effector's position along it spans
+    more than ``motion`` (1 mm) or its force more than ``force_threshold``;
+    a planar log gives its plane, a 3-D one ``xyz``.  At least one axis (the
+    one with the largest force range) is returned.
+
+    Parameters
+    ----------
+    position, force : array, shape (n, 3)
+        m, N.
+    force_threshold : float
+        N.
+    motion : float
+        m.
+
+    Returns
+    -------
+    tuple of int
+    """
+    pos = np.asarray(position, dtype=float)
+    frc = np.asarray(force, dtype=float)
+    span_p = np.ptp(pos, axis=0) if len(pos) else np.zeros(3)
+    span_f = np.ptp(frc, axis=0) if len(frc) else np.zeros(3)
+    axes = tuple(i for i in range(3) if span_p[i] > motion or span_f[i] > force_threshold)
+    return axes if axes else (int(np.argmax(span_f)),)
+
+
 def identify(
     log: Any,
     params: EstimatorParams | None = None,
-    k_f: float = 200.0,
-    k_p: float = 2000.0,
+    k_f: float = D.K_F,
+    k_p: float = D.K_P,
     decimation: int = 1,
 ) -> Identification:
     """Identify the contact impedance of a demonstration.
@@ -265,8 +320,8 @@ def identify(
     ----------
     log : DemonstrationLog
         Anything with ``t`` (n,), ``position`` (n, 3), ``force`` (n, 3) and
-        optionally ``source``; time uniformly sampled with
-        ``params.sample_time``.
+        optionally ``source``; uniformly sampled.  The estimator runs at the
+        log's own sample interval (``params.sample_time`` is replaced by it).
     params : EstimatorParams
         Estimator settings (default: the thesis's experiments).
     k_f, k_p : float
@@ -278,6 +333,8 @@ def identify(
     Returns
     -------
     Identification
+        With a ``warnings`` list: every result the data cannot support
+        (see :func:`_plausibility`) is named there, never returned silently.
     """
     prm = params if params is not None else EstimatorParams()
     t, pos, frc, source = _as_arrays(log)
@@ -291,13 +348,12 @@ def identify(
             f"{source}: expected at least {need} samples for the regression with "
             f"{prm.n_axes} axes, got {n}"
         )
-    if n >= 2:
-        dt = float(np.median(np.diff(t)))
-        if abs(dt - prm.sample_time) > TIME_TOLERANCE * prm.sample_time:
-            raise InputError(
-                f"{source}: sample interval {dt:.6g} s differs from params.sample_time "
-                f"{prm.sample_time:g} s; set EstimatorParams(sample_time={dt:.6g})"
-            )
+    dt = float(np.median(np.diff(t)))
+    if not (math.isfinite(dt) and dt > 0):
+        raise InputError(f"{source}: expected strictly increasing time, got a median "
+                         f"interval of {dt!r} s")
+    if abs(dt - prm.sample_time) > TIME_TOLERANCE * prm.sample_time:
+        prm = prm.replace(sample_time=dt, max_kappa_window=max(prm.max_kappa_window, 2 * dt))
     est = RecursiveEstimator(prm)
     try:
         rec = est.run(t, pos, frc, decimation=decimation)
@@ -308,16 +364,34 @@ def identify(
     p_vsf = pos[:, ax] + virtual_soft_finger(f_ax, prm.K_v, prm.B_v, prm.sample_time)
     fnorm = np.linalg.norm(f_ax, axis=1)
 
-    bounds = sorted({d.onset_index for d in rec.discontinuities if 0 <= d.onset_index < n - 1})
+    events = list(rec.discontinuities)
+    if prm.detector == "model":
+        # the model test knows no contact state: add where the force left / regained
+        # its no-contact level, so that a release is a boundary whatever the test says
+        # (unless the model test already placed a boundary there, within 0.1 s)
+        near = max(1, int(round(0.1 / prm.sample_time)))
+        model_onsets = np.array([d.onset_index for d in events], dtype=np.int64)
+        events += [d for d in force_boundaries(t, fnorm, prm)
+                   if not np.any(np.abs(model_onsets - d.onset_index) <= near)]
+        events.sort(key=lambda d: d.onset_index)
+    bounds = sorted({d.onset_index for d in events if 0 <= d.onset_index < n - 1})
     starts = [0] + [b + 1 for b in bounds]
     ends = bounds + [n - 1]
+    spans = [(a, b) for a, b in zip(starts, ends, strict=True) if b >= a]
+    spans, merged = _merge_within_contact(spans, p_vsf, f_ax, fnorm, prm)
+    kept_onsets = {a - 1 for a, _ in spans}
+    discontinuities = tuple(sorted(
+        {(d.onset_index, d.kind): d for d in events if d.onset_index in kept_onsets}.values(),
+        key=lambda d: d.onset_index))
+    merged_out = tuple(sorted(
+        {(d.onset_index, d.kind): d for d in events if d.onset_index in merged}.values(),
+        key=lambda d: d.onset_index))
     segments: list[Segment] = []
-    for s0, s1 in zip(starts, ends, strict=True):
-        if s1 < s0:
-            continue
-        segments.append(
-            _segment(len(segments), s0, s1, t, pos, p_vsf, f_ax, fnorm, prm, k_f, k_p)
-        )
+    warnings: list[str] = []
+    for s0, s1 in spans:
+        seg, warn = _segment(len(segments), s0, s1, t, pos, p_vsf, f_ax, fnorm, prm, k_f, k_p)
+        segments.append(seg)
+        warnings += warn
     return Identification(
         params=prm,
         k_f=float(k_f),
@@ -328,11 +402,139 @@ def identify(
         t_start=float(t[0]),
         t_end=float(t[-1]),
         recursive=rec,
-        discontinuities=rec.discontinuities,
+        discontinuities=discontinuities,
         segments=tuple(segments),
         time=t,
         force=f_ax,
+        warnings=tuple(warnings),
+        merged_discontinuities=merged_out,
     )
+
+
+def no_contact_level(fnorm: np.ndarray, prm: EstimatorParams) -> float:
+    """No-contact level of the force norm, N (the threshold detector's rule, offline).
+
+    ``params.noise_floor`` when set, else mean + ``noise_floor_sigmas``
+    standard deviations of the samples below half the threshold; never below
+    ``noise_floor_fraction * force_threshold`` nor above the threshold.
+    """
+    thr = prm.force_threshold
+    if prm.noise_floor is not None:
+        level = prm.noise_floor
+    else:
+        quiet = fnorm[fnorm <= 0.5 * thr]
+        level = (float(np.mean(quiet) + prm.noise_floor_sigmas * np.std(quiet))
+                 if quiet.size else 0.0)
+    return min(max(level, prm.noise_floor_fraction * thr), thr)
+
+
+def force_boundaries(t: np.ndarray, fnorm: np.ndarray, prm: EstimatorParams
+                     ) -> list[Discontinuity]:
+    """Contact gained / lost where the force norm left / regained its no-contact level.
+
+    A contact is a run of samples above ``force_threshold``, extended back to
+    the last sample at the no-contact level (:func:`no_contact_level`) before
+    it and forward to the last sample above that level after it; runs that
+    touch after extension are one contact.
+
+    Parameters
+    ----------
+    t : array, shape (n,)
+        s.
+    fnorm : array, shape (n,)
+        Norm of the identified force components, N.
+    prm : EstimatorParams
+
+    Returns
+    -------
+    list of Discontinuity
+        ``contact`` and ``release`` events (onset = last sample of the old
+        condition; detection = the first sample that decided it).
+    """
+    n = fnorm.size
+    level = no_contact_level(fnorm, prm)
+    above = fnorm > prm.force_threshold
+    quiet = np.flatnonzero(fnorm <= level)
+    out: list[Discontinuity] = []
+    k = 0
+    while k < n:
+        hits = np.flatnonzero(above[k:])
+        if not hits.size:
+            break
+        i = k + int(hits[0])
+        j = np.searchsorted(quiet, i) - 1
+        onset = int(quiet[j]) if j >= 0 else -1
+        nxt = np.searchsorted(quiet, i)
+        end = int(quiet[nxt]) if nxt < quiet.size else n
+        if onset >= 0 and (not out or onset > out[-1].onset_index):
+            out.append(Discontinuity(onset, i, float(t[onset]), float(t[i]), "contact"))
+        if end < n:
+            out.append(Discontinuity(end - 1, end, float(t[end - 1]), float(t[end]),
+                                     "release"))
+        k = end + 1
+    return out
+
+
+def _merge_within_contact(
+    spans: list[tuple[int, int]], p_vsf: np.ndarray, f_ax: np.ndarray, fnorm: np.ndarray,
+    prm: EstimatorParams,
+) -> tuple[list[tuple[int, int]], set[int]]:
+    """Merge neighbouring contact spans that one linear contact model explains.
+
+    A model-mismatch boundary inside one physical contact (the force never
+    returned to the threshold between the two spans) is kept only when it
+    marks a change of environment: when one batch model over both spans
+    leaves a residual larger than ``1.5`` times the pooled residual of the
+    two separate fits *and* larger than 2 % of the RMS contact force.  A
+    change of excitation alone (a slow hold, sliding at constant depth) fits
+    one model within that and is merged.
+
+    Returns
+    -------
+    spans : list of (int, int)
+        The merged spans (inclusive).
+    merged : set of int
+        Onset indices of the boundaries that were removed.
+    """
+    out: list[tuple[int, int]] = []
+    removed: set[int] = set()
+    for span in spans:
+        if out and _same_contact(out[-1], span, p_vsf, f_ax, fnorm, prm):
+            removed.add(span[0] - 1)
+            out[-1] = (out[-1][0], span[1])
+        else:
+            out.append(span)
+    return out, removed
+
+
+def _fit_rms(p_vsf, f_ax, prm, a, b) -> tuple[float, int] | None:
+    if b + 1 - (a + 2) < 2 * prm.n_regressors:
+        return None
+    fit = batch_from_vsf(p_vsf, f_ax, prm.sample_time, prm.A, a, b + 1, prm.rcond,
+                         prm.residual_floor)
+    return float(np.sqrt(np.sum(fit.residual_rms**2))), fit.n_rows
+
+
+def _same_contact(left, right, p_vsf, f_ax, fnorm, prm) -> bool:
+    thr = prm.force_threshold
+    a0, a1 = left
+    b0, b1 = right
+    if not (np.median(fnorm[a0:a1 + 1]) > thr or np.median(fnorm[b0:b1 + 1]) > thr):
+        return False
+    # one physical contact: no sample at or below the threshold around the boundary
+    lo, hi = max(a0, a1 - 5), min(b1, b0 + 5)
+    if np.any(fnorm[lo:hi + 1] <= thr):
+        return False
+    fa, fb = _fit_rms(p_vsf, f_ax, prm, a0, a1), _fit_rms(p_vsf, f_ax, prm, b0, b1)
+    fm = _fit_rms(p_vsf, f_ax, prm, a0, b1)
+    if fm is None:
+        return True
+    parts = [x for x in (fa, fb) if x is not None]
+    pooled = (math.sqrt(sum(r * r * m for r, m in parts) / sum(m for _, m in parts))
+              if parts else 0.0)
+    # Tustin outputs are sums of three samples (3.14): 4x the force
+    f_rms = 4.0 * float(np.sqrt(np.mean(fnorm[a0:b1 + 1] ** 2)))
+    return fm[0] <= max(1.5 * pooled, 0.02 * f_rms)
 
 
 def _segment(
@@ -347,7 +549,7 @@ def _segment(
     prm: EstimatorParams,
     k_f: float,
     k_p: float,
-) -> Segment:
+) -> tuple[Segment, list[str]]:
     med = float(np.median(fnorm[s0 : s1 + 1]))
     in_contact = med > prm.force_threshold
     batch = None
@@ -356,26 +558,178 @@ def _segment(
                                prm.residual_floor)
     base = Segment(index, s0, s1, float(t[s0]), float(t[s1]), bool(in_contact), med, batch)
     if not in_contact or batch is None:
-        return base
-    n_d, sv, _ = contact_normal(batch.K)
-    n_d = orient_normal(n_d, f_ax[s0 : s1 + 1].mean(axis=0))
-    k_app = normal_stiffness(batch.K, n_d)
-    sig_app = normal_stiffness_uncertainty(n_d, batch.S, batch.R_inv, prm.A)
-    k_E, sig_E, interval = environment_stiffness(k_app, sig_app, prm.K_v)
-    ref = p_vsf[s0 : s1 + 1].mean(axis=0)
-    pt_d, _ = surface_point(batch.c, batch.K, n_d, ref)
+        return base, []
+    sl = slice(s0, s1 + 1)
+    where = f"contact {t[s0]:.3f}-{t[s1]:.3f} s"
+    warnings: list[str] = []
+    exc = excitation(p_vsf[sl], prm.sample_time)
+    mean_f = f_ax[sl].mean(axis=0)
+    n_force = -mean_f / np.linalg.norm(mean_f) if np.linalg.norm(mean_f) > 0 else None
+    K = batch.K
+    E = exc.basis
+    d = prm.n_axes
+    _, sv, _ = contact_normal(K)
+    if E.shape[1] == d:
+        n_d = contact_normal(K)[0]  # (F.2): every direction excited
+    elif E.shape[1] > 0:
+        # only the excited rows of K carry information: the normal is the force
+        # response to the excited motion (right singular vector of E E^T K)
+        _, _, vt = np.linalg.svd(E @ E.T @ K)
+        n_d = vt[0]
+    else:
+        n_d = n_force if n_force is not None else contact_normal(K)[0]
+    n_d = orient_normal(n_d, mean_f)
+    along = exc.along(n_d)
+    normal_excited = along >= 0.5  # at least 30 deg of the motion's reach
+    if not normal_excited and n_force is not None:
+        # sliding at constant depth or a static hold: the stiffness along the normal
+        # is not in the data; the normal is the contact force's direction
+        n_d = orient_normal(n_force, mean_f)
+        along = exc.along(n_d)
+    unexcited = [embed_axes(exc.directions[:, j], prm.axes, 0.0)
+                 for j in range(d) if not exc.excited[j]]
+    if unexcited:
+        warnings.append(
+            f"{where}: {len(unexcited)} direction(s) not excited by the motion "
+            f"({', '.join(_fmt_vec(u) for u in unexcited)}); their stiffness is not identified "
+            "and was not used for the normal")
     normal3 = embed_axes(n_d, prm.axes, 0.0)
-    point3 = embed_axes(pt_d, prm.axes, pos[s0 : s1 + 1].mean(axis=0))
-    return Segment(
+    force_angle = (math.degrees(math.acos(min(1.0, abs(float(n_d @ n_force)))))
+                   if n_force is not None else None)
+    if force_angle is not None and force_angle > math.degrees(math.atan(D.FRICTION_CONE_MU)):
+        warnings.append(
+            f"{where}: the identified normal is {force_angle:.1f} deg from the mean contact "
+            f"force, more than a friction cone of mu = {D.FRICTION_CONE_MU:g} explains")
+    stats = {"excitation": {"directions": [embed_axes(exc.directions[:, j], prm.axes, 0.0)
+                                           for j in range(d)],
+                            "amplitude": exc.amplitude, "noise": exc.noise,
+                            "excited": exc.excited},
+             "unexcited_directions": unexcited, "normal_excitation": along,
+             "normal_force_angle_deg": force_angle, "force_normal": (
+                 embed_axes(n_force, prm.axes, 0.0) if n_force is not None else None)}
+    ref = p_vsf[sl].mean(axis=0)
+    if normal_excited:
+        proj = E @ (E.T @ n_d)
+        wK = proj / float(proj @ proj)  # k_app = n^T E E^T K n / |E^T n|^2
+        k_app = float(wK @ K @ n_d)
+        sig_app = normal_stiffness_uncertainty(n_d, batch.S, batch.R_inv, prm.A)
+        pt_d, _ = surface_point(batch.c, K, n_d, ref)
+        z = z_value()
+        nr = prm.n_regressors
+        w_k = np.zeros(nr)
+        w_k[1 : 1 + d] = wK
+        se_k = linear_stderr(p_vsf, f_ax, s0, s1 + 1, prm.sample_time, batch.theta_I,
+                             batch.R_inv, w_k, n_d)
+        w_s = np.zeros(nr)
+        w_s[0] = -1.0 / k_app if k_app != 0 else 0.0
+        w_s[1 : 1 + d] = -pt_d / k_app if k_app != 0 else 0.0
+        se_s = linear_stderr(p_vsf, f_ax, s0, s1 + 1, prm.sample_time, batch.theta_I,
+                             batch.R_inv, w_s, n_d)
+        # numerical resolution: the smallest step of the data along the normal
+        res = _resolution(pos[sl][:, prm.axes] @ n_d, f_ax[sl] @ n_d)
+        amp = max(float(np.std((p_vsf[sl] - ref) @ n_d)), 1e-300)
+        se_k = max(se_k, abs(k_app) * (res[0] + res[1] / prm.K_v) / amp)
+        se_s = max(se_s, res[0])
+        k_iv = (k_app - z * se_k, k_app + z * se_k)
+        k_E, sig_E, interval = environment_stiffness(k_app, z * se_k, prm.K_v)
+        point3 = embed_axes(pt_d, prm.axes, pos[sl].mean(axis=0))
+        off = float(normal3 @ point3)
+        stats.update({"apparent_stiffness_stderr": se_k, "apparent_stiffness_interval": k_iv,
+                      "surface_offset_stderr": se_s,
+                      "surface_offset_interval": (off - z * se_s, off + z * se_s),
+                      "confidence": D.CONFIDENCE})
+        warnings += _plausibility(where, k_app, k_iv, float(n_d @ batch.B @ n_d),
+                                  float(z * np.sqrt(n_d**2 @ batch.sigma_B**2 @ n_d**2)),
+                                  prm.K_v, batch.residual_rms, se_k, k_app)
+    else:
+        k_app = sig_app = k_E = sig_E = None
+        interval = None
+        point3 = embed_axes(ref - (ref @ n_d) * n_d + (pos[sl][:, prm.axes] @ n_d).mean() * n_d,
+                            prm.axes, pos[sl].mean(axis=0))
+        off = float(normal3 @ point3)
+        warnings.append(f"{where}: the motion did not excite the normal direction "
+                        f"({_fmt_vec(normal3)}); no stiffness along it is reported and the "
+                        "surface is the mean contact position")
+    warnings += _sign_check(where, t, pos, s0, normal3)
+    if t[s1] - t[s0] < D.MIN_CONTACT:
+        # a bounce or a touch: too short for any of the checks above to mean much
+        warnings = [f"{where}: a contact of {1e3 * (t[s1] - t[s0]):.0f} ms (a bounce or a "
+                    f"touch, shorter than {D.MIN_CONTACT:g} s): its estimates are not reliable"]
+    seg = Segment(
         index, s0, s1, float(t[s0]), float(t[s1]), True, med, batch,
         normal=normal3,
         singular_values=sv,
         surface_point=point3,
-        surface_offset=float(normal3 @ point3),
+        surface_offset=off,
         apparent_stiffness=k_app,
         apparent_stiffness_uncertainty=sig_app,
         environment_stiffness=k_E,
         environment_stiffness_uncertainty=sig_E,
         environment_stiffness_interval=interval,
         stiffness_design=stiffness_design(normal3, k_f, k_p),
+        quality=stats,
+        warnings=tuple(warnings),
     )
+    return seg, warnings
+
+
+def _fmt_vec(v: np.ndarray) -> str:
+    return "[" + ", ".join(f"{x + 0.0:.2f}" for x in np.round(np.asarray(v, float), 2)) + "]"
+
+
+def _resolution(x: np.ndarray, f: np.ndarray) -> tuple[float, float]:
+    """Smallest non-zero step of a position (m) and a force (N) series, or their ulp."""
+    out = []
+    for v in (x, f):
+        dv = np.abs(np.diff(v))
+        dv = dv[dv > 0]
+        scale = float(np.max(np.abs(v))) if v.size else 0.0
+        ulp = float(np.spacing(scale)) if scale > 0 else 0.0
+        out.append(max(float(np.min(dv)) if dv.size else 0.0, ulp))
+    return out[0], out[1]
+
+
+def _plausibility(where: str, k_app: float, k_iv: tuple[float, float], b_n: float,
+                  sig_b: float, K_v: float, residual_rms: np.ndarray, se_k: float,
+                  k_ref: float) -> list[str]:
+    """Warnings for an apparent stiffness a passive surface cannot have."""
+    out: list[str] = []
+    fix = ("the force column may be the reaction on the robot (negate it: --force-sign -1), "
+           "in the wrong unit, or the finger parameters (--kv) may not match the data")
+    if k_app >= K_v:
+        out.append(f"{where}: apparent stiffness {k_app:.4g} N/m is at or above the virtual "
+                   f"finger's K_v = {K_v:g} N/m, impossible for a passive surface in series "
+                   f"with the finger: {fix}")
+    elif k_iv[1] < 0:
+        out.append(f"{where}: negative stiffness along the normal ({k_app:.4g} N/m): {fix}")
+    if b_n + sig_b < 0:
+        out.append(f"{where}: negative damping along the normal ({b_n:.4g} N s/m)")
+    if float(np.max(residual_rms)) <= 1e-9 * max(abs(k_ref), 1.0):
+        out.append(f"{where}: the fit is exact to rounding (noise-free data); its interval "
+                   "reflects only the numerical resolution of the log")
+    return out
+
+
+def _sign_check(where: str, t: np.ndarray, pos: np.ndarray, s0: int,
+                normal3: np.ndarray) -> list[str]:
+    """Warn when the tip approached the contact moving *along* the outward normal.
+
+    The identification force is the one applied to the environment, so the
+    outward normal (oriented against it) must point against the approach: a
+    tip that moved along it into contact means the force sign is inverted.
+    """
+    if s0 < 3:
+        return []
+    ts = float(t[1] - t[0])
+    w = max(2, int(round(0.05 / ts)))
+    a = max(0, s0 - w)
+    seg = pos[a : s0 + 1] @ normal3
+    if seg.size < 2:
+        return []
+    v = (seg[-1] - seg[0]) / (t[s0] - t[a])
+    speed = float(np.linalg.norm(pos[s0] - pos[a]) / (t[s0] - t[a]))
+    if v > 0.5 * speed and v > 1e-3:
+        return [f"{where}: the tip approached the surface moving along its outward normal "
+                f"({v * 1e3:.3g} mm/s): the force sign convention looks inverted (the log "
+                "holds the reaction on the robot); negate it with --force-sign -1"]
+    return []

@@ -36,8 +36,8 @@ from impedance_pbd.perception._vsf import vsf_coefficients
 C_KV, C_BV, C_XH, C_TH, C_A, C_U, C_TS = 0, 1, 2, 3, 4, 5, 6
 C_FTH, C_FLOOR, C_NSIG, C_WARM = 7, 8, 9, 10
 C_EPS, C_SFLOOR, C_DAMP, C_RCOND, C_MARGIN, C_DET, C_W = 11, 12, 13, 14, 15, 16, 17
-C_SREL = 18
-N_CFG = 19
+C_SREL, C_FMIN = 18, 19
+N_CFG = 20
 
 # --- float state ---------------------------------------------------------------
 S_UCUM, S_URESET, S_FCOUNT, S_FMEAN, S_FM2 = 0, 1, 2, 3, 4
@@ -123,6 +123,7 @@ def process(
     margin = cfg[C_MARGIN]
     detector = int(cfg[C_DET])
     W = int(cfg[C_W])
+    level_min = cfg[C_FMIN]
     c2 = 2.0 / ts
     c4 = 4.0 / (ts * ts)
 
@@ -369,6 +370,10 @@ def process(
                 level = fs[S_FMEAN] + nsig * math.sqrt(fs[S_FM2] / fs[S_FCOUNT])
             else:
                 level = 0.0
+            # a no-contact level of exactly 0 (noise-free data) would place a
+            # release at the end of any filter tail: keep the physical minimum
+            if level < level_min:
+                level = level_min
             if level > thr:
                 level = thr
             if k == 0:
@@ -386,11 +391,15 @@ def process(
             if ist[I_CONTACT] == 0:
                 if ist[I_PENDING] == 1:
                     if nf <= level:
-                        n_ev = _emit(ev, n_ev, EV_LOSS, k - 1, ist[I_PEND_DET], fs[S_TPREV],
-                                     fs[S_PEND_T])
+                        # release confirmed now (onset k-1, the last sample above the
+                        # no-contact level; detection k, always after the onset); the
+                        # estimator is reset again so that no contact fit carries
+                        # over into the free motion
+                        n_ev = _emit(ev, n_ev, EV_LOSS, k - 1, k, fs[S_TPREV], tk)
                         ist[I_PENDING] = 0
                         ist[I_LASTB] = k - 1
                         fs[S_LASTB_T] = fs[S_TPREV]
+                        detected = True
                     elif nf < fs[S_PENDMIN_V]:
                         fs[S_PENDMIN_V] = nf
                         ist[I_PENDMIN] = k

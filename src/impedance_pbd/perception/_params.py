@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields, replace
 
+from impedance_pbd import defaults as D
 from impedance_pbd.errors import InputError
 
 __all__ = ["EstimatorParams", "parse_axes", "AXIS_NAMES"]
@@ -121,6 +122,12 @@ class EstimatorParams:
         detector's boundaries at the onset of the change.  ``None``: estimated
         from the free-phase samples as mean + ``noise_floor_sigmas`` standard
         deviations of the force norm.
+    noise_floor_fraction : float
+        Least no-contact level, as a fraction of ``force_threshold`` (default
+        0.005: 2.5 mN for the 0.5 N threshold, the resolution of a small F/T
+        sensor).  An estimated level is never
+        below it, so that noise-free data (a level of exactly 0) do not place
+        a release at the far end of a filter's decaying tail.
     noise_floor_sigmas : float
         Number of standard deviations above the free-phase mean that still
         count as no contact.
@@ -166,16 +173,17 @@ class EstimatorParams:
     """
 
     axes: tuple[int, ...] = (0, 2)
-    K_v: float = 700.0  # N/m
-    B_v: float = 10.0  # N s/m
-    X_H: float = 0.02  # m
-    T_H: float = 1.0  # s
-    A: float = 0.5  # -
-    U: float = 0.1  # -
-    sample_time: float = 1e-3  # s
+    K_v: float = D.K_V  # N/m
+    B_v: float = D.B_V  # N s/m
+    X_H: float = D.X_H  # m
+    T_H: float = D.T_H  # s
+    A: float = D.A_EXPERIMENT  # -
+    U: float = D.U  # -
+    sample_time: float = D.SAMPLE_TIME  # s
     detector: str = "threshold"
-    force_threshold: float = 0.5  # N
+    force_threshold: float = D.FORCE_THRESHOLD  # N
     noise_floor: float | None = None  # N
+    noise_floor_fraction: float = D.NOISE_FLOOR_FRACTION  # -
     noise_floor_sigmas: float = 4.0  # -
     noise_floor_warmup: int = 100  # samples
     reset_eps: float = 1e-12  # (R, F units)
@@ -193,6 +201,10 @@ class EstimatorParams:
             _positive(name, getattr(self, name))
         for name in ("residual_floor", "residual_floor_relative", "damping", "reset_margin"):
             _non_negative(name, getattr(self, name))
+        _non_negative("noise_floor_fraction", self.noise_floor_fraction)
+        if self.noise_floor_fraction >= 1.0:
+            raise InputError("EstimatorParams.noise_floor_fraction: expected a value below 1, "
+                             f"got {self.noise_floor_fraction!r}")
         if self.noise_floor is not None:
             _non_negative("noise_floor", self.noise_floor)
             if self.noise_floor >= self.force_threshold:

@@ -308,6 +308,7 @@ class RecursiveEstimator:
         self._cfg[kn.C_MARGIN] = p.reset_margin
         self._cfg[kn.C_DET] = kn.DET_MODEL if p.detector == "model" else kn.DET_THRESHOLD
         self._cfg[kn.C_W] = W
+        self._cfg[kn.C_FMIN] = p.noise_floor_fraction * p.force_threshold
         self._fs = np.zeros(kn.N_FS)
         self._is = np.zeros(kn.N_IS, dtype=np.int64)
         self._is[kn.I_I0] = 2
@@ -345,9 +346,9 @@ class RecursiveEstimator:
             out.append(
                 Discontinuity(
                     int(self._is[kn.I_PENDMIN]),
-                    int(self._is[kn.I_PEND_DET]),
+                    int(self._is[kn.I_K]) - 1,
                     float(self._fs[kn.S_PENDMIN_T]),
-                    float(self._fs[kn.S_PEND_T]),
+                    float(self._fs[kn.S_TPREV]),
                     "release",
                     True,
                 )

@@ -149,7 +149,7 @@ def recursive_reference(
                 level = float(np.mean(floor_vals) + prm.noise_floor_sigmas * np.std(floor_vals))
             else:
                 level = 0.0
-            level = min(level, thr)
+            level = min(max(level, prm.noise_floor_fraction * thr), thr)
             if k == 0:
                 contact = nf > thr
             elif contact and not nf > thr:
@@ -159,9 +159,10 @@ def recursive_reference(
             if not contact:
                 if pending is not None:
                     if nf <= level:
-                        events.append((k - 1, pending[0], "release"))
+                        events.append((k - 1, k, "release"))
                         last_boundary = k - 1
                         pending = None
+                        detected = True
                     elif nf < pending[1]:
                         pending[1:] = [nf, k]
                 if nf > thr and k > 0:

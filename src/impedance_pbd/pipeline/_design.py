@@ -14,12 +14,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from impedance_pbd import defaults as D
+from impedance_pbd._geometry import directional_matrix
 from impedance_pbd.errors import InputError
 from impedance_pbd.logs import DemonstrationLog
 from impedance_pbd.perception import Identification
 from impedance_pbd.pipeline._plan import GainSet, ReplayPlan
 from impedance_pbd.signals import butter_lowpass, derivative, downsample
 
+# directional_matrix lives in impedance_pbd._geometry and is re-exported here
 __all__ = ["smooth_demonstration", "design_plan", "directional_matrix", "contact_spans"]
 
 
@@ -48,24 +51,8 @@ def contact_spans(segments, merge_gap: float) -> list[list]:
     return spans
 
 
-def directional_matrix(normal: np.ndarray, along: float, across: float) -> np.ndarray:
-    """``along n n^T + across (I - n n^T)``, shape (3, 3).
-
-    Parameters
-    ----------
-    normal : array, shape (3,)
-        Direction n (normalised here).
-    along, across : float
-        Values along n and across it.
-    """
-    n = np.asarray(normal, dtype=float)
-    n = n / np.linalg.norm(n)
-    P = np.outer(n, n)
-    return along * P + across * (np.eye(3) - P)
-
-
-def smooth_demonstration(log: DemonstrationLog, position_hz: float = 20.0,
-                         force_hz: float = 5.0) -> tuple[np.ndarray, np.ndarray]:
+def smooth_demonstration(log: DemonstrationLog, position_hz: float = D.POSITION_FILTER_HZ,
+                         force_hz: float = D.FORCE_FILTER_HZ) -> tuple[np.ndarray, np.ndarray]:
     """Zero-phase smoothed positions (2nd order) and forces (1st order), SPEC 5.4.
 
     Parameters
@@ -92,19 +79,19 @@ def design_plan(
     damping_normal: float,
     damping_tangent: float,
     constrained_inertia_scaling: np.ndarray,
-    k_f: float = 150.0,
-    k_p: float = 2000.0,
+    k_f: float = D.K_F,
+    k_p: float = D.K_P,
     controlled_axes: tuple[int, ...] = (0, 2),
     robot: str = "laboratory",
-    f_high: float = 2.5,
-    f_low: float = 0.5,
-    position_hz: float = 20.0,
-    force_hz: float = 5.0,
+    f_high: float = D.HYSTERESIS_HIGH,
+    f_low: float = D.HYSTERESIS_LOW,
+    position_hz: float = D.POSITION_FILTER_HZ,
+    force_hz: float = D.FORCE_FILTER_HZ,
     factor: int = 10,
-    merge_gap: float = 0.1,
-    min_contact: float = 0.2,
-    ramp: float = 0.5,
-    ramp_out: float = 0.03,
+    merge_gap: float = D.MERGE_GAP,
+    min_contact: float = D.MIN_CONTACT,
+    ramp: float = D.SETPOINT_RAMP,
+    ramp_out: float = D.SETPOINT_RAMP_OUT,
 ) -> ReplayPlan:
     """Build the replay plan.
 

@@ -36,7 +36,8 @@ from impedance_pbd.signals import butter_lowpass
 from impedance_pbd.simulation import SimResult
 
 __all__ = ["ReplayOutcome", "TaskResult", "run_task", "estimator_params", "prefilter",
-           "free_gain_set", "plan_from_log", "replay_task", "predicted_force"]
+           "free_gain_set", "identify_log", "plan_downsample", "plan_from_log", "replay_task",
+           "predicted_force"]
 
 Progress = Callable[[str], None]
 
@@ -76,28 +77,54 @@ class TaskResult:
     timings: dict[str, float] = field(default_factory=dict)
 
 
-def estimator_params(task: TaskScenario) -> EstimatorParams:
-    """The identification settings of a task."""
+def estimator_params(task: TaskScenario, sample_time: float | None = None,
+                     axes: tuple[int, ...] | None = None) -> EstimatorParams:
+    """The identification settings of a task.
+
+    Parameters
+    ----------
+    task : TaskScenario
+    sample_time : float, optional
+        The log's sample interval, s (default: the task's simulation step).
+        The estimator always runs at the rate of the log it is given.
+    axes : tuple of int, optional
+        Identified components (default: the task's axes).
+    """
     i = task.identification
-    return EstimatorParams(axes=axis_indices(task.task.axes), sample_time=task.task.time_step,
-                           K_v=i.kv, B_v=i.bv, X_H=i.xh, T_H=i.th, A=i.a, U=i.u,
-                           detector=i.detector, force_threshold=i.force_threshold)
+    ts = task.task.time_step if sample_time is None else float(sample_time)
+    return EstimatorParams(axes=axis_indices(task.task.axes) if axes is None else axes,
+                           sample_time=ts, K_v=i.kv, B_v=i.bv, X_H=i.xh, T_H=i.th, A=i.a,
+                           U=i.u, detector=i.detector, force_threshold=i.force_threshold)
 
 
 def prefilter(log: DemonstrationLog, cutoff: float) -> DemonstrationLog:
-    """4th-order Butterworth low-pass of positions and forces before identification.
+    """Zero-phase 4th-order Butterworth low-pass of positions and forces.
 
-    The filter is causal (it could run on-line, like the F/T sensor chain of
-    Fig. D.1).  Because the same linear filter acts on position and force, the
-    linear contact model (3.5) between them is unchanged.  ``cutoff <= 0``
-    returns ``log`` unchanged.
+    Run forward and backward (filtfilt), so that it neither delays the
+    force nor leaves a decaying tail after a release: contact boundaries
+    found on the filtered force are where the force as measured changed
+    (a causal filter's tail placed releases up to 3 s late on noise-free
+    logs).  Because the same linear filter acts on position and force, the
+    linear contact model (3.5) between them is unchanged.  ``cutoff <= 0``,
+    or a cut-off at or above 0.4 times the sampling rate (nothing to
+    remove), returns ``log`` unchanged.
+
+    Parameters
+    ----------
+    log : DemonstrationLog
+    cutoff : float
+        Hz.
+
+    Returns
+    -------
+    DemonstrationLog
     """
-    if cutoff <= 0:
-        return log
     fs = 1.0 / log.sample_time
+    if cutoff <= 0 or cutoff >= 0.4 * fs:
+        return log
     return DemonstrationLog(
-        t=log.t, position=butter_lowpass(log.position, cutoff, fs, order=4, zero_phase=False),
-        force=butter_lowpass(log.force, cutoff, fs, order=4, zero_phase=False),
+        t=log.t, position=butter_lowpass(log.position, cutoff, fs, order=4, zero_phase=True),
+        force=butter_lowpass(log.force, cutoff, fs, order=4, zero_phase=True),
         extra=dict(log.extra), source=log.source)
 
 
@@ -113,11 +140,48 @@ def free_gain_set(task: TaskScenario) -> GainSet:
                    np.asarray(b, dtype=float))
 
 
+def identify_log(task: TaskScenario, log: DemonstrationLog,
+                 axes: tuple[int, ...] | None = None) -> Identification:
+    """Identify ``log`` with a task's settings: the one identification of every command.
+
+    ``plan``, ``replay``, ``demo`` and ``identify --scenario`` all call this,
+    so the same log gives the same segments, normals and stiffness whichever
+    command runs it: the task's prefilter (:func:`prefilter`), its estimator
+    settings at the log's own sample rate and its design stiffness.
+
+    Parameters
+    ----------
+    task : TaskScenario
+    log : DemonstrationLog
+    axes : tuple of int, optional
+        Identified components (default: the task's axes).
+
+    Returns
+    -------
+    Identification
+    """
+    return identify(prefilter(log, task.identification.prefilter_hz),
+                    estimator_params(task, log.sample_time, axes),
+                    k_f=task.design.k_f, k_p=task.design.k_p)
+
+
+def plan_downsample(task: TaskScenario, sample_time: float) -> int:
+    """Downsampling factor from the log's rate to the plan's (``PLAN_RATE_HZ``).
+
+    The task's ``[design] downsample`` when it sets one, else
+    ``round(1 / (PLAN_RATE_HZ * sample_time))`` (10 for a 1 kHz log).
+    """
+    from impedance_pbd import defaults
+
+    if task.design.downsample is not None:
+        return int(task.design.downsample)
+    return max(1, int(round(1.0 / (defaults.PLAN_RATE_HZ * sample_time))))
+
+
 def plan_from_log(task: TaskScenario, log: DemonstrationLog
                   ) -> tuple[Identification, ReplayPlan]:
     """Identify ``log`` and design its replay plan with the task's settings."""
-    ident = identify(prefilter(log, task.identification.prefilter_hz), estimator_params(task),
-                     k_f=task.design.k_f, k_p=task.design.k_p)
+    ident = identify_log(task, log)
     ds = task.design
     plan = design_plan(
         log, ident, free_gain_set(task), task.replay.damping_normal,
@@ -125,8 +189,8 @@ def plan_from_log(task: TaskScenario, log: DemonstrationLog
         k_f=ds.k_f, k_p=ds.k_p, controlled_axes=axis_indices(task.task.axes),
         robot=task.task.robot, f_high=task.replay.transition.force_high,
         f_low=task.replay.transition.force_low, position_hz=ds.position_filter_hz,
-        force_hz=ds.force_filter_hz, factor=ds.downsample, merge_gap=ds.merge_gap,
-        min_contact=ds.min_contact, ramp=ds.setpoint_ramp,
+        force_hz=ds.force_filter_hz, factor=plan_downsample(task, log.sample_time),
+        merge_gap=ds.merge_gap, min_contact=ds.min_contact, ramp=ds.setpoint_ramp,
         ramp_out=ds.setpoint_ramp_out)
     return ident, plan
 

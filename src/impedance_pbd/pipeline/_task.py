@@ -54,6 +54,7 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+from impedance_pbd import defaults as D
 from impedance_pbd.errors import InputError
 from impedance_pbd.scenarios._schema import (
     SIM_BYTES_PER_STEP,
@@ -144,39 +145,45 @@ class IdentSpec:
 
     detector: str = field(default="threshold", metadata=spec(
         "str", choices=("threshold", "model")))
-    force_threshold: float = field(default=0.5, metadata=spec(
+    force_threshold: float = field(default=D.FORCE_THRESHOLD, metadata=spec(
         "float", minimum=0.0, exclusive_minimum=True, unit="N"))
-    kv: float = field(default=700.0, metadata=spec("float", minimum=0.0,
+    kv: float = field(default=D.K_V, metadata=spec("float", minimum=0.0,
                                                    exclusive_minimum=True, unit="N/m"))
-    bv: float = field(default=10.0, metadata=spec("float", minimum=0.0,
-                                                  exclusive_minimum=True, unit="N s/m"))
-    xh: float = field(default=0.02, metadata=spec("float", minimum=0.0,
-                                                  exclusive_minimum=True, unit="m"))
-    th: float = field(default=1.0, metadata=spec("float", minimum=0.0,
-                                                 exclusive_minimum=True, unit="s"))
-    a: float = field(default=0.5, metadata=spec("float", minimum=0.0, exclusive_minimum=True))
-    u: float = field(default=0.1, metadata=spec("float", minimum=0.0, exclusive_minimum=True))
-    prefilter_hz: float = field(default=50.0, metadata=spec("float", minimum=0.0, unit="Hz"))
+    bv: float = field(default=D.B_V, metadata=spec("float", minimum=0.0,
+                                                   exclusive_minimum=True, unit="N s/m"))
+    xh: float = field(default=D.X_H, metadata=spec("float", minimum=0.0,
+                                                   exclusive_minimum=True, unit="m"))
+    th: float = field(default=D.T_H, metadata=spec("float", minimum=0.0,
+                                                   exclusive_minimum=True, unit="s"))
+    a: float = field(default=D.A_EXPERIMENT, metadata=spec("float", minimum=0.0,
+                                                           exclusive_minimum=True))
+    u: float = field(default=D.U, metadata=spec("float", minimum=0.0, exclusive_minimum=True))
+    prefilter_hz: float = field(default=D.PREFILTER_HZ, metadata=spec("float", minimum=0.0,
+                                                                      unit="Hz"))
 
 
 @dataclass(frozen=True)
 class DesignSpec:
     """``[design]`` (SPEC 2.10, 5.4)."""
 
-    k_f: float = field(default=150.0, metadata=spec("float", minimum=0.0,
+    k_f: float = field(default=D.K_F, metadata=spec("float", minimum=0.0,
                                                     exclusive_minimum=True, unit="N/m"))
-    k_p: float = field(default=2000.0, metadata=spec("float", minimum=0.0,
-                                                     exclusive_minimum=True, unit="N/m"))
-    position_filter_hz: float = field(default=20.0, metadata=spec(
+    k_p: float = field(default=D.K_P, metadata=spec("float", minimum=0.0,
+                                                    exclusive_minimum=True, unit="N/m"))
+    position_filter_hz: float = field(default=D.POSITION_FILTER_HZ, metadata=spec(
         "float", minimum=0.0, exclusive_minimum=True, unit="Hz"))
-    force_filter_hz: float = field(default=5.0, metadata=spec(
+    force_filter_hz: float = field(default=D.FORCE_FILTER_HZ, metadata=spec(
         "float", minimum=0.0, exclusive_minimum=True, unit="Hz"))
-    downsample: int = field(default=10, metadata=spec("int", minimum=1))
-    setpoint_ramp: float = field(default=0.5, metadata=spec("float", minimum=0.0, unit="s"))
-    setpoint_ramp_out: float = field(default=0.03, metadata=spec("float", minimum=0.0,
-                                                                 unit="s"))
-    merge_gap: float = field(default=0.1, metadata=spec("float", minimum=0.0, unit="s"))
-    min_contact: float = field(default=0.2, metadata=spec("float", minimum=0.0, unit="s"))
+    # None: from the log's rate to PLAN_RATE_HZ (10 for a 1 kHz log)
+    downsample: int | None = field(default=None, metadata=spec("int", minimum=1))
+    setpoint_ramp: float = field(default=D.SETPOINT_RAMP, metadata=spec(
+        "float", minimum=0.0, unit="s"))
+    setpoint_ramp_out: float = field(default=D.SETPOINT_RAMP_OUT, metadata=spec(
+        "float", minimum=0.0, unit="s"))
+    merge_gap: float = field(default=D.MERGE_GAP, metadata=spec("float", minimum=0.0,
+                                                                unit="s"))
+    min_contact: float = field(default=D.MIN_CONTACT, metadata=spec("float", minimum=0.0,
+                                                                    unit="s"))
 
 
 @dataclass(frozen=True)
@@ -199,7 +206,8 @@ class ReplaySpec:
         "vector", length=2, minimum=0.0, exclusive_minimum=True, scalar_ok=True,
         unit="kg m^2"))
     transition: TransitionSpec = field(
-        default_factory=lambda: TransitionSpec(force_high=2.5, force_low=0.5),
+        default_factory=lambda: TransitionSpec(force_high=D.HYSTERESIS_HIGH,
+                                               force_low=D.HYSTERESIS_LOW),
         metadata=spec("table", sub=TransitionSpec))
     timing: str = field(default="sampled", metadata=spec("str",
                                                          choices=("sampled", "continuous")))

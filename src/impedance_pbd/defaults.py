@@ -1,0 +1,55 @@
+"""The one table of defaults shared by the library, the task files and the CLI.
+
+Every layer that needs one of these values (``EstimatorParams``, the task
+scenario's ``[identification]`` and ``[design]`` tables, ``identify``,
+``design_plan``, the command-line options) takes it from here, so a default is
+written once.  Units are SI.  Where a value comes from the thesis the
+equation or experiment is named (see ``docs/theory.md``).
+
+Where two layers used to disagree the value that won is the thesis's general
+one; a task file that mirrors a particular experiment sets its own value
+explicitly (``wipe-laboratory`` sets ``k_f = 150`` N/m, experiment C8's K_zz,
+against the general (F.3) value 200 N/m).
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "K_V", "B_V", "X_H", "T_H", "A_EXPERIMENT", "U", "FORCE_THRESHOLD",
+    "NOISE_FLOOR_FRACTION", "PREFILTER_HZ", "K_F", "K_P", "HYSTERESIS_HIGH", "HYSTERESIS_LOW",
+    "POSITION_FILTER_HZ", "FORCE_FILTER_HZ", "PLAN_RATE_HZ", "MERGE_GAP", "MIN_CONTACT",
+    "SETPOINT_RAMP", "SETPOINT_RAMP_OUT", "EXCITATION_SNR", "EXCITATION_MIN",
+    "FRICTION_CONE_MU", "CONFIDENCE", "SAMPLE_TIME",
+]
+
+# --- virtual soft finger and estimator (thesis section 3, experiments F.3) -------
+K_V = 700.0  # N/m, virtual finger stiffness
+B_V = 10.0  # N s/m, virtual finger damping
+X_H = 0.02  # m, half-life distance of the forgetting (3.32)
+T_H = 1.0  # s, half-life time of the forgetting (3.32)
+A_EXPERIMENT = 0.5  # -, size of the confidence ellipsoid (3.28) in the experiments
+U = 0.1  # -, distance to the referential past instant (3.36)
+SAMPLE_TIME = 1e-3  # s, the thesis's 1 kHz
+FORCE_THRESHOLD = 0.5  # N, contact threshold of Method 1 (experiment F.3)
+# least no-contact level as a fraction of FORCE_THRESHOLD (2.5 mN: an F/T sensor's resolution)
+NOISE_FLOOR_FRACTION = 0.005  # -
+PREFILTER_HZ = 50.0  # Hz, zero-phase 4th-order low-pass before identification
+
+# --- plausibility and excitation (beyond the thesis, docs/theory.md) ------------
+EXCITATION_SNR = 3.0  # -, a direction is excited when its slow motion exceeds this x its noise
+EXCITATION_MIN = 1e-5  # m, ... and this RMS amplitude (resolution of any real sensor)
+FRICTION_CONE_MU = 1.0  # -, widest friction cone the normal/force cross-check accepts
+CONFIDENCE = 0.95  # -, coverage of the reported confidence intervals
+
+# --- design of the replay (appendix F.3) -----------------------------------------
+K_F = 200.0  # N/m, stiffness along the contact normal (F.3)
+K_P = 2000.0  # N/m, stiffness across it (F.3)
+HYSTERESIS_HIGH = 2.5  # N, contact-transition threshold up (C8)
+HYSTERESIS_LOW = 0.5  # N, contact-transition threshold down (C8)
+POSITION_FILTER_HZ = 20.0  # Hz, zero-phase smoothing of the demonstrated positions
+FORCE_FILTER_HZ = 5.0  # Hz, zero-phase smoothing of the demonstrated forces
+PLAN_RATE_HZ = 100.0  # Hz, rate of the replay plan (1 kHz log downsampled by 10)
+MERGE_GAP = 0.1  # s, contact segments closer than this form one constrained span
+MIN_CONTACT = 0.2  # s, shorter constrained spans are touches, replayed as free motion
+SETPOINT_RAMP = 0.5  # s, fade-in of the (F.4) offset
+SETPOINT_RAMP_OUT = 0.03  # s, fade-out of the (F.4) offset
