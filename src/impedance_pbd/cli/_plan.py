@@ -27,12 +27,15 @@ def run_plan(args: argparse.Namespace) -> int:
     from impedance_pbd._io import check_out_dir, staged_dir, write_json
     from impedance_pbd.logs import read_log
     from impedance_pbd.pipeline import load_task, plan_from_log
+    from impedance_pbd.pipeline._build import task_robot
+    from impedance_pbd.pipeline._replay import check_plan_reach
 
     check_out_dir(args.out, [args.log, args.scenario])
     task = load_task(args.scenario)
     log = read_log(args.log)
     print(f"read {log.n_samples} samples ({log.duration:.3g} s) from {args.log}", flush=True)
     ident, plan = plan_from_log(task, log)
+    check_plan_reach(plan, task_robot(task), args.log)  # the same check as 'replay'
     with staged_dir(Path(args.out), [args.log, args.scenario]) as stage:
         plan.write(stage)
         write_json(stage / "identification.json", ident.to_dict())

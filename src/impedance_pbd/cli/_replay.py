@@ -27,6 +27,9 @@ def run_replay(args: argparse.Namespace) -> int:
     from impedance_pbd.cli._demo import _print_summary, _progress, write_task_outputs
     from impedance_pbd.logs import read_log
     from impedance_pbd.pipeline import TaskResult, load_task, plan_from_log, replay_task
+    from impedance_pbd.pipeline._build import task_environment, task_robot
+    from impedance_pbd.pipeline._evaluate import replay_cross_checks, surface_cross_check
+    from impedance_pbd.pipeline._replay import check_plan_reach
 
     check_out_dir(args.out, [args.log, args.scenario])
     say = _progress(time.perf_counter())
@@ -34,7 +37,13 @@ def run_replay(args: argparse.Namespace) -> int:
     log = read_log(args.log)
     say(f"read {log.n_samples} samples from {args.log}; identifying")
     ident, plan = plan_from_log(task, log)
+    robot = task_robot(task)
+    check_plan_reach(plan, robot, args.log)  # before simulating (the same check as 'plan')
+    env = task_environment(task)
+    checks = surface_cross_check(plan.contacts, env.plane.point, env.plane.normal)
     replays, warnings = replay_task(task, plan, log, say)
+    replays, more = replay_cross_checks(plan, replays)
+    warnings = list(log.notes) + checks + more + list(warnings)
     result = TaskResult(task=task, demonstration=None, log=log, identification=ident,
                         plan=plan, replays=replays, warnings=warnings)
     out = Path(args.out)

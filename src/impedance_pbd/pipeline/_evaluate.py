@@ -13,7 +13,14 @@ import numpy as np
 from impedance_pbd.errors import InputError
 
 __all__ = ["ErrorStats", "ImpactStats", "ReplayEvaluation", "evaluate_replay", "error_stats",
-           "impact_stats", "count_contact_losses"]
+           "impact_stats", "count_contact_losses", "surface_cross_check", "replay_cross_checks",
+           "SURFACE_TOLERANCE", "NORMAL_TOLERANCE_DEG"]
+
+#: Distance along the normal between the plan's contact surface and the scenario's
+#: beyond which ``replay`` warns, m.
+SURFACE_TOLERANCE = 0.01
+#: Angle between the plan's contact normal and the scenario's beyond which it warns, deg.
+NORMAL_TOLERANCE_DEG = 10.0
 
 
 @dataclass(frozen=True)
@@ -227,3 +234,105 @@ def evaluate_replay(
         mean_force_demo=float(np.mean(fn_demo[steady])) if steady.any() else float("nan"),
         mean_force_replay=float(np.mean(fn_rep[steady])) if steady.any() else float("nan"),
     )
+
+
+def surface_cross_check(contacts: list[dict], point: np.ndarray, normal: np.ndarray,
+                        tolerance: float = SURFACE_TOLERANCE,
+                        angle_tolerance: float = NORMAL_TOLERANCE_DEG) -> list[str]:
+    """Warnings where the log's contact surface is not the scenario's.
+
+    Parameters
+    ----------
+    contacts : list of dict
+        The plan's constrained phases (``start``, ``end`` in s, ``normal``,
+        ``surface_point`` in m; :attr:`ReplayPlan.contacts`).
+    point : array, shape (3,)
+        A point of the scenario's surface, m.
+    normal : array, shape (3,)
+        Its outward normal.
+    tolerance : float
+        Largest distance along the scenario's normal, m.
+    angle_tolerance : float
+        Largest angle between the normals, deg.
+
+    Returns
+    -------
+    list of str
+        One line per constrained phase whose surface lies farther than
+        ``tolerance`` from the scenario's plane or is tilted beyond
+        ``angle_tolerance``, saying by how much.
+    """
+    p0 = np.asarray(point, dtype=float)
+    n = np.asarray(normal, dtype=float)
+    n = n / np.linalg.norm(n)
+    out = []
+    for c in contacts:
+        sp = c.get("surface_point")
+        nc = c.get("normal")
+        if sp is None or nc is None:
+            continue
+        sp = np.asarray(sp, dtype=float)
+        nc = np.asarray(nc, dtype=float)
+        dist = float((sp - p0) @ n)
+        ang = float(np.degrees(np.arccos(np.clip(abs(nc @ n) / np.linalg.norm(nc), 0.0, 1.0))))
+        span = f"{float(c['start']):.3f}-{float(c['end']):.3f} s"
+        if abs(dist) > tolerance:
+            side = "above" if dist > 0 else "below"
+            out.append(f"the log's contact surface ({span}, at {np.round(sp, 4).tolist()} m) "
+                       f"lies {abs(dist):.3g} m {side} the scenario's surface ([environment] "
+                       f"point {np.round(p0, 4).tolist()}, normal {np.round(n, 4).tolist()}): "
+                       f"the replay runs on a surface the demonstration did not touch")
+        if ang > angle_tolerance:
+            out.append(f"the log's contact normal ({span}, {np.round(nc, 3).tolist()}) is "
+                       f"{ang:.3g} deg from the scenario's surface normal "
+                       f"{np.round(n, 3).tolist()}")
+    return out
+
+
+def replay_cross_checks(plan, replays: list) -> tuple[list, list[str]]:
+    """Warnings that make a replay that missed its task loud; meaningless predictions removed.
+
+    Parameters
+    ----------
+    plan : ReplayPlan
+        The replayed plan (its ``phase`` and ``contacts``).
+    replays : list of ReplayOutcome
+        Each with ``perturbation.name``, ``evaluation`` and ``predicted_force``.
+
+    Returns
+    -------
+    (list of ReplayOutcome, list of str)
+        The replays, with ``predicted_force`` set to ``None`` where the (6.7)
+        prediction means nothing, and one warning line for each replay that
+        never gained contact although the plan has a constrained phase, and
+        for each meaningless prediction (the replay never touched the surface,
+        or the setpoints do not reach into it so (6.7) predicts no force).
+    """
+    import dataclasses
+    import math
+
+    constrained = bool(np.any(np.asarray(plan.phase) == 1))
+    spans = ", ".join(f"{float(c['start']):.3f}-{float(c['end']):.3f} s" for c in plan.contacts)
+    out, warnings = [], []
+    for r in replays:
+        name = r.perturbation.name
+        ev = r.evaluation
+        never = not math.isfinite(ev.contact_gained)
+        if constrained and never:
+            warnings.append(f"{name} surface: the replay never touched the surface although the "
+                            f"plan has a constrained phase ({spans or 'phase 1'})")
+        pf = r.predicted_force
+        if pf is not None:
+            why = None
+            if never:
+                why = "the replay never touched the surface"
+            elif not pf > 0:
+                why = "the plan's setpoints do not reach into this surface"
+            elif not math.isfinite(ev.mean_force_replay):
+                why = "the replay has no steady contact window to compare with"
+            if why is not None:
+                warnings.append(f"{name} surface: the (6.7) force prediction ({pf:.3g} N) is "
+                                f"meaningless: {why}; reported as null")
+                r = dataclasses.replace(r, predicted_force=None)
+        out.append(r)
+    return out, warnings

@@ -31,7 +31,7 @@ from impedance_pbd.simulation import (
     track_cartesian,
 )
 
-__all__ = ["replay", "upsample_plan", "check_torque_limits"]
+__all__ = ["replay", "upsample_plan", "check_torque_limits", "check_plan_reach"]
 
 _NAMES = "xyz"
 
@@ -72,6 +72,41 @@ def upsample_plan(plan: ReplayPlan, time_step: float, tail: float = 0.0):
     idx = np.clip(np.searchsorted(plan.t, t, side="right") - 1, 0, len(plan.t) - 1)
     return (t, interp(plan.setpoint), vel, plan.stiffness[idx], plan.damping[idx],
             plan.phase[idx])
+
+
+def check_plan_reach(plan: ReplayPlan, robot: Robot, where: str = "plan") -> None:
+    """Every setpoint of the plan within the arm's reach (``plan`` and ``replay`` alike).
+
+    The arm reaches the disk of radius ``robot.workspace_radius`` in the plane
+    of the controlled axes (the third coordinate follows from the
+    kinematics); a setpoint on or beyond its rim is out of reach.
+
+    Parameters
+    ----------
+    plan : ReplayPlan
+    robot : Robot
+        The arm the plan is for.
+    where : str
+        Names the plan's source (the log) in the message.
+
+    Raises
+    ------
+    InputError
+        Naming the first setpoint out of reach (time, position, distance), the
+        reach and how many setpoints are out of it.
+    """
+    axes = list(plan.controlled_axes)
+    sp = np.asarray(plan.setpoint, dtype=float)
+    r = np.sqrt(np.sum(sp[:, axes] ** 2, axis=1))
+    reach = float(robot.workspace_radius)
+    bad = np.flatnonzero(~(r < reach))
+    if bad.size:
+        k = int(bad[0])
+        plane = "".join(_NAMES[i] for i in axes)
+        raise InputError(f"{where}: the plan's setpoint at t = {float(plan.t[k]):.3f} s "
+                         f"{np.round(sp[k], 4).tolist()} m lies {float(r[k]):.4g} m from the "
+                         f"base in the {plane} plane, beyond the {robot.name} arm's reach "
+                         f"({reach:.4g} m); {bad.size} of {r.size} setpoints are out of reach")
 
 
 def check_torque_limits(robot: Robot, plant: FlexibleJointPlant, plan: ReplayPlan,
@@ -149,6 +184,7 @@ def replay(
     """
     if plan.robot != robot.name:
         raise InputError(f"plan was made for the {plan.robot!r} arm, not {robot.name!r}")
+    check_plan_reach(plan, robot)
     axes = tuple(_NAMES[i] for i in plan.controlled_axes)
     t, x, xd, K, D, phase_k = upsample_plan(plan, time_step, tail)
     n = t.size
