@@ -11,9 +11,14 @@ complete.  Exit status 0 when every criterion holds, 1 otherwise.
 from __future__ import annotations
 
 import argparse
-import sys
+import logging
+import math
+
+from impedance_pbd.cli._output import add_output_options, configure, iterate
 
 __all__ = ["register", "handler"]
+
+_log = logging.getLogger("impedance_pbd.cli")
 
 
 def register(subparsers) -> None:
@@ -30,6 +35,7 @@ def register(subparsers) -> None:
     p.add_argument("--data", choices=("none", "csv", "parquet"), default="none",
                    help="also write the simulated time series (default: none)")
     p.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
+    add_output_options(p)
     p.set_defaults(func=handler)
 
 
@@ -40,6 +46,7 @@ def handler(args: argparse.Namespace) -> int:
     from impedance_pbd.scenarios._reproduce import THESIS_SCENARIOS, reproduce
 
     check_out_dir(args.out)
+    configure(args)
     names = list(args.names) or list(THESIS_SCENARIOS)
     bad = [n for n in names if n not in THESIS_SCENARIOS]
     if bad:
@@ -47,8 +54,8 @@ def handler(args: argparse.Namespace) -> int:
                          f"{list(THESIS_SCENARIOS)}")
     all_ok = True
     with staged_dir(args.out) as stage:
-        for name in names:
-            print(f"{name}: simulating ...", flush=True)
+        for name in iterate(names, "reproduce", total=len(names), quiet=args.quiet):
+            _log.info("%s: simulating ...", name)
             rep = reproduce(name)
             d = stage / name
             d.mkdir(parents=True, exist_ok=True)
@@ -69,16 +76,29 @@ def handler(args: argparse.Namespace) -> int:
             for key, q in rep.summary["quantities"].items():
                 if "thesis" in q or "ok" in q:
                     verdict = "" if "ok" not in q else ("  ok" if q["ok"] else "  FAILED")
-                    thesis = f" (thesis {q['thesis']})" if "thesis" in q else ""
-                    print(f"  {key}: {_fmt(q['obtained'])} {q['unit']}{thesis}{verdict}",
-                          flush=True)
-    print(f"wrote {args.out}: {', '.join(names)}", file=sys.stdout, flush=True)
+                    unit = _unit(q["unit"])
+                    th = q.get("thesis")
+                    thesis = ("" if th is None else f" (thesis {_fmt(th)})" if isinstance(th, str)
+                              else f" (thesis {_fmt(th)}{unit})")
+                    _log.info("  %s: %s%s%s%s", key, _fmt(q["obtained"]), unit, thesis, verdict)
+    _log.info("wrote %s: %s", args.out, ", ".join(names))
     return 0 if all_ok else 1
 
 
+def _unit(unit: str) -> str:
+    """`` unit`` for printing; nothing for a dimensionless count ("-", "")."""
+    return "" if unit in ("", "-", "1") else f" {unit}"
+
+
 def _fmt(v) -> str:
+    """Numbers with 6 significant digits, never a negative zero ("-0")."""
+    if hasattr(v, "tolist"):  # numpy scalars and arrays
+        v = v.tolist()
     if isinstance(v, float):
-        return f"{v:.6g}"
-    if isinstance(v, list):
+        if not math.isfinite(v):
+            return str(v)
+        txt = f"{v:.6g}"
+        return "0" if float(txt) == 0.0 else txt
+    if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_fmt(x) for x in v) + "]"
     return str(v)

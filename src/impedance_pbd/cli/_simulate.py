@@ -11,8 +11,13 @@ and the key, nothing is written and the exit status is 2.
 from __future__ import annotations
 
 import argparse
+import logging
 
-__all__ = ["register", "handler", "summarize"]
+from impedance_pbd.cli._output import Stages, add_output_options, configure
+
+__all__ = ["register", "handler", "summarize", "controlled_axes"]
+
+_log = logging.getLogger("impedance_pbd.cli")
 
 
 def register(subparsers) -> None:
@@ -26,16 +31,38 @@ def register(subparsers) -> None:
     p.add_argument("--format", choices=("csv", "parquet", "both"), default="both",
                    help="time-series file format (default: both)")
     p.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
+    add_output_options(p)
     p.set_defaults(func=handler)
 
 
-def summarize(result) -> dict:
-    """Key figures of a simulation (JSON-able)."""
+def controlled_axes(sc) -> tuple[str, ...]:
+    """The Cartesian axes with a meaningful reference in a scenario.
+
+    The Cartesian law controls ``[controller] axes`` only (the others have no
+    reference, and their "error" is just the position); the joint-space laws
+    track a full link trajectory, so every axis has one.
+    """
+    return tuple(sc.controller.axes) if sc.controller.law == "cartesian" else ("x", "y", "z")
+
+
+def _num(v: float) -> str:
+    """4 significant digits, never "-0"."""
+    txt = f"{v:.4g}"
+    return "0" if float(txt) == 0.0 else txt
+
+
+def summarize(result, axes=("x", "y", "z")) -> dict:
+    """Key figures of a simulation (JSON-able).
+
+    ``max_abs_position_error_m`` and ``final_position_error_m`` have all three
+    components; ``controlled_axes`` says which of them the controller tracks.
+    """
     import numpy as np
 
     e = result.x - result.x_ref
     out = {
         "scenario": result.metadata.get("scenario"),
+        "controlled_axes": list(axes),
         "samples": result.n_samples,
         "duration_s": float(result.t[-1] - result.t[0]),
         "max_abs_position_error_m": np.abs(e).max(0),
@@ -60,22 +87,30 @@ def handler(args: argparse.Namespace) -> int:
     from impedance_pbd.scenarios import load_scenario, simulate_scenario
 
     check_out_dir(args.out, [args.scenario])
+    configure(args)
     sc = load_scenario(args.scenario)
-    print(f"{sc.name}: simulating {sc.scenario.duration:g} s at "
-          f"{sc.scenario.time_step * 1e3:g} ms ...", flush=True)
-    r = simulate_scenario(sc)
-    with staged_dir(args.out, [args.scenario]) as stage:
-        if args.format in ("csv", "both"):
-            r.to_csv(stage / "simulation.csv")
-        if args.format in ("parquet", "both"):
-            r.to_parquet(stage / "simulation.parquet")
-        write_json(stage / "summary.json", summarize(r))
-        if not args.no_figures:
-            from impedance_pbd.report._sim_figures import plot_result_overview
+    axes = controlled_axes(sc)
+    n_steps = 2 + (not args.no_figures)
+    with Stages(n_steps, quiet=args.quiet) as say:
+        say(f"{sc.name}: simulating {sc.scenario.duration:g} s at "
+            f"{sc.scenario.time_step * 1e3:g} ms ...")
+        r = simulate_scenario(sc)
+        with staged_dir(args.out, [args.scenario]) as stage:
+            say(f"writing the time series ({args.format})")
+            if args.format in ("csv", "both"):
+                r.to_csv(stage / "simulation.csv")
+            if args.format in ("parquet", "both"):
+                r.to_parquet(stage / "simulation.parquet")
+            write_json(stage / "summary.json", summarize(r, axes))
+            if not args.no_figures:
+                from impedance_pbd.report._sim_figures import write_result_overview
 
-            plot_result_overview(r, stage)
-    e = np.abs(r.x - r.x_ref).max(0)
-    print(f"max |x - x_ref| = [{', '.join(f'{v:.4g}' for v in e)}] m, final force = "
-          f"[{', '.join(f'{v:.4g}' for v in r.force[-1])}] N", flush=True)
-    print(f"wrote {args.out}", flush=True)
+                say("drawing the figures")
+                for p in write_result_overview(r, stage, axes):
+                    _log.debug("wrote %s", p.name)
+    idx = ["xyz".index(a) for a in axes]
+    e = np.abs(r.x - r.x_ref).max(0)[idx]
+    _log.info("max |x - x_ref| on %s = [%s] mm, final force = [%s] N", ", ".join(axes),
+              ", ".join(_num(1e3 * v) for v in e), ", ".join(_num(v) for v in r.force[-1]))
+    _log.info("wrote %s", args.out)
     return 0

@@ -10,6 +10,7 @@ writes ``result.json`` and the figures.
 from __future__ import annotations
 
 import dataclasses
+import logging
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,6 +28,8 @@ from impedance_pbd.scenarios._load import load_scenario
 from impedance_pbd.simulation import SimResult, simulate
 
 __all__ = ["THESIS_SCENARIOS", "Reproduction", "reproduce", "quantity"]
+
+_log = logging.getLogger("impedance_pbd.scenarios")
 
 THESIS_SCENARIOS = (
     "thesis-5.1",
@@ -82,6 +85,7 @@ def _run(sc, controller_changes=None, reference_changes=None, label="main"):
     if controller_changes:
         setup = dataclasses.replace(setup, controller=dataclasses.replace(setup.controller,
                                                                             **controller_changes))
+    _log.debug("%s: simulating %s (%d samples)", sc.name, label, refs.t.size)
     r = simulate(setup, init, refs, metadata={"scenario": sc.name, "variant": label})
     return setup, r
 
@@ -375,6 +379,7 @@ def reproduce(name: str) -> Reproduction:
         raise InputError(f"unknown thesis scenario {name!r}; expected one of "
                          f"{list(THESIS_SCENARIOS)}")
     sc = load_scenario(name)
+    _log.debug("%s: %s", name, sc.scenario.description)
     if name == "thesis-5.1":
         rep = _identification_demo(sc)
     elif name == "thesis-5.2-setpoint":
