@@ -247,7 +247,7 @@ def resample_uniform(t: np.ndarray, position: np.ndarray, force: np.ndarray,
     k = int(np.argmax(dev))
     dropped = int((steps - 1).sum())
     drop = f", {dropped} dropped sample(s) bridged" if dropped else ""
-    note = (f"{source}: timestamps jitter by up to {dev[k]:.1%} of the {T * 1e3:.6g} ms sample "
+    note = (f"{source}: timestamps jitter by up to {dev[k]:.1%} of the {T * 1e3:.4g} ms sample "
             f"interval ({label(k + 1)}){drop}; resampled {t.size} samples onto a uniform grid "
             f"of {tg.size} by linear interpolation")
     ex = {k2: interp(v) for k2, v in (extra or {}).items()}
