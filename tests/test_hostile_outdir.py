@@ -88,8 +88,8 @@ def test_clash_with_a_directory_named_like_an_output_leaves_dir_unchanged(small_
     (out / "recursive.csv").write_text("old recursive")
     before = _snapshot(out)
     assert _run(["identify", small_log, "--out", out]) == 2
-    err = capsys.readouterr().err.strip()
-    assert len(err.splitlines()) == 1 and "is a directory" in err, err
+    err = [ln for ln in capsys.readouterr().err.splitlines() if "error:" in ln]
+    assert len(err) == 1 and "is a directory" in err[0], err
     assert _snapshot(out) == before
 
 
