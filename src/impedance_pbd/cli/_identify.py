@@ -7,9 +7,12 @@ uncertainties, optionally decimated) and the thesis's figures as PNG.  Every
 output is staged and moved into ``DIR`` only when all of it has been written;
 on bad input nothing is written and the exit status is 2.
 
-Defaults are the thesis's experiments (Chapter 6): components x and z,
+Defaults are the thesis's experiments (Chapter 6, :mod:`impedance_pbd.defaults`):
 A = 0.5, U = 0.1, K_v = 700 N/m, B_v = 10 N s/m, X_H = 0.02 m, T_H = 1 s,
-force-threshold detection at 0.5 N (App. F.3), k_f = 200 N/m, k_p = 2000 N/m.
+force-threshold detection at 0.5 N (App. F.3), k_f = 200 N/m, k_p = 2000 N/m, a
+50 Hz zero-phase prefilter; the identified axes are those the data span.
+``--scenario`` applies a task's settings instead (the identification of
+``plan`` and ``replay``).
 """
 
 from __future__ import annotations
@@ -17,6 +20,8 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+
+from impedance_pbd import defaults as D
 
 __all__ = ["register", "handler"]
 
@@ -99,28 +104,48 @@ def register(subparsers) -> None:
     )
     p.add_argument("log", metavar="LOG", help="demonstration log (.csv, .csv.gz, .parquet)")
     p.add_argument("--out", metavar="DIR", required=True, help="output directory")
-    p.add_argument("--axes", type=_axes, default="xz",
-                   help="identified components, e.g. xz (default; the thesis's experiments) or xy")
+    p.add_argument("--scenario", metavar="NAME|FILE", default=None,
+                   help="apply a task's [identification] and [design] settings (prefilter, "
+                        "detector, thresholds, finger, k_f, k_p): the same identification as "
+                        "'plan' and 'replay' with that task; the estimator options below are "
+                        "then ignored")
+    p.add_argument("--axes", type=_axes, default=None,
+                   help="identified components, e.g. xz or xyz (default: the axes the data "
+                        "span, i.e. along which the tip moved > 1 mm or pushed more than the "
+                        "force threshold)")
+    p.add_argument("--force-sign", type=int, choices=(1, -1), default=1,
+                   help="+1 (default): the force columns are the force applied to the "
+                        "environment; -1: they are the reaction on the robot (an F/T "
+                        "sensor's reading), negate them")
+    p.add_argument("--prefilter-hz", type=_non_negative("--prefilter-hz"),
+                   default=D.PREFILTER_HZ, metavar="HZ",
+                   help="zero-phase 4th-order low-pass of position and force before "
+                        "identification, Hz (0 = none; default %(default)g)")
     p.add_argument("--detector", choices=("model", "threshold"), default="threshold",
                    help="discontinuity detector: force threshold (default) or model mismatch")
-    p.add_argument("--force-threshold", type=_positive("--force-threshold"), default=0.5,
-                   metavar="N", help="contact threshold on the force norm, N (default 0.5)")
+    p.add_argument("--force-threshold", type=_positive("--force-threshold"),
+                   default=D.FORCE_THRESHOLD, metavar="N",
+                   help="contact threshold on the force norm, N (default %(default)g)")
     p.add_argument("--noise-floor", type=_non_negative("--noise-floor"), default=None,
-                   metavar="N", help="no-contact force level, N (default: estimated)")
-    p.add_argument("--kv", type=_positive("--kv"), default=700.0, help="VSF stiffness K_v, N/m")
-    p.add_argument("--bv", type=_positive("--bv"), default=10.0, help="VSF damping B_v, N s/m")
-    p.add_argument("--xh", type=_positive("--xh"), default=0.02,
-                   help="half-life of forgetting in space X_H, m")
-    p.add_argument("--th", type=_positive("--th"), default=1.0,
-                   help="half-life of forgetting in time T_H, s")
-    p.add_argument("--a", type=_positive("--a"), default=0.5,
-                   help="confidence-ellipsoid size A (0.5 experiments, 0.1 simulation)")
-    p.add_argument("--u", type=_positive("--u"), default=0.1,
-                   help="look-back distance U of the model-mismatch test")
-    p.add_argument("--kf", type=_positive("--kf"), default=200.0,
-                   help="controller stiffness along the normal k_f, N/m")
-    p.add_argument("--kp", type=_positive("--kp"), default=2000.0,
-                   help="controller stiffness across the normal k_p, N/m")
+                   metavar="N", help="no-contact force level, N (default: estimated, at least "
+                                     f"{D.NOISE_FLOOR_FRACTION:g} x the threshold)")
+    p.add_argument("--kv", type=_positive("--kv"), default=D.K_V,
+                   help="VSF stiffness K_v, N/m (default %(default)g)")
+    p.add_argument("--bv", type=_positive("--bv"), default=D.B_V,
+                   help="VSF damping B_v, N s/m (default %(default)g)")
+    p.add_argument("--xh", type=_positive("--xh"), default=D.X_H,
+                   help="half-life of forgetting in space X_H, m (default %(default)g)")
+    p.add_argument("--th", type=_positive("--th"), default=D.T_H,
+                   help="half-life of forgetting in time T_H, s (default %(default)g)")
+    p.add_argument("--a", type=_positive("--a"), default=D.A_EXPERIMENT,
+                   help="confidence-ellipsoid size A (0.5 experiments, 0.1 simulation; "
+                        "default %(default)g)")
+    p.add_argument("--u", type=_positive("--u"), default=D.U,
+                   help="look-back distance U of the model-mismatch test (default %(default)g)")
+    p.add_argument("--kf", type=_positive("--kf"), default=D.K_F,
+                   help="controller stiffness along the normal k_f, N/m (default %(default)g)")
+    p.add_argument("--kp", type=_positive("--kp"), default=D.K_P,
+                   help="controller stiffness across the normal k_p, N/m (default %(default)g)")
     p.add_argument("--damping", type=_non_negative("--damping"), default=0.0,
                    help="Levenberg-Marquardt damping of the least-squares solve (default 0)")
     p.add_argument("--reset-margin", type=_non_negative("--reset-margin"), default=0.5,
@@ -141,41 +166,67 @@ def handler(args: argparse.Namespace) -> int:
     from impedance_pbd._io import check_out_dir, staged_dir, write_json
     from impedance_pbd.errors import InputError
     from impedance_pbd.logs import read_log, write_table
-    from impedance_pbd.perception import EstimatorParams, identify
+    from impedance_pbd.perception import EstimatorParams, data_axes, identify, parse_axes
+    from impedance_pbd.pipeline._run import prefilter, with_force_sign
 
     def say(msg: str) -> None:
         print(msg, file=sys.stdout, flush=True)
 
-    check_out_dir(args.out, [args.log])
+    inputs = [args.log] + ([args.scenario] if args.scenario else [])
+    check_out_dir(args.out, inputs)
+    task = None
+    if args.scenario is not None:
+        from impedance_pbd.pipeline import load_task
+
+        task = load_task(args.scenario)
     log = read_log(args.log)
+    log = with_force_sign(log, args.force_sign)
     ts = log.sample_time
     say(f"read {args.log}: {log.n_samples} samples, T_s = {ts * 1e3:.6g} ms, "
         f"{log.duration:.3f} s")
-    try:
-        params = EstimatorParams(
-            axes=args.axes,
-            K_v=args.kv,
-            B_v=args.bv,
-            X_H=args.xh,
-            T_H=args.th,
-            A=args.a,
-            U=args.u,
-            sample_time=ts,
-            detector=args.detector,
-            force_threshold=args.force_threshold,
-            noise_floor=args.noise_floor,
-            damping=args.damping,
-            reset_margin=args.reset_margin,
-            residual_floor_relative=args.relative_floor,
-            max_kappa_window=max(args.kappa_window, 2 * ts),
-        )
-    except InputError as exc:  # name the command-line option, not the dataclass field
-        msg = str(exc)
-        for field, option in _OPTION_OF_FIELD.items():
-            msg = msg.replace(f"EstimatorParams.{field}:", f"{option}:")
-        raise InputError(msg) from None
-    say(f"identifying axes {params.axis_names} with the {params.detector} detector ...")
-    ident = identify(log, params, k_f=args.kf, k_p=args.kp, decimation=args.decimate)
+    axes = parse_axes(args.axes, "--axes") if args.axes is not None else None
+    if task is not None:
+        from impedance_pbd.pipeline import identify_log
+
+        if axes is None:
+            axes = parse_axes("".join(task.task.axes), "--scenario axes")
+        say(f"identifying axes {''.join('xyz'[a] for a in axes)} with the settings of task "
+            f"{task.name} ...")
+        ident = identify_log(task, log, axes)
+        if args.decimate != 1:
+            say("note: --decimate is ignored with --scenario")
+    else:
+        if axes is None:
+            axes = data_axes(log.position, log.force, args.force_threshold)
+            say(f"axes from the data: {''.join('xyz'[a] for a in axes)} (--axes to choose)")
+        try:
+            params = EstimatorParams(
+                axes=axes,
+                K_v=args.kv,
+                B_v=args.bv,
+                X_H=args.xh,
+                T_H=args.th,
+                A=args.a,
+                U=args.u,
+                sample_time=ts,
+                detector=args.detector,
+                force_threshold=args.force_threshold,
+                noise_floor=args.noise_floor,
+                damping=args.damping,
+                reset_margin=args.reset_margin,
+                residual_floor_relative=args.relative_floor,
+                max_kappa_window=max(args.kappa_window, 2 * ts),
+            )
+        except InputError as exc:  # name the command-line option, not the dataclass field
+            msg = str(exc)
+            for field, option in _OPTION_OF_FIELD.items():
+                msg = msg.replace(f"EstimatorParams.{field}:", f"{option}:")
+            raise InputError(msg) from None
+        say(f"identifying axes {params.axis_names} with the {params.detector} detector ...")
+        ident = identify(prefilter(log, args.prefilter_hz), params, k_f=args.kf, k_p=args.kp,
+                         decimation=args.decimate)
+    for w in ident.warnings:
+        print(f"impedance-pbd: warning: {w}", file=sys.stderr, flush=True)
     n_c = len(ident.contact_segments)
     say(f"found {len(ident.discontinuities)} discontinuities, {len(ident.segments)} segments "
         f"({n_c} in contact)")
@@ -186,7 +237,7 @@ def handler(args: argparse.Namespace) -> int:
                 f"[{', '.join(f'{v:.3f}' for v in s.normal)}]")
     with staged_dir(args.out, [args.log]) as stage:
         write_json(stage / "identification.json", ident.to_dict())
-        write_table(ident.recursive.columns(), stage / "recursive.csv")
+        write_table(ident.recursive.columns(), stage / "recursive.csv", missing_as_empty=True)
         n_fig = 0
         if not args.no_figures:
             from impedance_pbd.report._perception_figures import write_perception_figures

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 __all__ = ["register"]
@@ -20,21 +21,26 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--scenario", default="wipe-laboratory", metavar="NAME|FILE",
                    help="task scenario with the settings (default: %(default)s)")
+    p.add_argument("--force-sign", type=int, choices=(1, -1), default=1,
+                   help="+1 (default): the force columns are the force applied to the "
+                        "environment; -1: they are the reaction on the robot, negate them")
     p.set_defaults(func=run_plan)
 
 
 def run_plan(args: argparse.Namespace) -> int:
     from impedance_pbd._io import check_out_dir, staged_dir, write_json
     from impedance_pbd.logs import read_log
-    from impedance_pbd.pipeline import load_task, plan_from_log
+    from impedance_pbd.pipeline import load_task, plan_from_log, with_force_sign
     from impedance_pbd.pipeline._build import task_robot
     from impedance_pbd.pipeline._replay import check_plan_reach
 
     check_out_dir(args.out, [args.log, args.scenario])
     task = load_task(args.scenario)
-    log = read_log(args.log)
+    log = with_force_sign(read_log(args.log), args.force_sign)
     print(f"read {log.n_samples} samples ({log.duration:.3g} s) from {args.log}", flush=True)
     ident, plan = plan_from_log(task, log)
+    for w in ident.warnings:
+        print(f"impedance-pbd: warning: {w}", file=sys.stderr, flush=True)
     check_plan_reach(plan, task_robot(task), args.log)  # the same check as 'replay'
     with staged_dir(Path(args.out), [args.log, args.scenario]) as stage:
         plan.write(stage)

@@ -19,6 +19,9 @@ def register(subparsers) -> None:
     p.add_argument("--scenario", required=True, metavar="NAME|FILE",
                    help="task scenario: arm, surface, perturbations and settings")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--force-sign", type=int, choices=(1, -1), default=1,
+                   help="+1 (default): the force columns are the force applied to the "
+                        "environment; -1: they are the reaction on the robot, negate them")
     p.set_defaults(func=run_replay)
 
 
@@ -26,7 +29,13 @@ def run_replay(args: argparse.Namespace) -> int:
     from impedance_pbd._io import check_out_dir, staged_dir
     from impedance_pbd.cli._demo import _print_summary, _progress, write_task_outputs
     from impedance_pbd.logs import read_log
-    from impedance_pbd.pipeline import TaskResult, load_task, plan_from_log, replay_task
+    from impedance_pbd.pipeline import (
+        TaskResult,
+        load_task,
+        plan_from_log,
+        replay_task,
+        with_force_sign,
+    )
     from impedance_pbd.pipeline._build import task_environment, task_robot
     from impedance_pbd.pipeline._evaluate import replay_cross_checks, surface_cross_check
     from impedance_pbd.pipeline._replay import check_plan_reach
@@ -34,7 +43,7 @@ def run_replay(args: argparse.Namespace) -> int:
     check_out_dir(args.out, [args.log, args.scenario])
     say = _progress(time.perf_counter())
     task = load_task(args.scenario)
-    log = read_log(args.log)
+    log = with_force_sign(read_log(args.log), args.force_sign)
     say(f"read {log.n_samples} samples from {args.log}; identifying")
     ident, plan = plan_from_log(task, log)
     robot = task_robot(task)
@@ -43,7 +52,7 @@ def run_replay(args: argparse.Namespace) -> int:
     checks = surface_cross_check(plan.contacts, env.plane.point, env.plane.normal)
     replays, warnings = replay_task(task, plan, log, say)
     replays, more = replay_cross_checks(plan, replays)
-    warnings = list(log.notes) + checks + more + list(warnings)
+    warnings = list(log.notes) + list(ident.warnings) + checks + more + list(warnings)
     result = TaskResult(task=task, demonstration=None, log=log, identification=ident,
                         plan=plan, replays=replays, warnings=warnings)
     out = Path(args.out)

@@ -482,7 +482,8 @@ def read_log(path: str | os.PathLike, resample: bool = True) -> DemonstrationLog
                             notes=tuple(notes))
 
 
-def write_table(columns: dict[str, np.ndarray], path: str | os.PathLike) -> Path:
+def write_table(columns: dict[str, np.ndarray], path: str | os.PathLike,
+                missing_as_empty: bool = False) -> Path:
     """Write named columns atomically as CSV, gzipped CSV or Parquet (by suffix).
 
     Floats are written in the shortest form that reads back to the same
@@ -494,12 +495,22 @@ def write_table(columns: dict[str, np.ndarray], path: str | os.PathLike) -> Path
         Named columns of equal length.
     path : str or path-like
         ``.csv``, ``.csv.gz`` or ``.parquet``.
+    missing_as_empty : bool
+        Write NaN and +-Inf (undefined values) as missing: an empty CSV field,
+        a Parquet null.
     """
     import pyarrow as pa
 
     p = Path(path)
     fmt = log_format(p)
-    table = pa.table({k: np.asarray(v) for k, v in columns.items()})
+
+    def col(v):
+        a = np.asarray(v)
+        if missing_as_empty and a.dtype.kind == "f":
+            return pa.array(a, mask=~np.isfinite(a))
+        return a
+
+    table = pa.table({k: col(v) for k, v in columns.items()})
     buf = io.BytesIO()
     if fmt == "parquet":
         import pyarrow.parquet as pq

@@ -52,7 +52,15 @@ from impedance_pbd.perception._design import (
     stiffness_design,
     surface_point,
 )
-from impedance_pbd.perception._identify import LAYOUT_NOTE, Identification, Segment, identify
+from impedance_pbd.perception._identify import (
+    LAYOUT_NOTE,
+    Identification,
+    Segment,
+    data_axes,
+    force_boundaries,
+    identify,
+    no_contact_level,
+)
 from impedance_pbd.perception._params import EstimatorParams, parse_axes
 from impedance_pbd.perception._recursive import (
     Discontinuity,
@@ -78,6 +86,9 @@ from impedance_pbd.perception._synthetic import PlaneContactScenario
 from impedance_pbd.perception._vsf import virtual_soft_finger
 
 __all__ = [
+    "data_axes",
+    "force_boundaries",
+    "no_contact_level",
     "EstimatorParams",
     "parse_axes",
     "RecursiveEstimator",

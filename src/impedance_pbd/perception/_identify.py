@@ -417,6 +417,17 @@ def no_contact_level(fnorm: np.ndarray, prm: EstimatorParams) -> float:
     ``params.noise_floor`` when set, else mean + ``noise_floor_sigmas``
     standard deviations of the samples below half the threshold; never below
     ``noise_floor_fraction * force_threshold`` nor above the threshold.
+
+    Parameters
+    ----------
+    fnorm : array, shape (n,)
+        Norm of the identified force components, N.
+    prm : EstimatorParams
+
+    Returns
+    -------
+    float
+        N.
     """
     thr = prm.force_threshold
     if prm.noise_floor is not None:
@@ -630,13 +641,21 @@ def _segment(
         amp = max(float(np.std((p_vsf[sl] - ref) @ n_d)), 1e-300)
         se_k = max(se_k, abs(k_app) * (res[0] + res[1] / prm.K_v) / amp)
         se_s = max(se_s, res[0])
-        k_iv = (k_app - z * se_k, k_app + z * se_k)
-        k_E, sig_E, interval = environment_stiffness(k_app, z * se_k, prm.K_v)
+        # noise in the regressors (errors in variables) biases the fit; its size is
+        # measured by refitting the segment at a quarter of the bandwidth
+        bias_k, bias_s = _bandwidth_bias(p_vsf, f_ax, s0, s1, prm, n_d, wK, k_app,
+                                         float(n_d @ pt_d), ref)
+        depth = abs(float((ref - pt_d) @ n_d))
+        half_k = z * se_k + bias_k
+        half_s = z * se_s + bias_s + depth * half_k / max(abs(k_app), 1e-300)
+        k_iv = (k_app - half_k, k_app + half_k)
+        k_E, sig_E, interval = environment_stiffness(k_app, half_k, prm.K_v)
         point3 = embed_axes(pt_d, prm.axes, pos[sl].mean(axis=0))
         off = float(normal3 @ point3)
-        stats.update({"apparent_stiffness_stderr": se_k, "apparent_stiffness_interval": k_iv,
-                      "surface_offset_stderr": se_s,
-                      "surface_offset_interval": (off - z * se_s, off + z * se_s),
+        stats.update({"apparent_stiffness_stderr": se_k, "apparent_stiffness_bias": bias_k,
+                      "apparent_stiffness_interval": k_iv, "surface_offset_stderr": se_s,
+                      "surface_offset_bias": bias_s,
+                      "surface_offset_interval": (off - half_s, off + half_s),
                       "confidence": D.CONFIDENCE})
         warnings += _plausibility(where, k_app, k_iv, float(n_d @ batch.B @ n_d),
                                   float(z * np.sqrt(n_d**2 @ batch.sigma_B**2 @ n_d**2)),
@@ -650,7 +669,7 @@ def _segment(
         warnings.append(f"{where}: the motion did not excite the normal direction "
                         f"({_fmt_vec(normal3)}); no stiffness along it is reported and the "
                         "surface is the mean contact position")
-    warnings += _sign_check(where, t, pos, s0, normal3)
+    warnings += _sign_check(where, t, pos, s0, normal3, fnorm, prm.force_threshold)
     if t[s1] - t[s0] < D.MIN_CONTACT:
         # a bounce or a touch: too short for any of the checks above to mean much
         warnings = [f"{where}: a contact of {1e3 * (t[s1] - t[s0]):.0f} ms (a bounce or a "
@@ -671,6 +690,37 @@ def _segment(
         warnings=tuple(warnings),
     )
     return seg, warnings
+
+
+def _bandwidth_bias(p_vsf, f_ax, s0, s1, prm, n_d, wK, k_app, offset, ref
+                    ) -> tuple[float, float]:
+    """Size of the errors-in-variables bias of ``k_app`` (N/m) and the surface (m).
+
+    Force noise enters the regressors through the finger (``p = x + f/K_v``)
+    and, amplified, through their differences (velocity, acceleration), so
+    least squares is biased by an amount that grows with the noise bandwidth.
+    The segment is refitted after a further zero-phase low-pass at a quarter
+    of the remaining bandwidth (the same linear filter on position and force
+    leaves the linear model unchanged); the change of the estimate is the
+    size of the bias, added to the interval's half-width.
+    """
+    from impedance_pbd.signals import butter_lowpass
+
+    fs = 1.0 / prm.sample_time
+    cut = min(10.0, 0.05 * fs)
+    pad = int(round(0.5 / cut * fs))
+    a, b = max(0, s0 - pad), min(len(p_vsf), s1 + 1 + pad)
+    if b - a < 4 * pad or s1 + 1 - (s0 + 2) < 2 * prm.n_regressors:
+        return 0.0, 0.0
+    p2 = butter_lowpass(p_vsf[a:b], cut, fs, order=2, zero_phase=True)
+    f2 = butter_lowpass(f_ax[a:b], cut, fs, order=2, zero_phase=True)
+    fit = batch_from_vsf(p2, f2, prm.sample_time, prm.A, s0 - a, s1 + 1 - a, prm.rcond,
+                         prm.residual_floor)
+    k2 = float(wK @ fit.K @ n_d)
+    if not (math.isfinite(k2) and k2 != 0.0):
+        return 0.0, 0.0
+    pt2, off2 = surface_point(fit.c, fit.K, n_d, ref)
+    return abs(k2 - k_app), (abs(off2 - offset) if math.isfinite(off2) else 0.0)
 
 
 def _fmt_vec(v: np.ndarray) -> str:
@@ -711,24 +761,23 @@ def _plausibility(where: str, k_app: float, k_iv: tuple[float, float], b_n: floa
 
 
 def _sign_check(where: str, t: np.ndarray, pos: np.ndarray, s0: int,
-                normal3: np.ndarray) -> list[str]:
+                normal3: np.ndarray, fnorm: np.ndarray, thr: float) -> list[str]:
     """Warn when the tip approached the contact moving *along* the outward normal.
 
     The identification force is the one applied to the environment, so the
     outward normal (oriented against it) must point against the approach: a
     tip that moved along it into contact means the force sign is inverted.
     """
-    if s0 < 3:
-        return []
     ts = float(t[1] - t[0])
-    w = max(2, int(round(0.05 / ts)))
-    a = max(0, s0 - w)
-    seg = pos[a : s0 + 1] @ normal3
-    if seg.size < 2:
+    w = max(2, int(round(0.1 / ts)))
+    a = s0 - w
+    # only an approach from free motion tells (not the rebound between impact bounces)
+    if a < 0 or np.any(fnorm[a:s0] > thr):
         return []
+    seg = pos[a : s0 + 1] @ normal3
     v = (seg[-1] - seg[0]) / (t[s0] - t[a])
     speed = float(np.linalg.norm(pos[s0] - pos[a]) / (t[s0] - t[a]))
-    if v > 0.5 * speed and v > 1e-3:
+    if v > 0.5 * speed and v > 5e-3:
         return [f"{where}: the tip approached the surface moving along its outward normal "
                 f"({v * 1e3:.3g} mm/s): the force sign convention looks inverted (the log "
                 "holds the reaction on the robot); negate it with --force-sign -1"]

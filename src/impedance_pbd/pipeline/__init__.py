@@ -19,11 +19,13 @@ from impedance_pbd.pipeline._replay import check_torque_limits, replay, upsample
 from impedance_pbd.pipeline._run import (
     ReplayOutcome,
     TaskResult,
+    identify_log,
     plan_from_log,
     predicted_force,
     replay_task,
     run_task,
     summarize,
+    with_force_sign,
 )
 from impedance_pbd.pipeline._task import (
     TaskScenario,
@@ -40,4 +42,4 @@ __all__ = [
     "read_plan_json", "check_torque_limits", "replay", "upsample_plan", "ReplayOutcome",
     "TaskResult", "plan_from_log", "predicted_force", "replay_task", "run_task", "summarize",
     "TaskScenario", "builtin_task_text", "builtin_tasks", "load_task", "parse_task",
-]
+    "identify_log", "with_force_sign"]

@@ -17,6 +17,7 @@ import numpy as np
 
 from impedance_pbd.contact import Environment, KelvinVoigt
 from impedance_pbd.control import apparent_stiffness
+from impedance_pbd.errors import InputError
 from impedance_pbd.logs import DemonstrationLog
 from impedance_pbd.perception import EstimatorParams, Identification, identify
 from impedance_pbd.pipeline._build import (
@@ -36,7 +37,8 @@ from impedance_pbd.signals import butter_lowpass
 from impedance_pbd.simulation import SimResult
 
 __all__ = ["ReplayOutcome", "TaskResult", "run_task", "estimator_params", "prefilter",
-           "free_gain_set", "identify_log", "plan_downsample", "plan_from_log", "replay_task",
+           "free_gain_set", "with_force_sign", "identify_log", "plan_downsample",
+           "plan_from_log", "replay_task",
            "predicted_force"]
 
 Progress = Callable[[str], None]
@@ -126,6 +128,30 @@ def prefilter(log: DemonstrationLog, cutoff: float) -> DemonstrationLog:
         t=log.t, position=butter_lowpass(log.position, cutoff, fs, order=4, zero_phase=True),
         force=butter_lowpass(log.force, cutoff, fs, order=4, zero_phase=True),
         extra=dict(log.extra), source=log.source)
+
+
+def with_force_sign(log: DemonstrationLog, sign: int) -> DemonstrationLog:
+    """The log with its force columns multiplied by ``sign`` (+1 or -1).
+
+    ``-1`` turns the reaction on the robot (what an F/T sensor reads) into
+    the force applied to the environment, the convention of every log
+    (README, "Demonstration log").
+
+    Parameters
+    ----------
+    log : DemonstrationLog
+    sign : {1, -1}
+
+    Returns
+    -------
+    DemonstrationLog
+    """
+    if sign not in (1, -1):
+        raise InputError(f"--force-sign: expected 1 or -1, got {sign!r}")
+    if sign == 1:
+        return log
+    return DemonstrationLog(t=log.t, position=log.position, force=-np.asarray(log.force),
+                            extra=dict(log.extra), source=log.source)
 
 
 def free_gain_set(task: TaskScenario) -> GainSet:
@@ -323,6 +349,7 @@ def run_task(task: TaskScenario, progress: Progress | None = None) -> TaskResult
     timings["identification_and_design"] = time.perf_counter() - t1
     t2 = time.perf_counter()
     replays, warnings = replay_task(task, plan, demo.log, say)
+    warnings = list(ident.warnings) + list(warnings)
     timings["replay"] = time.perf_counter() - t2
     return TaskResult(task=task, demonstration=demo, log=demo.log, identification=ident,
                       plan=plan, replays=replays, warnings=warnings, timings=timings)
