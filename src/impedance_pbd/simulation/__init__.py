@@ -26,12 +26,6 @@ from impedance_pbd.simulation._plant import (
     MotorFriction,
     friction_torque,
 )
-from impedance_pbd.simulation._reference import (
-    DORMAND_PRINCE,
-    closed_loop_derivative,
-    dormand_prince_step,
-    simulate_python,
-)
 from impedance_pbd.simulation._references import (
     LinkReference,
     motor_side_reference,
@@ -45,6 +39,12 @@ from impedance_pbd.simulation._runner import (
     SimulationSetup,
     simulate,
     static_motor_position,
+)
+from impedance_pbd.simulation._twin import (
+    DORMAND_PRINCE,
+    closed_loop_derivative,
+    dormand_prince_step,
+    simulate_python,
 )
 
 __all__ = [

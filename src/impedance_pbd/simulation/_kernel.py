@@ -4,8 +4,10 @@ controller and the fixed-step Dormand-Prince integrator in one numba loop.
 State ``y`` (NSTATE = 10): ``q1 q2 qd1 qd2 theta1 theta2 thetad1 thetad2 s sd``,
 the last two the gain filter (5.1) driven by the hysteresis switch ``Q``.
 
-The plain-Python twin of this module is :mod:`impedance_pbd.simulation._reference`
-(tested against it).
+The plain-Python twin of this module is :mod:`impedance_pbd.simulation._twin`
+(tested against it): an independent implementation from the robots' numpy
+models and the numpy control laws, so it is kept hand-written rather than
+being this kernel's ``py_func``.
 
 Performance notes: the whole time loop is one compiled function; the helpers
 are inlined at numba-IR level (``inline="always"``) and take the parameter

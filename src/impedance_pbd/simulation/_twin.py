@@ -1,5 +1,8 @@
 """Plain-Python twin of the compiled simulator (the oracle of the tests).
 
+Not to be confused with :mod:`impedance_pbd.simulation._references`, which
+builds the reference signals the controller follows.
+
 It uses the robots' numpy models, :meth:`Environment.force_on_robot`, the
 numpy control laws of :mod:`impedance_pbd.control._laws` and the same
 Dormand-Prince tableau, one step at a time.  About 10^4 times slower than the
