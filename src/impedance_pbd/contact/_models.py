@@ -36,6 +36,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from impedance_pbd._flat import FlatLayout
 from impedance_pbd.errors import InputError
 
 __all__ = [
@@ -47,6 +48,7 @@ __all__ = [
     "NO_CONTACT",
     "KELVIN_VOIGT",
     "HUNT_CROSSLEY",
+    "ENV",
     "ENV_NPARAM",
 ]
 
@@ -55,11 +57,22 @@ NO_CONTACT = 0
 KELVIN_VOIGT = 1
 HUNT_CROSSLEY = 2
 
-# Kernel parameter layout (float64 vector), see :meth:`Environment.kernel_params`:
-#   0 model id, 1 stiffness, 2 damping, 3 exponent, 4 unilateral (0/1),
-#   5-7 point p, 8-10 outward normal n, 11 friction coefficient mu,
-#   12 friction regularisation velocity v_eps
-ENV_NPARAM = 13
+# Kernel parameter layout (float64 vector), packed by :meth:`Environment.kernel_params`
+# and read by name in ``contact/_kernels.py``.
+ENV = FlatLayout("environment", (
+    ("model", 1, "contact law id (0 none, KELVIN_VOIGT, HUNT_CROSSLEY)"),
+    ("stiffness", 1, "k of (3.3)/(3.4), N/m (N/m^exponent)"),
+    ("damping", 1, "b of (3.3)/(3.4), N s/m (N s/m^(exponent+1))"),
+    ("exponent", 1, "Hunt-Crossley exponent of (3.4)"),
+    ("unilateral", 1, "normal force clipped at 0 (0/1)"),
+    ("point", 3, "a point p of the surface, m"),
+    ("normal", 3, "outward unit normal n"),
+    ("mu", 1, "friction coefficient mu"),
+    ("v_eps", 1, "friction regularisation velocity, m/s"),
+))
+ENV_NPARAM = ENV.size
+(E_MODEL, E_STIFFNESS, E_DAMPING, E_EXPONENT, E_UNILATERAL, E_POINT, E_NORMAL, E_MU,
+ E_V_EPS) = ENV.offsets(*(f.name for f in ENV.fields))
 
 
 def _finite_nonneg(name: str, value: float) -> float:
@@ -241,16 +254,13 @@ class Environment:
                                      -(np.asarray(xd) @ n))
 
     def kernel_params(self) -> np.ndarray:
-        """Flat float64 parameters for the compiled kernel (layout: module docstring)."""
-        v = np.zeros(ENV_NPARAM)
-        if self.law is not None:
-            v[0] = self.law.model_id
-            v[1] = self.law.stiffness
-            v[2] = self.law.damping
-            v[3] = self.law.exponent
-            v[4] = 1.0 if self.law.unilateral else 0.0
-        v[5:8] = self.plane.point
-        v[8:11] = self.plane.normal
-        v[11] = self.friction.coefficient
-        v[12] = self.friction.regularization_velocity
-        return v
+        """Flat float64 parameters (:data:`ENV`) for the compiled kernel."""
+        law = self.law
+        return ENV.pack(
+            model=0.0 if law is None else law.model_id,
+            stiffness=0.0 if law is None else law.stiffness,
+            damping=0.0 if law is None else law.damping,
+            exponent=0.0 if law is None else law.exponent,
+            unilateral=1.0 if law is not None and law.unilateral else 0.0,
+            point=self.plane.point, normal=self.plane.normal,
+            mu=self.friction.coefficient, v_eps=self.friction.regularization_velocity)

@@ -1,7 +1,8 @@
 """Controller configuration: gain sets, transition settings, the controller.
 
-The flat float64 layouts used by the compiled kernels are defined here once
-(``GAIN_*`` and ``CTRL_*`` indices) and documented beside the fields.
+The flat float64 layouts used by the compiled kernels (``GAIN``, ``CTRL``)
+are tables of named fields in :mod:`impedance_pbd.control._layouts`; the
+packers here fill them by name.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from impedance_pbd.control._layouts import CTRL, CTRL_NPARAM, GAIN, GAIN_NPARAM
 from impedance_pbd.errors import InputError
 
 __all__ = [
@@ -40,17 +42,6 @@ GRAVITY_MODES = {"none": 0, "plain": 1, "motor": 2}
 ERROR_MODES = {"motor": 0, "link": 1, "link-plain": 2}
 AXES = ("x", "y", "z")
 
-# Flat gain layout (one gain set): 0-8 K_x (row-major 3x3, N/m), 9-17 D_x
-# (N s/m), 18-21 K_theta (2x2, N m/rad), 22-25 D_theta (N m s/rad),
-# 26-27 B_theta (kg m^2).
-GAIN_NPARAM = 28
-
-# Flat controller layout: 0 law, 1 gravity mode, 2 gravity iterations,
-# 3 error mode, 4 transition enabled, 5 initial Q, 6 sampled (0/1),
-# 7 integration steps per controller sample, 8 f_high (N), 9 f_low (N),
-# 10 omega_n of (5.1) (rad/s), 11 zeta of (5.1), 12 q_bar solver (0 fixed point,
-# 1 Newton).
-CTRL_NPARAM = 13
 SOLVERS = {"fixed-point": 0, "newton": 1}
 
 
@@ -141,17 +132,18 @@ class ImpedanceGains:
                               self.stiffness_theta, self.damping_theta, self.inertia_scaling)
 
     def flat(self) -> np.ndarray:
-        """The kernel layout (GAIN_NPARAM,) float64."""
-        return np.concatenate([self.stiffness_x.ravel(), self.damping_x.ravel(),
-                               self.stiffness_theta.ravel(), self.damping_theta.ravel(),
-                               self.inertia_scaling])
+        """The kernel layout :data:`~impedance_pbd.control._layouts.GAIN` (GAIN_NPARAM,)."""
+        return GAIN.pack(K_x=self.stiffness_x, D_x=self.damping_x,
+                         K_theta=self.stiffness_theta, D_theta=self.damping_theta,
+                         B_theta=self.inertia_scaling)
 
     @staticmethod
     def from_flat(v: np.ndarray) -> ImpedanceGains:
         """Inverse of :meth:`flat`."""
-        v = np.asarray(v, dtype=np.float64)
-        return ImpedanceGains(v[0:9].reshape(3, 3), v[9:18].reshape(3, 3),
-                              v[18:22].reshape(2, 2), v[22:26].reshape(2, 2), v[26:28])
+        f = GAIN.unpack(v)
+        return ImpedanceGains(f["K_x"].reshape(3, 3), f["D_x"].reshape(3, 3),
+                              f["K_theta"].reshape(2, 2), f["D_theta"].reshape(2, 2),
+                              f["B_theta"])
 
 
 @dataclass(frozen=True)
@@ -257,7 +249,8 @@ class ControllerConfig:
         return free, con
 
     def kernel_params(self, time_step: float, initial_q: float = 0.0) -> np.ndarray:
-        """Flat controller parameters (CTRL_NPARAM,) for integration step ``time_step``."""
+        """Flat controller parameters :data:`~impedance_pbd.control._layouts.CTRL`
+        (CTRL_NPARAM,) for integration step ``time_step``."""
         ratio = 1
         if self.timing == "sampled":
             r = self.sample_time / time_step
@@ -266,11 +259,11 @@ class ControllerConfig:
                 raise InputError(f"sample_time: expected an integer multiple of the time step "
                                  f"{time_step}, got {self.sample_time}")
         tr = self.transition
-        return np.array([
-            LAWS[self.law], GRAVITY_MODES[self.gravity], self.gravity_iterations,
-            ERROR_MODES[self.error_at], 0.0 if tr is None else 1.0, initial_q,
-            1.0 if self.timing == "sampled" else 0.0, ratio,
-            tr.force_high if tr else 0.0, tr.force_low if tr else 0.0,
-            tr.omega_n if tr else 1.0, tr.zeta if tr else 1.0,
-            SOLVERS[self.gravity_solver],
-        ], dtype=np.float64)
+        return CTRL.pack(
+            law=LAWS[self.law], gravity=GRAVITY_MODES[self.gravity],
+            iterations=self.gravity_iterations, error_at=ERROR_MODES[self.error_at],
+            transition=0.0 if tr is None else 1.0, initial_q=initial_q,
+            sampled=1.0 if self.timing == "sampled" else 0.0, ratio=ratio,
+            force_high=tr.force_high if tr else 0.0, force_low=tr.force_low if tr else 0.0,
+            omega_n=tr.omega_n if tr else 1.0, zeta=tr.zeta if tr else 1.0,
+            solver=SOLVERS[self.gravity_solver])

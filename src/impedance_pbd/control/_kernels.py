@@ -2,11 +2,10 @@
 :mod:`impedance_pbd.control._laws` (tested against them).
 
 Scalar style: 2x2 algebra written out, no allocation.  Parameter layouts:
-gains (:data:`~impedance_pbd.control._gains.GAIN_NPARAM`) and controller
-(:data:`~impedance_pbd.control._gains.CTRL_NPARAM`) in ``_gains.py``; the
-reference vector ``r`` (REF_NPARAM) is
-``0-2 x_ref, 3-5 xd_ref, 6-7 theta_ref, 8-9 thetad_ref, 10-11 thetadd_ref``
-(12-17 are the hand path, used by the simulator).
+the gain set ``gn`` (``GAIN``), the settings ``ctrl`` (``CTRL``) and the
+references ``r`` (``REF``; its hand path is the simulator's) are the tables of
+:mod:`impedance_pbd.control._layouts`, read here by field through their offset
+constants (``gn[G_KX + 3 * i + j]`` is ``K_x[i, j]``).
 """
 
 from __future__ import annotations
@@ -15,10 +14,29 @@ import math
 
 from numba import njit
 
+from impedance_pbd.control._layouts import (
+    C_ERROR_AT,
+    C_GRAVITY,
+    C_ITERATIONS,
+    C_LAW,
+    C_SOLVER,
+    G_BTH,
+    G_DTH,
+    G_DX,
+    G_KTH,
+    G_KX,
+    R_TH,
+    R_THD,
+    R_THDD,
+    R_X,
+    R_XD,
+    REF_NPARAM,
+)
 from impedance_pbd.robots import _kernels as rk
 from impedance_pbd.robots._kernels import gravity_cs, gravity_jacobian_cs, kinematics_cs
 
-REF_NPARAM = 18
+__all__ = ["REF_NPARAM", "static_link_position", "static_link_position_cs", "controller_torque",
+           "controller_torque_cs", "controller_geometry", "controller_law"]
 
 
 @njit(cache=True, fastmath=False, error_model="numpy", inline="always")
@@ -130,17 +148,17 @@ def controller_geometry(arm, prm, k1, k2, ctrl, th1, th2, ct1, st1, ct2, st2, a1
         ``error_at``; zeros for the joint law) and the gravity compensation
         ``g_c`` (2, N m).
     """
-    law = ctrl[0]
-    gmode = ctrl[1]
-    nit = int(ctrl[2])
-    emode = ctrl[3]
+    law = ctrl[C_LAW]
+    gmode = ctrl[C_GRAVITY]
+    nit = int(ctrl[C_ITERATIONS])
+    emode = ctrl[C_ERROR_AT]
     cart = law == 1.0 or law == 2.0
     at_bar = cart and emode != 0.0  # Cartesian error at q_bar(theta)
     # one evaluation site per kernel (compile time): select the configuration
     if at_bar or gmode == 2.0:
         _, _, cb1, sb1, cb2, sb2 = static_link_position_cs(
             arm, prm, k1, k2, th1, th2, ct1, st1, ct2, st2, a1, a2, ca1, sa1, ca2, sa2, nit,
-            ctrl[12])
+            ctrl[C_SOLVER])
     else:
         cb1 = ct1
         sb1 = st1
@@ -186,49 +204,53 @@ def controller_geometry(arm, prm, k1, k2, ctrl, th1, th2, ct1, st1, ct2, st2, a1
 def controller_law(b1, b2, ctrl, gn, r, th1, th2, thd1, thd2, tau1, tau2, geo):
     """Motor torque (4.9) from :func:`controller_geometry`'s ``geo`` and the
     velocities, references, gains and joint torques."""
-    law = ctrl[0]
+    law = ctrl[C_LAW]
     cart = law == 1.0 or law == 2.0
     x0, x1, x2, J00, J01, J10, J11, J20, J21, gc1, gc2 = geo
-    bt1 = gn[26]
-    bt2 = gn[27]
+    bt1 = gn[G_BTH]
+    bt2 = gn[G_BTH + 1]
     u1 = gc1
     u2 = gc2
     if law != 3.0:
-        u1 += bt1 * r[10]
-        u2 += bt2 * r[11]
+        u1 += bt1 * r[R_THDD]
+        u2 += bt2 * r[R_THDD + 1]
     if law == 0.0:  # joint impedance (4.10)
-        e1 = th1 - r[6]
-        e2 = th2 - r[7]
-        ed1 = thd1 - r[8]
-        ed2 = thd2 - r[9]
-        u1 -= gn[18] * e1 + gn[19] * e2 + gn[22] * ed1 + gn[23] * ed2
-        u2 -= gn[20] * e1 + gn[21] * e2 + gn[24] * ed1 + gn[25] * ed2
+        e1 = th1 - r[R_TH]
+        e2 = th2 - r[R_TH + 1]
+        ed1 = thd1 - r[R_THD]
+        ed2 = thd2 - r[R_THD + 1]
+        u1 -= gn[G_KTH] * e1 + gn[G_KTH + 1] * e2 + gn[G_DTH] * ed1 + gn[G_DTH + 1] * ed2
+        u2 -= (gn[G_KTH + 2] * e1 + gn[G_KTH + 3] * e2
+               + gn[G_DTH + 2] * ed1 + gn[G_DTH + 3] * ed2)
     elif cart:
         if law == 1.0:  # Cartesian impedance (4.24)
-            e0 = x0 - r[0]
-            e1 = x1 - r[1]
-            e2 = x2 - r[2]
-            v0 = J00 * thd1 + J01 * thd2 - r[3]
-            v1 = J10 * thd1 + J11 * thd2 - r[4]
-            v2 = J20 * thd1 + J21 * thd2 - r[5]
-            F0 = gn[0] * e0 + gn[1] * e1 + gn[2] * e2 + gn[9] * v0 + gn[10] * v1 + gn[11] * v2
-            F1 = gn[3] * e0 + gn[4] * e1 + gn[5] * e2 + gn[12] * v0 + gn[13] * v1 + gn[14] * v2
-            F2 = gn[6] * e0 + gn[7] * e1 + gn[8] * e2 + gn[15] * v0 + gn[16] * v1 + gn[17] * v2
+            e0 = x0 - r[R_X]
+            e1 = x1 - r[R_X + 1]
+            e2 = x2 - r[R_X + 2]
+            v0 = J00 * thd1 + J01 * thd2 - r[R_XD]
+            v1 = J10 * thd1 + J11 * thd2 - r[R_XD + 1]
+            v2 = J20 * thd1 + J21 * thd2 - r[R_XD + 2]
+            F0 = (gn[G_KX] * e0 + gn[G_KX + 1] * e1 + gn[G_KX + 2] * e2
+                  + gn[G_DX] * v0 + gn[G_DX + 1] * v1 + gn[G_DX + 2] * v2)
+            F1 = (gn[G_KX + 3] * e0 + gn[G_KX + 4] * e1 + gn[G_KX + 5] * e2
+                  + gn[G_DX + 3] * v0 + gn[G_DX + 4] * v1 + gn[G_DX + 5] * v2)
+            F2 = (gn[G_KX + 6] * e0 + gn[G_KX + 7] * e1 + gn[G_KX + 8] * e2
+                  + gn[G_DX + 6] * v0 + gn[G_DX + 7] * v1 + gn[G_DX + 8] * v2)
             u1 -= J00 * F0 + J10 * F1 + J20 * F2
             u2 -= J01 * F0 + J11 * F1 + J21 * F2
         else:  # joint-space approximation (4.30): -J^T K_x J (theta - theta_ref) - D_th ...
-            e1 = th1 - r[6]
-            e2 = th2 - r[7]
-            ed1 = thd1 - r[8]
-            ed2 = thd2 - r[9]
+            e1 = th1 - r[R_TH]
+            e2 = th2 - r[R_TH + 1]
+            ed1 = thd1 - r[R_THD]
+            ed2 = thd2 - r[R_THD + 1]
             d0 = J00 * e1 + J01 * e2
             d1 = J10 * e1 + J11 * e2
             d2 = J20 * e1 + J21 * e2
-            F0 = gn[0] * d0 + gn[1] * d1 + gn[2] * d2
-            F1 = gn[3] * d0 + gn[4] * d1 + gn[5] * d2
-            F2 = gn[6] * d0 + gn[7] * d1 + gn[8] * d2
-            u1 -= J00 * F0 + J10 * F1 + J20 * F2 + gn[22] * ed1 + gn[23] * ed2
-            u2 -= J01 * F0 + J11 * F1 + J21 * F2 + gn[24] * ed1 + gn[25] * ed2
+            F0 = gn[G_KX] * d0 + gn[G_KX + 1] * d1 + gn[G_KX + 2] * d2
+            F1 = gn[G_KX + 3] * d0 + gn[G_KX + 4] * d1 + gn[G_KX + 5] * d2
+            F2 = gn[G_KX + 6] * d0 + gn[G_KX + 7] * d1 + gn[G_KX + 8] * d2
+            u1 -= J00 * F0 + J10 * F1 + J20 * F2 + gn[G_DTH] * ed1 + gn[G_DTH + 1] * ed2
+            u2 -= J01 * F0 + J11 * F1 + J21 * F2 + gn[G_DTH + 2] * ed1 + gn[G_DTH + 3] * ed2
     # torque-feedback inner law (4.9)
     r1 = b1 / bt1
     r2 = b2 / bt2

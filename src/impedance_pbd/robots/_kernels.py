@@ -39,17 +39,34 @@ import math
 
 from numba import njit
 
+from impedance_pbd._flat import FlatLayout
+
 SIM_ARM = 0
 LAB_ARM = 1
 
 # ---------------------------------------------------------------------------
-# Simulation arm (thesis appendix B).  Parameter vector layout:
-#   0 l, 1 L, 2 l1cz, 3 l2cx, 4 l2cy, 5 m1, 6 m2, 7 I1yy, 8 I2xx, 9 I2yy,
-#   10 I2zz, 11 gx, 12 gy, 13 gz   (gravity acceleration vector, base frame)
-# Products of inertia are zero (table B.2).  Centres of gravity: link 1 at
-# l1cz*z1, link 2 at o2 - l2cx*x2 - l2cy*y2 (SPEC 3.2, verified with sympy).
+# Simulation arm (thesis appendix B).  Parameter vector: SIM_ARM_LAYOUT, packed
+# by SimulationArm.kernel_params and read by field below.  Products of inertia
+# are zero (table B.2).  Centres of gravity: link 1 at l1cz*z1, link 2 at
+# o2 - l2cx*x2 - l2cy*y2 (SPEC 3.2, verified with sympy).
 # ---------------------------------------------------------------------------
-SIM_ARM_NPARAM = 14
+SIM_ARM_LAYOUT = FlatLayout("simulation arm", (
+    ("l", 1, "offset l (table B.1), m"),
+    ("L", 1, "link length L, m"),
+    ("l1cz", 1, "link 1 centre of gravity along z1, m"),
+    ("l2cx", 1, "link 2 centre of gravity, -x2 component, m"),
+    ("l2cy", 1, "link 2 centre of gravity, -y2 component, m"),
+    ("m1", 1, "link 1 mass, kg"),
+    ("m2", 1, "link 2 mass, kg"),
+    ("I1yy", 1, "link 1 inertia about y1, kg m^2"),
+    ("I2xx", 1, "link 2 inertia about x2, kg m^2"),
+    ("I2yy", 1, "link 2 inertia about y2, kg m^2"),
+    ("I2zz", 1, "link 2 inertia about z2, kg m^2"),
+    ("g", 3, "gravity acceleration vector (gx, gy, gz), base frame, m/s^2"),
+))
+SIM_ARM_NPARAM = SIM_ARM_LAYOUT.size
+(SA_SMALL_L, SA_L, SA_L1CZ, SA_L2CX, SA_L2CY, SA_M1, SA_M2, SA_I1YY, SA_I2XX, SA_I2YY, SA_I2ZZ,
+ SA_G) = SIM_ARM_LAYOUT.offsets(*(f.name for f in SIM_ARM_LAYOUT.fields))
 
 
 # Angle addition with a short series: below _NEAR_SHORT the 5th-order sine and
@@ -107,8 +124,8 @@ def sincos_near(q, qb, cb, sb):
 @njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def sim_arm_kinematics_cs(prm, c1, s1, c2, s2):
     """:func:`sim_arm_kinematics` from ``cos/sin`` of the joint angles."""
-    l = prm[0]
-    L = prm[1]
+    l = prm[SA_SMALL_L]
+    L = prm[SA_L]
     x = L * c1 * c2 - l * s1
     y = L * s1 * c2 + l * c1
     z = -L * s2
@@ -127,17 +144,17 @@ def sim_arm_kinematics(prm, q1, q2):
 @njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def sim_arm_dynamics_cs(prm, c1, s1, c2, s2, qd1, qd2):
     """:func:`sim_arm_dynamics` from ``cos/sin`` of the joint angles."""
-    l = prm[0]
-    L = prm[1]
-    l1cz = prm[2]
-    a = L - prm[3]
-    b = prm[4]
-    m1 = prm[5]
-    m2 = prm[6]
-    I1yy = prm[7]
-    I2xx = prm[8]
-    I2yy = prm[9]
-    I2zz = prm[10]
+    l = prm[SA_SMALL_L]
+    L = prm[SA_L]
+    l1cz = prm[SA_L1CZ]
+    a = L - prm[SA_L2CX]
+    b = prm[SA_L2CY]
+    m1 = prm[SA_M1]
+    m2 = prm[SA_M2]
+    I1yy = prm[SA_I1YY]
+    I2xx = prm[SA_I2XX]
+    I2yy = prm[SA_I2YY]
+    I2zz = prm[SA_I2ZZ]
     rho2 = a * c2 + b * s2
     drho2 = -a * s2 + b * c2
     m11 = m1 * l1cz * l1cz + I1yy + m2 * (l * l + rho2 * rho2) + I2xx * s2 * s2 + I2yy * c2 * c2
@@ -171,17 +188,17 @@ def sim_arm_dynamics(prm, q1, q2, qd1, qd2):
 @njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def sim_arm_gravity_cs(prm, c1, s1, c2, s2):
     """:func:`sim_arm_gravity` from ``cos/sin`` of the joint angles."""
-    a = prm[1] - prm[3]
-    b = prm[4]
-    m2 = prm[6]
-    gx = prm[11]
-    gy = prm[12]
+    a = prm[SA_L] - prm[SA_L2CX]
+    b = prm[SA_L2CY]
+    m2 = prm[SA_M2]
+    gx = prm[SA_G]
+    gy = prm[SA_G + 1]
     u = c1 * gx + s1 * gy
     w = s1 * gx - c1 * gy
     P = a * c2 + b * s2
     Qn = b * c2 - a * s2
-    return ((prm[5] * prm[2] + m2 * prm[0]) * u + (m2 * P) * w,
-            m2 * (prm[13] * P - Qn * u))
+    return ((prm[SA_M1] * prm[SA_L1CZ] + m2 * prm[SA_SMALL_L]) * u + (m2 * P) * w,
+            m2 * (prm[SA_G + 2] * P - Qn * u))
 
 
 @njit(cache=True, fastmath=False)
@@ -193,18 +210,18 @@ def sim_arm_gravity(prm, q1, q2):
 @njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def sim_arm_gravity_jacobian_cs(prm, c1, s1, c2, s2):
     """:func:`sim_arm_gravity_jacobian` from ``cos/sin`` of the joint angles."""
-    a = prm[1] - prm[3]
-    b = prm[4]
-    m2 = prm[6]
-    gx = prm[11]
-    gy = prm[12]
+    a = prm[SA_L] - prm[SA_L2CX]
+    b = prm[SA_L2CY]
+    m2 = prm[SA_M2]
+    gx = prm[SA_G]
+    gy = prm[SA_G + 1]
     u = c1 * gx + s1 * gy
     w = s1 * gx - c1 * gy
     P = a * c2 + b * s2
     Qn = b * c2 - a * s2
     G12 = (m2 * Qn) * w
-    return ((m2 * P) * u - (prm[5] * prm[2] + m2 * prm[0]) * w, G12, G12,
-            m2 * (P * u + prm[13] * Qn))
+    return ((m2 * P) * u - (prm[SA_M1] * prm[SA_L1CZ] + m2 * prm[SA_SMALL_L]) * w, G12, G12,
+            m2 * (P * u + prm[SA_G + 2] * Qn))
 
 
 @njit(cache=True, fastmath=False, error_model="numpy", inline="always")
@@ -230,15 +247,15 @@ def sim_arm_fixed_point_cs(prm, ik1, ik2, th1, th2, a1, a2, ca1, sa1, ca2, sa2, 
     c1, s1, c2, s2 : float
         Its cosines and sines.
     """
-    gx = prm[11]
-    gy = prm[12]
-    a = prm[1] - prm[3]
-    b = prm[4]
-    m2 = prm[6]
+    gx = prm[SA_G]
+    gy = prm[SA_G + 1]
+    a = prm[SA_L] - prm[SA_L2CX]
+    b = prm[SA_L2CY]
+    m2 = prm[SA_M2]
     # K^-1 g = (al u + be P w, ga P - de Qn u)
-    al = ik1 * (prm[5] * prm[2] + m2 * prm[0])
+    al = ik1 * (prm[SA_M1] * prm[SA_L1CZ] + m2 * prm[SA_SMALL_L])
     be = ik1 * m2
-    ga = ik2 * m2 * prm[13]
+    ga = ik2 * m2 * prm[SA_G + 2]
     de = ik2 * m2
     ua = ca1 * gx + sa1 * gy
     wa = sa1 * gx - ca1 * gy
@@ -277,14 +294,31 @@ def sim_arm_gravity_jacobian(prm, q1, q2):
 #   C = cos(q2 + phi), S = sin(q2 + phi),
 # the tip with rho = sqrt(a^2 + b^2), phi = atan2(-a, b), lam = l, kap = 0
 # ((C.1)-(C.3) with a s2 + b c2 = rho cos(q2 + phi)).
-# Parameter vector layout:
-#   0 l, 1 rho_tip, 2 phi_tip, 3 gx, 4 gy, 5 gz, then for each of the 4 point
-#   masses i (offset 6 + 5 i): m, rho, phi, lam, kap.
+# Parameter vector: LAB_ARM_LAYOUT, packed by LaboratoryArm.kernel_params; the
+# four point masses are records of LAB_ARM_MASS, one after the other.
 # The thesis gives no inertia matrix for this arm: M(q) and C are built from
 # the four masses as point masses at their c.o.g. (an assumption).
 # ---------------------------------------------------------------------------
 LAB_ARM_NMASS = 4
-LAB_ARM_NPARAM = 6 + 5 * LAB_ARM_NMASS
+LAB_ARM_MASS = FlatLayout("laboratory arm point mass", (
+    ("m", 1, "mass, kg"),
+    ("rho", 1, "rho of the generic point, m"),
+    ("phi", 1, "phi of the generic point, rad"),
+    ("lam", 1, "lam of the generic point, m"),
+    ("kap", 1, "kap of the generic point, m"),
+))
+LAB_ARM_LAYOUT = FlatLayout("laboratory arm", (
+    ("l", 1, "offset l, m"),
+    ("rho_tip", 1, "rho of the tip, sqrt(a^2 + b^2), m"),
+    ("phi_tip", 1, "phi of the tip, atan2(-a, b), rad"),
+    ("g", 3, "gravity acceleration vector (gx, gy, gz), base frame, m/s^2"),
+    ("masses", LAB_ARM_NMASS * LAB_ARM_MASS.size, "the point masses (LAB_ARM_MASS records)"),
+))
+LAB_ARM_NPARAM = LAB_ARM_LAYOUT.size
+LA_SMALL_L, LA_RHO_TIP, LA_PHI_TIP, LA_G, LA_MASSES = LAB_ARM_LAYOUT.offsets(
+    "l", "rho_tip", "phi_tip", "g", "masses")
+LM_SIZE = LAB_ARM_MASS.size
+LM_M, LM_RHO, LM_PHI, LM_LAM, LM_KAP = LAB_ARM_MASS.offsets("m", "rho", "phi", "lam", "kap")
 
 
 @njit(cache=True, fastmath=False)
@@ -312,7 +346,8 @@ def _generic_point_cs(rho, phi, lam, kap, c1, s1, c2, s2):
 @njit(cache=True, fastmath=False)
 def lab_arm_kinematics_cs(prm, c1, s1, c2, s2):
     """:func:`lab_arm_kinematics` from ``cos/sin`` of the joint angles."""
-    r, r_1, r_2, _, _, _ = _generic_point_cs(prm[1], prm[2], prm[0], 0.0, c1, s1, c2, s2)
+    r, r_1, r_2, _, _, _ = _generic_point_cs(prm[LA_RHO_TIP], prm[LA_PHI_TIP], prm[LA_SMALL_L],
+                                             0.0, c1, s1, c2, s2)
     return (r[0], r[1], r[2], r_1[0], r_2[0], r_1[1], r_2[1], r_1[2], r_2[2])
 
 
@@ -331,10 +366,10 @@ def lab_arm_dynamics_cs(prm, c1, s1, c2, s2, qd1, qd2):
     h1 = 0.0
     h2 = 0.0
     for i in range(LAB_ARM_NMASS):
-        o = 6 + 5 * i
-        m = prm[o]
-        _, r_1, r_2, r_11, r_12, r_22 = _generic_point_cs(prm[o + 1], prm[o + 2], prm[o + 3],
-                                                          prm[o + 4], c1, s1, c2, s2)
+        o = LA_MASSES + LM_SIZE * i
+        m = prm[o + LM_M]
+        _, r_1, r_2, r_11, r_12, r_22 = _generic_point_cs(
+            prm[o + LM_RHO], prm[o + LM_PHI], prm[o + LM_LAM], prm[o + LM_KAP], c1, s1, c2, s2)
         acc0 = r_11[0] * qd1 * qd1 + 2.0 * r_12[0] * qd1 * qd2 + r_22[0] * qd2 * qd2
         acc1 = r_11[1] * qd1 * qd1 + 2.0 * r_12[1] * qd1 * qd2 + r_22[1] * qd2 * qd2
         acc2 = r_11[2] * qd1 * qd1 + 2.0 * r_12[2] * qd1 * qd2 + r_22[2] * qd2 * qd2
@@ -356,16 +391,16 @@ def lab_arm_dynamics(prm, q1, q2, qd1, qd2):
 @njit(cache=True, fastmath=False)
 def lab_arm_gravity_cs(prm, c1, s1, c2, s2):
     """:func:`lab_arm_gravity` from ``cos/sin`` of the joint angles."""
-    gx = prm[3]
-    gy = prm[4]
-    gz = prm[5]
+    gx = prm[LA_G]
+    gy = prm[LA_G + 1]
+    gz = prm[LA_G + 2]
     g1 = 0.0
     g2 = 0.0
     for i in range(LAB_ARM_NMASS):
-        o = 6 + 5 * i
-        m = prm[o]
-        _, r_1, r_2, _, _, _ = _generic_point_cs(prm[o + 1], prm[o + 2], prm[o + 3],
-                                                 prm[o + 4], c1, s1, c2, s2)
+        o = LA_MASSES + LM_SIZE * i
+        m = prm[o + LM_M]
+        _, r_1, r_2, _, _, _ = _generic_point_cs(prm[o + LM_RHO], prm[o + LM_PHI], prm[o + LM_LAM],
+                                                 prm[o + LM_KAP], c1, s1, c2, s2)
         g1 -= m * (r_1[0] * gx + r_1[1] * gy + r_1[2] * gz)
         g2 -= m * (r_2[0] * gx + r_2[1] * gy + r_2[2] * gz)
     return g1, g2
@@ -380,17 +415,17 @@ def lab_arm_gravity(prm, q1, q2):
 @njit(cache=True, fastmath=False)
 def lab_arm_gravity_jacobian_cs(prm, c1, s1, c2, s2):
     """:func:`lab_arm_gravity_jacobian` from ``cos/sin`` of the joint angles."""
-    gx = prm[3]
-    gy = prm[4]
-    gz = prm[5]
+    gx = prm[LA_G]
+    gy = prm[LA_G + 1]
+    gz = prm[LA_G + 2]
     G11 = 0.0
     G12 = 0.0
     G22 = 0.0
     for i in range(LAB_ARM_NMASS):
-        o = 6 + 5 * i
-        m = prm[o]
-        _, _, _, r_11, r_12, r_22 = _generic_point_cs(prm[o + 1], prm[o + 2], prm[o + 3],
-                                                      prm[o + 4], c1, s1, c2, s2)
+        o = LA_MASSES + LM_SIZE * i
+        m = prm[o + LM_M]
+        _, _, _, r_11, r_12, r_22 = _generic_point_cs(
+            prm[o + LM_RHO], prm[o + LM_PHI], prm[o + LM_LAM], prm[o + LM_KAP], c1, s1, c2, s2)
         G11 -= m * (r_11[0] * gx + r_11[1] * gy + r_11[2] * gz)
         G12 -= m * (r_12[0] * gx + r_12[1] * gy + r_12[2] * gz)
         G22 -= m * (r_22[0] * gx + r_22[1] * gy + r_22[2] * gz)

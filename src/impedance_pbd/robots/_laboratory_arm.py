@@ -9,7 +9,7 @@ import numpy as np
 
 from impedance_pbd.errors import InputError
 from impedance_pbd.robots._base import Robot, as_vector, check_branch
-from impedance_pbd.robots._kernels import LAB_ARM
+from impedance_pbd.robots._kernels import LAB_ARM, LAB_ARM_LAYOUT, LAB_ARM_MASS
 
 __all__ = ["LaboratoryArm"]
 
@@ -135,13 +135,13 @@ class LaboratoryArm(Robot):
         )
 
     def kernel_params(self) -> np.ndarray:
-        """Parameter vector, layout documented in :mod:`impedance_pbd.robots._kernels`."""
+        """Parameter vector (``robots._kernels.LAB_ARM_LAYOUT``)."""
         a, b = self.a, self.b
-        gx, gy, gz = self.gravity_vector
-        vec = [self.l, math.hypot(a, b), math.atan2(-a, b), gx, gy, gz]
-        for m in self._points():
-            vec.extend(m)
-        return np.array(vec, dtype=np.float64)
+        return LAB_ARM_LAYOUT.pack(l=self.l, rho_tip=math.hypot(a, b),
+                                   phi_tip=math.atan2(-a, b), g=self.gravity_vector,
+                                   masses=[LAB_ARM_MASS.pack(m=m, rho=rho, phi=phi, lam=lam,
+                                                             kap=kap)
+                                           for m, rho, phi, lam, kap in self._points()])
 
     # ------------------------------------------------------------------
     # kinematics

@@ -9,7 +9,7 @@ import numpy as np
 
 from impedance_pbd.errors import InputError
 from impedance_pbd.robots._base import Robot, as_vector, check_branch
-from impedance_pbd.robots._kernels import SIM_ARM
+from impedance_pbd.robots._kernels import SIM_ARM, SIM_ARM_LAYOUT
 
 __all__ = ["SimulationArm"]
 
@@ -117,7 +117,7 @@ class SimulationArm(Robot):
         return math.hypot(self.L, self.l)
 
     def kernel_params(self) -> np.ndarray:
-        """Parameter vector, layout documented in :mod:`impedance_pbd.robots._kernels`.
+        """Parameter vector (``robots._kernels.SIM_ARM_LAYOUT``).
 
         Raises
         ------
@@ -130,11 +130,10 @@ class SimulationArm(Robot):
             raise InputError("SimulationArm.kernel_params: the compiled kernels support zero "
                              f"link-2 products of inertia only (table B.2), got {products}")
         gx, gy, gz = self.gravity_vector
-        return np.array(
-            [self.l, self.L, self.l1cz, self.l2cx, self.l2cy, self.m1, self.m2, self.I1yy,
-             self.I2xx, self.I2yy, self.I2zz, gx, gy, gz],
-            dtype=np.float64,
-        )
+        return SIM_ARM_LAYOUT.pack(
+            l=self.l, L=self.L, l1cz=self.l1cz, l2cx=self.l2cx, l2cy=self.l2cy, m1=self.m1,
+            m2=self.m2, I1yy=self.I1yy, I2xx=self.I2xx, I2yy=self.I2yy, I2zz=self.I2zz,
+            g=(gx, gy, gz))
 
     # ------------------------------------------------------------------
     # kinematics

@@ -47,13 +47,59 @@ import math
 
 import numpy as np
 from numba import njit
+from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from impedance_pbd.contact._kernels import contact_force
+from impedance_pbd.contact._models import ENV_NPARAM
 from impedance_pbd.control._kernels import controller_torque_cs
-from impedance_pbd.robots._kernels import dynamics_cs, gravity_cs, kinematics_cs, sincos_near
+from impedance_pbd.control._layouts import (
+    C_FORCE_HIGH,
+    C_FORCE_LOW,
+    C_INITIAL_Q,
+    C_LAW,
+    C_OMEGA_N,
+    C_RATIO,
+    C_SAMPLED,
+    C_TRANSITION,
+    C_ZETA,
+    CTRL_NPARAM,
+    GAIN_NPARAM,
+    R_HAND_X,
+    R_HAND_XD,
+    R_TH,
+    R_THD,
+    R_THDD,
+    R_X,
+    R_XD,
+)
+from impedance_pbd.robots._kernels import (
+    LAB_ARM_NPARAM,
+    SIM_ARM_NPARAM,
+    dynamics_cs,
+    gravity_cs,
+    kinematics_cs,
+    sincos_near,
+)
+from impedance_pbd.simulation._plant import (
+    P_B,
+    P_COULOMB,
+    P_D,
+    P_HAND,
+    P_HAND_D,
+    P_HAND_K,
+    P_K,
+    P_SMOOTHING_VELOCITY,
+    P_STATIC,
+    P_STRIBECK_VELOCITY,
+    P_TORQUE_LIMIT,
+    P_VISCOUS,
+    PLANT_NPARAM,
+)
 
 NSTATE = 10
 NOUT = 28
+# the robot parameters are padded to the longest arm layout (one tuple type)
+ARM_NPARAM = max(SIM_ARM_NPARAM, LAB_ARM_NPARAM)
 
 # Dormand-Prince 5(4) tableau; the 5th-order weights are used at a fixed step
 # (Simulink ode5).  B7 = 0, so six stages per step.
@@ -75,137 +121,83 @@ def _lerp(refs, k, k1, c, j):
 @njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def _interp(refs, k, c, joint, hand):
     """Row ``k`` of ``refs`` linearly interpolated toward row ``k + 1`` at fraction
-    ``c``, as a tuple (REF_NPARAM).  The joint references (6-9) only if ``joint``
-    (joint and joint-approximation laws), the hand path (12-17) only if ``hand``;
-    zeros otherwise (unused then)."""
+    ``c``, as a tuple (REF_NPARAM).  The joint references (``theta_ref``,
+    ``thetad_ref``) only if ``joint`` (joint and joint-approximation laws), the
+    hand path only if ``hand``; zeros otherwise (unused then)."""
     k1 = k + 1 if (c != 0.0 and k + 1 < refs.shape[0]) else k
-    r6 = r7 = r8 = r9 = 0.0
+    th0 = th1 = thd0 = thd1 = 0.0
     if joint:
-        r6 = _lerp(refs, k, k1, c, 6)
-        r7 = _lerp(refs, k, k1, c, 7)
-        r8 = _lerp(refs, k, k1, c, 8)
-        r9 = _lerp(refs, k, k1, c, 9)
-    r12 = r13 = r14 = r15 = r16 = r17 = 0.0
+        th0 = _lerp(refs, k, k1, c, R_TH)
+        th1 = _lerp(refs, k, k1, c, R_TH + 1)
+        thd0 = _lerp(refs, k, k1, c, R_THD)
+        thd1 = _lerp(refs, k, k1, c, R_THD + 1)
+    hx0 = hx1 = hx2 = hv0 = hv1 = hv2 = 0.0
     if hand:
-        r12 = _lerp(refs, k, k1, c, 12)
-        r13 = _lerp(refs, k, k1, c, 13)
-        r14 = _lerp(refs, k, k1, c, 14)
-        r15 = _lerp(refs, k, k1, c, 15)
-        r16 = _lerp(refs, k, k1, c, 16)
-        r17 = _lerp(refs, k, k1, c, 17)
-    return (_lerp(refs, k, k1, c, 0), _lerp(refs, k, k1, c, 1), _lerp(refs, k, k1, c, 2),
-            _lerp(refs, k, k1, c, 3), _lerp(refs, k, k1, c, 4), _lerp(refs, k, k1, c, 5),
-            r6, r7, r8, r9, _lerp(refs, k, k1, c, 10), _lerp(refs, k, k1, c, 11),
-            r12, r13, r14, r15, r16, r17)
+        hx0 = _lerp(refs, k, k1, c, R_HAND_X)
+        hx1 = _lerp(refs, k, k1, c, R_HAND_X + 1)
+        hx2 = _lerp(refs, k, k1, c, R_HAND_X + 2)
+        hv0 = _lerp(refs, k, k1, c, R_HAND_XD)
+        hv1 = _lerp(refs, k, k1, c, R_HAND_XD + 1)
+        hv2 = _lerp(refs, k, k1, c, R_HAND_XD + 2)
+    # in REF order: x_ref, xd_ref, theta_ref, thetad_ref, thetadd_ref, hand path
+    return (_lerp(refs, k, k1, c, R_X), _lerp(refs, k, k1, c, R_X + 1),
+            _lerp(refs, k, k1, c, R_X + 2), _lerp(refs, k, k1, c, R_XD),
+            _lerp(refs, k, k1, c, R_XD + 1), _lerp(refs, k, k1, c, R_XD + 2),
+            th0, th1, thd0, thd1, _lerp(refs, k, k1, c, R_THDD), _lerp(refs, k, k1, c, R_THDD + 1),
+            hx0, hx1, hx2, hv0, hv1, hv2)
+
+
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
+def _blend(gains, k, k1, c, s, j, const):
+    """Entry ``j`` of the gain set at sample ``k`` + ``c`` (``k1`` the next row):
+    ``G_free + (G_con - G_free) s``, the (5.1) blend; ``const``: ``gains`` has
+    one row (no interpolation)."""
+    if const:
+        return gains[0, 0, j] + (gains[0, 1, j] - gains[0, 0, j]) * s
+    g = gains[k, 0, j] + c * (gains[k1, 0, j] - gains[k, 0, j])
+    return g + (gains[k, 1, j] + c * (gains[k1, 1, j] - gains[k, 1, j]) - g) * s
 
 
 @njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def _gains(gains, k, c, s):
-    """Gain set at sample ``k`` + ``c``: ``G_free + (G_con - G_free) s`` (5.1 blend),
-    as a tuple (GAIN_NPARAM); ``gains`` has 1 (constant) or n rows."""
-    if gains.shape[0] == 1:
-        h0 = gains[0, 0, 0] + (gains[0, 1, 0] - gains[0, 0, 0]) * s
-        h1 = gains[0, 0, 1] + (gains[0, 1, 1] - gains[0, 0, 1]) * s
-        h2 = gains[0, 0, 2] + (gains[0, 1, 2] - gains[0, 0, 2]) * s
-        h3 = gains[0, 0, 3] + (gains[0, 1, 3] - gains[0, 0, 3]) * s
-        h4 = gains[0, 0, 4] + (gains[0, 1, 4] - gains[0, 0, 4]) * s
-        h5 = gains[0, 0, 5] + (gains[0, 1, 5] - gains[0, 0, 5]) * s
-        h6 = gains[0, 0, 6] + (gains[0, 1, 6] - gains[0, 0, 6]) * s
-        h7 = gains[0, 0, 7] + (gains[0, 1, 7] - gains[0, 0, 7]) * s
-        h8 = gains[0, 0, 8] + (gains[0, 1, 8] - gains[0, 0, 8]) * s
-        h9 = gains[0, 0, 9] + (gains[0, 1, 9] - gains[0, 0, 9]) * s
-        h10 = gains[0, 0, 10] + (gains[0, 1, 10] - gains[0, 0, 10]) * s
-        h11 = gains[0, 0, 11] + (gains[0, 1, 11] - gains[0, 0, 11]) * s
-        h12 = gains[0, 0, 12] + (gains[0, 1, 12] - gains[0, 0, 12]) * s
-        h13 = gains[0, 0, 13] + (gains[0, 1, 13] - gains[0, 0, 13]) * s
-        h14 = gains[0, 0, 14] + (gains[0, 1, 14] - gains[0, 0, 14]) * s
-        h15 = gains[0, 0, 15] + (gains[0, 1, 15] - gains[0, 0, 15]) * s
-        h16 = gains[0, 0, 16] + (gains[0, 1, 16] - gains[0, 0, 16]) * s
-        h17 = gains[0, 0, 17] + (gains[0, 1, 17] - gains[0, 0, 17]) * s
-        h18 = gains[0, 0, 18] + (gains[0, 1, 18] - gains[0, 0, 18]) * s
-        h19 = gains[0, 0, 19] + (gains[0, 1, 19] - gains[0, 0, 19]) * s
-        h20 = gains[0, 0, 20] + (gains[0, 1, 20] - gains[0, 0, 20]) * s
-        h21 = gains[0, 0, 21] + (gains[0, 1, 21] - gains[0, 0, 21]) * s
-        h22 = gains[0, 0, 22] + (gains[0, 1, 22] - gains[0, 0, 22]) * s
-        h23 = gains[0, 0, 23] + (gains[0, 1, 23] - gains[0, 0, 23]) * s
-        h24 = gains[0, 0, 24] + (gains[0, 1, 24] - gains[0, 0, 24]) * s
-        h25 = gains[0, 0, 25] + (gains[0, 1, 25] - gains[0, 0, 25]) * s
-        h26 = gains[0, 0, 26] + (gains[0, 1, 26] - gains[0, 0, 26]) * s
-        h27 = gains[0, 0, 27] + (gains[0, 1, 27] - gains[0, 0, 27]) * s
-        return (h0, h1, h2, h3, h4, h5, h6, h7, h8, h9, h10, h11, h12, h13, h14, h15, h16,
-                h17, h18, h19, h20, h21, h22, h23, h24, h25, h26, h27)
+    """The gain set at sample ``k`` + ``c`` as a tuple (GAIN_NPARAM) of
+    :func:`_blend`; ``gains`` has 1 (constant) or n rows.  A tuple, not an
+    array: its entries stay in registers and the unused ones are never
+    computed."""
+    const = gains.shape[0] == 1
     k1 = k + 1 if k + 1 < gains.shape[0] else k
-    g0 = gains[k, 0, 0] + c * (gains[k1, 0, 0] - gains[k, 0, 0])
-    g0 = g0 + (gains[k, 1, 0] + c * (gains[k1, 1, 0] - gains[k, 1, 0]) - g0) * s
-    g1 = gains[k, 0, 1] + c * (gains[k1, 0, 1] - gains[k, 0, 1])
-    g1 = g1 + (gains[k, 1, 1] + c * (gains[k1, 1, 1] - gains[k, 1, 1]) - g1) * s
-    g2 = gains[k, 0, 2] + c * (gains[k1, 0, 2] - gains[k, 0, 2])
-    g2 = g2 + (gains[k, 1, 2] + c * (gains[k1, 1, 2] - gains[k, 1, 2]) - g2) * s
-    g3 = gains[k, 0, 3] + c * (gains[k1, 0, 3] - gains[k, 0, 3])
-    g3 = g3 + (gains[k, 1, 3] + c * (gains[k1, 1, 3] - gains[k, 1, 3]) - g3) * s
-    g4 = gains[k, 0, 4] + c * (gains[k1, 0, 4] - gains[k, 0, 4])
-    g4 = g4 + (gains[k, 1, 4] + c * (gains[k1, 1, 4] - gains[k, 1, 4]) - g4) * s
-    g5 = gains[k, 0, 5] + c * (gains[k1, 0, 5] - gains[k, 0, 5])
-    g5 = g5 + (gains[k, 1, 5] + c * (gains[k1, 1, 5] - gains[k, 1, 5]) - g5) * s
-    g6 = gains[k, 0, 6] + c * (gains[k1, 0, 6] - gains[k, 0, 6])
-    g6 = g6 + (gains[k, 1, 6] + c * (gains[k1, 1, 6] - gains[k, 1, 6]) - g6) * s
-    g7 = gains[k, 0, 7] + c * (gains[k1, 0, 7] - gains[k, 0, 7])
-    g7 = g7 + (gains[k, 1, 7] + c * (gains[k1, 1, 7] - gains[k, 1, 7]) - g7) * s
-    g8 = gains[k, 0, 8] + c * (gains[k1, 0, 8] - gains[k, 0, 8])
-    g8 = g8 + (gains[k, 1, 8] + c * (gains[k1, 1, 8] - gains[k, 1, 8]) - g8) * s
-    g9 = gains[k, 0, 9] + c * (gains[k1, 0, 9] - gains[k, 0, 9])
-    g9 = g9 + (gains[k, 1, 9] + c * (gains[k1, 1, 9] - gains[k, 1, 9]) - g9) * s
-    g10 = gains[k, 0, 10] + c * (gains[k1, 0, 10] - gains[k, 0, 10])
-    g10 = g10 + (gains[k, 1, 10] + c * (gains[k1, 1, 10] - gains[k, 1, 10]) - g10) * s
-    g11 = gains[k, 0, 11] + c * (gains[k1, 0, 11] - gains[k, 0, 11])
-    g11 = g11 + (gains[k, 1, 11] + c * (gains[k1, 1, 11] - gains[k, 1, 11]) - g11) * s
-    g12 = gains[k, 0, 12] + c * (gains[k1, 0, 12] - gains[k, 0, 12])
-    g12 = g12 + (gains[k, 1, 12] + c * (gains[k1, 1, 12] - gains[k, 1, 12]) - g12) * s
-    g13 = gains[k, 0, 13] + c * (gains[k1, 0, 13] - gains[k, 0, 13])
-    g13 = g13 + (gains[k, 1, 13] + c * (gains[k1, 1, 13] - gains[k, 1, 13]) - g13) * s
-    g14 = gains[k, 0, 14] + c * (gains[k1, 0, 14] - gains[k, 0, 14])
-    g14 = g14 + (gains[k, 1, 14] + c * (gains[k1, 1, 14] - gains[k, 1, 14]) - g14) * s
-    g15 = gains[k, 0, 15] + c * (gains[k1, 0, 15] - gains[k, 0, 15])
-    g15 = g15 + (gains[k, 1, 15] + c * (gains[k1, 1, 15] - gains[k, 1, 15]) - g15) * s
-    g16 = gains[k, 0, 16] + c * (gains[k1, 0, 16] - gains[k, 0, 16])
-    g16 = g16 + (gains[k, 1, 16] + c * (gains[k1, 1, 16] - gains[k, 1, 16]) - g16) * s
-    g17 = gains[k, 0, 17] + c * (gains[k1, 0, 17] - gains[k, 0, 17])
-    g17 = g17 + (gains[k, 1, 17] + c * (gains[k1, 1, 17] - gains[k, 1, 17]) - g17) * s
-    g18 = gains[k, 0, 18] + c * (gains[k1, 0, 18] - gains[k, 0, 18])
-    g18 = g18 + (gains[k, 1, 18] + c * (gains[k1, 1, 18] - gains[k, 1, 18]) - g18) * s
-    g19 = gains[k, 0, 19] + c * (gains[k1, 0, 19] - gains[k, 0, 19])
-    g19 = g19 + (gains[k, 1, 19] + c * (gains[k1, 1, 19] - gains[k, 1, 19]) - g19) * s
-    g20 = gains[k, 0, 20] + c * (gains[k1, 0, 20] - gains[k, 0, 20])
-    g20 = g20 + (gains[k, 1, 20] + c * (gains[k1, 1, 20] - gains[k, 1, 20]) - g20) * s
-    g21 = gains[k, 0, 21] + c * (gains[k1, 0, 21] - gains[k, 0, 21])
-    g21 = g21 + (gains[k, 1, 21] + c * (gains[k1, 1, 21] - gains[k, 1, 21]) - g21) * s
-    g22 = gains[k, 0, 22] + c * (gains[k1, 0, 22] - gains[k, 0, 22])
-    g22 = g22 + (gains[k, 1, 22] + c * (gains[k1, 1, 22] - gains[k, 1, 22]) - g22) * s
-    g23 = gains[k, 0, 23] + c * (gains[k1, 0, 23] - gains[k, 0, 23])
-    g23 = g23 + (gains[k, 1, 23] + c * (gains[k1, 1, 23] - gains[k, 1, 23]) - g23) * s
-    g24 = gains[k, 0, 24] + c * (gains[k1, 0, 24] - gains[k, 0, 24])
-    g24 = g24 + (gains[k, 1, 24] + c * (gains[k1, 1, 24] - gains[k, 1, 24]) - g24) * s
-    g25 = gains[k, 0, 25] + c * (gains[k1, 0, 25] - gains[k, 0, 25])
-    g25 = g25 + (gains[k, 1, 25] + c * (gains[k1, 1, 25] - gains[k, 1, 25]) - g25) * s
-    g26 = gains[k, 0, 26] + c * (gains[k1, 0, 26] - gains[k, 0, 26])
-    g26 = g26 + (gains[k, 1, 26] + c * (gains[k1, 1, 26] - gains[k, 1, 26]) - g26) * s
-    g27 = gains[k, 0, 27] + c * (gains[k1, 0, 27] - gains[k, 0, 27])
-    g27 = g27 + (gains[k, 1, 27] + c * (gains[k1, 1, 27] - gains[k, 1, 27]) - g27) * s
-    return (g0, g1, g2, g3, g4, g5, g6, g7, g8, g9, g10, g11, g12, g13, g14, g15, g16, g17,
-            g18, g19, g20, g21, g22, g23, g24, g25, g26, g27)
+    # entries 0 ... GAIN_NPARAM - 1 (checked at import below)
+    return (_blend(gains, k, k1, c, s, 0, const), _blend(gains, k, k1, c, s, 1, const),
+            _blend(gains, k, k1, c, s, 2, const), _blend(gains, k, k1, c, s, 3, const),
+            _blend(gains, k, k1, c, s, 4, const), _blend(gains, k, k1, c, s, 5, const),
+            _blend(gains, k, k1, c, s, 6, const), _blend(gains, k, k1, c, s, 7, const),
+            _blend(gains, k, k1, c, s, 8, const), _blend(gains, k, k1, c, s, 9, const),
+            _blend(gains, k, k1, c, s, 10, const), _blend(gains, k, k1, c, s, 11, const),
+            _blend(gains, k, k1, c, s, 12, const), _blend(gains, k, k1, c, s, 13, const),
+            _blend(gains, k, k1, c, s, 14, const), _blend(gains, k, k1, c, s, 15, const),
+            _blend(gains, k, k1, c, s, 16, const), _blend(gains, k, k1, c, s, 17, const),
+            _blend(gains, k, k1, c, s, 18, const), _blend(gains, k, k1, c, s, 19, const),
+            _blend(gains, k, k1, c, s, 20, const), _blend(gains, k, k1, c, s, 21, const),
+            _blend(gains, k, k1, c, s, 22, const), _blend(gains, k, k1, c, s, 23, const),
+            _blend(gains, k, k1, c, s, 24, const), _blend(gains, k, k1, c, s, 25, const),
+            _blend(gains, k, k1, c, s, 26, const), _blend(gains, k, k1, c, s, 27, const))
+
+
+if GAIN_NPARAM != 28:  # pragma: no cover - a layout change must extend _gains' tuple
+    raise ImportError(f"simulation._kernel._gains lists 28 gain entries, GAIN has {GAIN_NPARAM}")
 
 
 @njit(cache=True, fastmath=False, error_model="numpy", inline="always")
 def _friction(plant, i, w):
     """Motor friction of joint ``i`` (0/1) at speed ``w`` (see MotorFriction)."""
-    fv = plant[6 + i]
-    fc = plant[8 + i]
-    fs = plant[10 + i]
+    fv = plant[P_VISCOUS + i]
+    fc = plant[P_COULOMB + i]
+    fs = plant[P_STATIC + i]
     if fc == 0.0 and fs == 0.0:
         return fv * w
-    vs = plant[12 + i]
+    vs = plant[P_STRIBECK_VELOCITY + i]
     level = fc + (fs - fc) * math.exp(-(w / vs) * (w / vs))
-    return fv * w + level * math.tanh(w / plant[14 + i])
+    return fv * w + level * math.tanh(w / plant[P_SMOOTHING_VELOCITY + i])
 
 
 @njit(cache=True, fastmath=False, error_model="numpy", inline="always")
@@ -231,13 +223,13 @@ def _rhs(arm, prm, plant, env, ctrl, gn, r, y, Q, held, tmh1, tmh2, base):
     th2 = y[5]
     thd1 = y[6]
     thd2 = y[7]
-    k1 = plant[0]
-    k2 = plant[1]
-    b1 = plant[2]
-    b2 = plant[3]
+    k1 = plant[P_K]
+    k2 = plant[P_K + 1]
+    b1 = plant[P_B]
+    b2 = plant[P_B + 1]
     # joint torque (4.3)/(4.5)
-    tau1 = k1 * (th1 - q1) + plant[4] * (thd1 - qd1)
-    tau2 = k2 * (th2 - q2) + plant[5] * (thd2 - qd2)
+    tau1 = k1 * (th1 - q1) + plant[P_D] * (thd1 - qd1)
+    tau2 = k2 * (th2 - q2) + plant[P_D + 1] * (thd2 - qd2)
     # end-effector, contact and hand forces on the robot, mapped by J^T (4.4)
     cq1, sq1 = sincos_near(q1, base[0], base[4], base[5])
     cq2, sq2 = sincos_near(q2, base[1], base[6], base[7])
@@ -249,19 +241,21 @@ def _rhs(arm, prm, plant, env, ctrl, gn, r, y, Q, held, tmh1, tmh2, base):
     fh0 = 0.0
     fh1 = 0.0
     fh2 = 0.0
-    if plant[18] != 0.0:
-        e0 = r[12] - x0
-        e1 = r[13] - x1
-        e2 = r[14] - x2
-        w0 = r[15] - v0
-        w1 = r[16] - v1
-        w2 = r[17] - v2
-        fh0 = (plant[19] * e0 + plant[20] * e1 + plant[21] * e2
-               + plant[28] * w0 + plant[29] * w1 + plant[30] * w2)
-        fh1 = (plant[22] * e0 + plant[23] * e1 + plant[24] * e2
-               + plant[31] * w0 + plant[32] * w1 + plant[33] * w2)
-        fh2 = (plant[25] * e0 + plant[26] * e1 + plant[27] * e2
-               + plant[34] * w0 + plant[35] * w1 + plant[36] * w2)
+    if plant[P_HAND] != 0.0:  # virtual hand: K_h (x_h - x) + D_h (xd_h - xd)
+        e0 = r[R_HAND_X] - x0
+        e1 = r[R_HAND_X + 1] - x1
+        e2 = r[R_HAND_X + 2] - x2
+        w0 = r[R_HAND_XD] - v0
+        w1 = r[R_HAND_XD + 1] - v1
+        w2 = r[R_HAND_XD + 2] - v2
+        hk = P_HAND_K
+        hd = P_HAND_D
+        fh0 = (plant[hk] * e0 + plant[hk + 1] * e1 + plant[hk + 2] * e2
+               + plant[hd] * w0 + plant[hd + 1] * w1 + plant[hd + 2] * w2)
+        fh1 = (plant[hk + 3] * e0 + plant[hk + 4] * e1 + plant[hk + 5] * e2
+               + plant[hd + 3] * w0 + plant[hd + 4] * w1 + plant[hd + 5] * w2)
+        fh2 = (plant[hk + 6] * e0 + plant[hk + 7] * e1 + plant[hk + 8] * e2
+               + plant[hd + 6] * w0 + plant[hd + 7] * w1 + plant[hd + 8] * w2)
     f0 = fc0 + fh0
     f1 = fc1 + fh1
     f2 = fc2 + fh2
@@ -286,8 +280,8 @@ def _rhs(arm, prm, plant, env, ctrl, gn, r, y, Q, held, tmh1, tmh2, base):
                                         thd1, thd2, tau1, tau2, ct1, st1, ct2, st2,
                                         base[2], base[3], base[8], base[9], base[10],
                                         base[11])
-    lim1 = plant[16]
-    lim2 = plant[17]
+    lim1 = plant[P_TORQUE_LIMIT]
+    lim2 = plant[P_TORQUE_LIMIT + 1]
     if tm1 > lim1:
         tm1 = lim1
     elif tm1 < -lim1:
@@ -300,8 +294,8 @@ def _rhs(arm, prm, plant, env, ctrl, gn, r, y, Q, held, tmh1, tmh2, base):
     thdd1 = (tm1 - _friction(plant, 0, thd1) - tau1) / b1
     thdd2 = (tm2 - _friction(plant, 1, thd2) - tau2) / b2
     # gain filter (5.1) driven by Q
-    wn = ctrl[10]
-    sdd = wn * wn * (Q - y[8]) - 2.0 * ctrl[11] * wn * y[9]
+    wn = ctrl[C_OMEGA_N]
+    sdd = wn * wn * (Q - y[8]) - 2.0 * ctrl[C_ZETA] * wn * y[9]
     return ((qd1, qd2, qdd1, qdd2, thd1, thd2, thdd1, thdd2, y[9], sdd),
             (tau1, tau2, tm1, tm2, x0, x1, x2, v0, v1, v2, -fc0, -fc1, -fc2, fn, fh0, fh1, fh2))
 
@@ -358,24 +352,14 @@ def simulate_kernel(arm, prm, plant_a, env_a, ctrl_a, gains, refs, y0, dt, n):
     hold).
     """
     out = np.empty((n, NOUT))
-    P = np.zeros(26)
-    P[:prm.shape[0]] = prm
-    prm = (P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], P[8], P[9], P[10], P[11], P[12],
-           P[13], P[14], P[15], P[16], P[17], P[18], P[19], P[20], P[21], P[22], P[23], P[24],
-           P[25])
     # parameter vectors as tuples: passing arrays into the (inlined) helpers costs
     # atomic reference counting at every call
-    plant = (plant_a[0], plant_a[1], plant_a[2], plant_a[3], plant_a[4], plant_a[5],
-           plant_a[6], plant_a[7], plant_a[8], plant_a[9], plant_a[10], plant_a[11],
-           plant_a[12], plant_a[13], plant_a[14], plant_a[15], plant_a[16], plant_a[17],
-           plant_a[18], plant_a[19], plant_a[20], plant_a[21], plant_a[22], plant_a[23],
-           plant_a[24], plant_a[25], plant_a[26], plant_a[27], plant_a[28], plant_a[29],
-           plant_a[30], plant_a[31], plant_a[32], plant_a[33], plant_a[34], plant_a[35],
-           plant_a[36])
-    env = (env_a[0], env_a[1], env_a[2], env_a[3], env_a[4], env_a[5], env_a[6], env_a[7],
-           env_a[8], env_a[9], env_a[10], env_a[11], env_a[12])
-    ctrl = (ctrl_a[0], ctrl_a[1], ctrl_a[2], ctrl_a[3], ctrl_a[4], ctrl_a[5], ctrl_a[6],
-           ctrl_a[7], ctrl_a[8], ctrl_a[9], ctrl_a[10], ctrl_a[11], ctrl_a[12])
+    P = np.zeros(ARM_NPARAM)
+    P[:prm.shape[0]] = prm
+    prm = to_fixed_tuple(P, ARM_NPARAM)
+    plant = to_fixed_tuple(plant_a, PLANT_NPARAM)
+    env = to_fixed_tuple(env_a, ENV_NPARAM)
+    ctrl = to_fixed_tuple(ctrl_a, CTRL_NPARAM)
     y = y0.copy()
     kk = np.zeros((6, NSTATE))
     a = np.array([[0.0, 0.0, 0.0, 0.0, 0.0],
@@ -386,14 +370,15 @@ def simulate_kernel(arm, prm, plant_a, env_a, ctrl_a, gains, refs, y0, dt, n):
                   [A61, A62, A63, A64, A65]])
     c = np.array([0.0, C2, C3, C4, C5, 1.0])
     b = np.array([B1, 0.0, B3, B4, B5, B6])
-    transition = ctrl[4] != 0.0
-    joint_refs = ctrl[0] == 0.0 or ctrl[0] == 2.0  # joint, joint-approximation laws
-    hand = plant[18] != 0.0
-    Q = ctrl[5]
-    sampled = ctrl[6] != 0.0
-    ratio = int(ctrl[7])
-    fhi = ctrl[8]
-    flo = ctrl[9]
+    transition = ctrl[C_TRANSITION] != 0.0
+    law = ctrl[C_LAW]
+    joint_refs = law == 0.0 or law == 2.0  # joint, joint-approximation laws
+    hand = plant[P_HAND] != 0.0
+    Q = ctrl[C_INITIAL_Q]
+    sampled = ctrl[C_SAMPLED] != 0.0
+    ratio = int(ctrl[C_RATIO])
+    fhi = ctrl[C_FORCE_HIGH]
+    flo = ctrl[C_FORCE_LOW]
     tmh1 = 0.0
     tmh2 = 0.0
     # constant gains without transition: blend once

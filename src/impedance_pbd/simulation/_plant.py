@@ -6,11 +6,9 @@ simulations leave out, each off by default: joint damping ``D`` (4.5), motor
 friction ``tau_f`` (viscous, Coulomb with a smooth sign, Stribeck) and motor
 torque saturation, plus the virtual hand (a spring-damper at the end-effector).
 
-Flat kernel layout (PLANT_NPARAM): 0-1 K (N m/rad), 2-3 B (kg m^2),
-4-5 D (N m s/rad), 6-7 viscous (N m s/rad), 8-9 Coulomb (N m), 10-11 Stribeck
-static (N m), 12-13 Stribeck velocity (rad/s), 14-15 Coulomb smoothing
-velocity (rad/s), 16-17 torque limit (N m, inf = none), 18 hand enabled,
-19-27 hand stiffness K_h (3x3 row-major, N/m), 28-36 hand damping D_h (N s/m).
+Flat kernel layout: :data:`PLANT` below, packed by
+:meth:`FlexibleJointPlant.kernel_params` and read by field in
+``simulation/_kernel.py``.
 """
 
 from __future__ import annotations
@@ -20,12 +18,30 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from impedance_pbd._flat import FlatLayout
 from impedance_pbd.errors import InputError
 
 __all__ = ["MotorFriction", "FlexibleJointPlant", "HandGuide", "friction_torque",
-           "PLANT_NPARAM"]
+           "PLANT", "PLANT_NPARAM"]
 
-PLANT_NPARAM = 37
+# Joint pairs (2 entries) are joints 1, 2; matrices row-major.
+PLANT = FlatLayout("plant", (
+    ("K", 2, "joint stiffness K, N m/rad"),
+    ("B", 2, "rotor inertia B, kg m^2"),
+    ("D", 2, "joint damping D of (4.5), N m s/rad"),
+    ("viscous", 2, "viscous motor friction, N m s/rad"),
+    ("coulomb", 2, "Coulomb motor friction, N m"),
+    ("static", 2, "Stribeck static friction, N m"),
+    ("stribeck_velocity", 2, "Stribeck velocity, rad/s"),
+    ("smoothing_velocity", 2, "Coulomb smoothing velocity (tanh), rad/s"),
+    ("torque_limit", 2, "motor torque limit, N m (inf = none)"),
+    ("hand", 1, "virtual hand enabled (0/1)"),
+    ("hand_K", 9, "hand stiffness K_h, 3x3, N/m"),
+    ("hand_D", 9, "hand damping D_h, 3x3, N s/m"),
+))
+PLANT_NPARAM = PLANT.size
+(P_K, P_B, P_D, P_VISCOUS, P_COULOMB, P_STATIC, P_STRIBECK_VELOCITY, P_SMOOTHING_VELOCITY,
+ P_TORQUE_LIMIT, P_HAND, P_HAND_K, P_HAND_D) = PLANT.offsets(*(f.name for f in PLANT.fields))
 
 
 def _vec2(name: str, value, positive: bool = False, allow_inf: bool = False) -> np.ndarray:
@@ -115,7 +131,7 @@ class FlexibleJointPlant:
                                  allow_inf=True))
 
     def kernel_params(self, robot, hand: HandGuide | None = None) -> np.ndarray:
-        """Flat parameters (PLANT_NPARAM,) for ``robot`` (layout in the module docstring)."""
+        """Flat parameters :data:`PLANT` (PLANT_NPARAM,) for ``robot``."""
         K = np.asarray(robot.joint_stiffness, dtype=np.float64)
         B = np.asarray(robot.rotor_inertia, dtype=np.float64)
         if K.shape != (2,) or np.any(~np.isfinite(K)) or np.any(K <= 0):
@@ -123,16 +139,13 @@ class FlexibleJointPlant:
         if B.shape != (2,) or np.any(~np.isfinite(B)) or np.any(B <= 0):
             raise InputError(f"rotor_inertia: expected 2 numbers > 0, got {B.tolist()}")
         f = self.friction
-        v = np.concatenate([
-            K, B, self.joint_damping, f.viscous, f.coulomb,
-            np.where(f.static > 0.0, f.static, f.coulomb), f.stribeck_velocity,
-            f.smoothing_velocity, self.torque_limit,
-            [0.0 if hand is None else 1.0],
-            np.zeros(9) if hand is None else hand.stiffness.ravel(),
-            np.zeros(9) if hand is None else hand.damping.ravel(),
-        ])
-        assert v.shape == (PLANT_NPARAM,)  # internal layout invariant
-        return v
+        return PLANT.pack(
+            K=K, B=B, D=self.joint_damping, viscous=f.viscous, coulomb=f.coulomb,
+            static=np.where(f.static > 0.0, f.static, f.coulomb),
+            stribeck_velocity=f.stribeck_velocity, smoothing_velocity=f.smoothing_velocity,
+            torque_limit=self.torque_limit, hand=0.0 if hand is None else 1.0,
+            hand_K=np.zeros(9) if hand is None else hand.stiffness,
+            hand_D=np.zeros(9) if hand is None else hand.damping)
 
 
 def _finite(name: str, v: float) -> float:

@@ -8,8 +8,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from impedance_pbd.contact import Environment
-from impedance_pbd.control._gains import GAIN_NPARAM, ControllerConfig, ImpedanceGains
-from impedance_pbd.control._kernels import REF_NPARAM
+from impedance_pbd.control._gains import ControllerConfig, ImpedanceGains
+from impedance_pbd.control._layouts import GAIN, GAIN_NPARAM, REF, REF_NPARAM
 from impedance_pbd.errors import InputError
 from impedance_pbd.robots import Robot, SimulationArm
 from impedance_pbd.simulation._plant import FlexibleJointPlant, HandGuide
@@ -101,11 +101,11 @@ class GainSchedule:
 
         P = axis_mask(axes)
         out = np.tile(base.masked(axes).flat(), (n, 1))
-        for fld, sl, shape, mask in (("stiffness_x", slice(0, 9), (3, 3), True),
-                                     ("damping_x", slice(9, 18), (3, 3), True),
-                                     ("stiffness_theta", slice(18, 22), (2, 2), False),
-                                     ("damping_theta", slice(22, 26), (2, 2), False),
-                                     ("inertia_scaling", slice(26, 28), (2,), False)):
+        for fld, key, shape, mask in (("stiffness_x", "K_x", (3, 3), True),
+                                      ("damping_x", "D_x", (3, 3), True),
+                                      ("stiffness_theta", "K_theta", (2, 2), False),
+                                      ("damping_theta", "D_theta", (2, 2), False),
+                                      ("inertia_scaling", "B_theta", (2,), False)):
             v = getattr(self, fld)
             if v is None:
                 continue
@@ -117,7 +117,7 @@ class GainSchedule:
                 raise InputError(f"{name}.inertia_scaling: expected values > 0")
             if mask:
                 a = P @ a @ P
-            out[:, sl] = a.reshape(n, -1)
+            out[:, GAIN.slice(key)] = a.reshape(n, -1)
         return out
 
 
@@ -206,14 +206,12 @@ def pack_inputs(setup: SimulationSetup, initial: InitialState, refs: ReferenceIn
     if np.max(np.abs(steps - dt)) > 1e-9 * max(dt, 1.0) + 1e-12 * np.max(np.abs(t)):
         raise InputError(f"references.t: expected a uniform grid with step {dt} s, got steps "
                          f"between {steps.min():.6g} and {steps.max():.6g} s")
-    r = np.zeros((n, REF_NPARAM))
-    r[:, 0:3] = _series("x", refs.x, n, 3)
-    r[:, 3:6] = _series("xd", refs.xd, n, 3)
-    r[:, 6:8] = _series("theta", refs.theta, n, 2)
-    r[:, 8:10] = _series("thetad", refs.thetad, n, 2)
-    r[:, 10:12] = _series("thetadd", refs.thetadd, n, 2)
-    r[:, 12:15] = _series("hand_position", refs.hand_position, n, 3)
-    r[:, 15:18] = _series("hand_velocity", refs.hand_velocity, n, 3)
+    r = np.zeros((n, REF_NPARAM))  # one REF row per sample
+    for key, name, dim in (("x_ref", "x", 3), ("xd_ref", "xd", 3), ("theta_ref", "theta", 2),
+                           ("thetad_ref", "thetad", 2), ("thetadd_ref", "thetadd", 2),
+                           ("hand_position", "hand_position", 3),
+                           ("hand_velocity", "hand_velocity", 3)):
+        r[:, REF.slice(key)] = _series(name, getattr(refs, name), n, dim)
     ctrl_cfg = setup.controller
     free, con = ctrl_cfg.gain_sets()
     if refs.schedule is None and refs.constrained_schedule is None:
@@ -231,7 +229,8 @@ def pack_inputs(setup: SimulationSetup, initial: InitialState, refs: ReferenceIn
             cs = np.tile(con.flat(), (n, 1))
         gains = np.stack([fs, cs], axis=1)
     assert gains.shape[2] == GAIN_NPARAM
-    if np.any(gains[:, :, 26:28] > np.asarray(setup.robot.rotor_inertia) * (1.0 + 1e-12)):
+    if np.any(gains[:, :, GAIN.slice("B_theta")]
+              > np.asarray(setup.robot.rotor_inertia) * (1.0 + 1e-12)):
         raise InputError("inertia_scaling: expected 0 < B_theta <= B (4.9) at every sample")
     robot = setup.robot
     q0 = _vec2("q", initial.q)
@@ -283,9 +282,12 @@ def unpack_output(out: np.ndarray, packed: dict, metadata: dict) -> SimResult:
         motor_torque=out[:, 11:13].copy(), x=out[:, 13:16].copy(), xd=out[:, 16:19].copy(),
         force=out[:, 19:22].copy(), normal_force=out[:, 22].copy(),
         hand_force=out[:, 23:26].copy(), phase=out[:, 26].copy(), gain_blend=out[:, 27].copy(),
-        x_ref=r[:, 0:3].copy(), xd_ref=r[:, 3:6].copy(), theta_ref=r[:, 6:8].copy(),
-        thetad_ref=r[:, 8:10].copy(), thetadd_ref=r[:, 10:12].copy(),
-        hand_position=r[:, 12:15].copy(), q_ref=packed["q_ref"].copy(), metadata=metadata)
+        x_ref=r[:, REF.slice("x_ref")].copy(), xd_ref=r[:, REF.slice("xd_ref")].copy(),
+        theta_ref=r[:, REF.slice("theta_ref")].copy(),
+        thetad_ref=r[:, REF.slice("thetad_ref")].copy(),
+        thetadd_ref=r[:, REF.slice("thetadd_ref")].copy(),
+        hand_position=r[:, REF.slice("hand_position")].copy(), q_ref=packed["q_ref"].copy(),
+        metadata=metadata)
 
 
 def simulate(setup: SimulationSetup, initial: InitialState, refs: ReferenceInputs,

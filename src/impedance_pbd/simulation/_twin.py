@@ -15,6 +15,7 @@ import numpy as np
 
 from impedance_pbd.control._gains import ImpedanceGains
 from impedance_pbd.control._laws import ControlReference, control_input, motor_torque
+from impedance_pbd.control._layouts import REF
 from impedance_pbd.control._transition import hysteresis_step
 from impedance_pbd.simulation._plant import friction_torque
 from impedance_pbd.simulation._result import SimResult
@@ -99,14 +100,16 @@ def closed_loop_derivative(setup: SimulationSetup, y: np.ndarray, ref: np.ndarra
     f_contact = env.force_on_robot(x, xd)
     f_hand = np.zeros(3)
     if setup.hand is not None:
-        f_hand = (setup.hand.stiffness @ (ref[12:15] - x)
-                  + setup.hand.damping @ (ref[15:18] - xd))
+        f_hand = (setup.hand.stiffness @ (ref[REF.slice("hand_position")] - x)
+                  + setup.hand.damping @ (ref[REF.slice("hand_velocity")] - xd))
     tau_ext = J.T @ (f_contact + f_hand)  # (4.4)
     M = robot.mass_matrix(q)
     h = robot.coriolis_matrix(q, qd) @ qd
     qdd = np.linalg.solve(M, tau + tau_ext - h - robot.gravity(q))  # (4.1)
     if held_tau_m is None:
-        cref = ControlReference(ref[0:3], ref[3:6], ref[6:8], ref[8:10], ref[10:12])
+        f = REF.unpack(ref)
+        cref = ControlReference(f["x_ref"], f["xd_ref"], f["theta_ref"], f["thetad_ref"],
+                                f["thetadd_ref"])
         u = control_input(robot, cfg, gains, th, thd, cref)
         tau_m = motor_torque(B, gains.inertia_scaling, u, tau)  # (4.9)
     else:
