@@ -259,5 +259,7 @@ def test_bad_inputs_are_one_line_input_errors():
 def test_unreachable_reference_is_reported():
     text = load_scenario.__globals__["builtin_text"]("thesis-5.2-press").replace(
         "value = [0.42426, 0.39497]", "value = [0.9, 0.39497]")
-    with pytest.raises(InputError, match="not reachable"):
+    # refused when the file is parsed (every reference step is checked against the reach),
+    # naming the step, the distance and the reach
+    with pytest.raises(InputError, match=r"step\]\] 1 .* beyond the simulation arm's reach"):
         run_scenario(parse_scenario(text, "far.toml"))

@@ -127,7 +127,7 @@ def prefilter(log: DemonstrationLog, cutoff: float) -> DemonstrationLog:
     return DemonstrationLog(
         t=log.t, position=butter_lowpass(log.position, cutoff, fs, order=4, zero_phase=True),
         force=butter_lowpass(log.force, cutoff, fs, order=4, zero_phase=True),
-        extra=dict(log.extra), source=log.source)
+        extra=dict(log.extra), source=log.source, notes=log.notes)
 
 
 def with_force_sign(log: DemonstrationLog, sign: int) -> DemonstrationLog:
@@ -151,7 +151,7 @@ def with_force_sign(log: DemonstrationLog, sign: int) -> DemonstrationLog:
     if sign == 1:
         return log
     return DemonstrationLog(t=log.t, position=log.position, force=-np.asarray(log.force),
-                            extra=dict(log.extra), source=log.source)
+                            extra=dict(log.extra), source=log.source, notes=log.notes)
 
 
 def free_gain_set(task: TaskScenario) -> GainSet:
@@ -218,6 +218,9 @@ def plan_from_log(task: TaskScenario, log: DemonstrationLog
         force_hz=ds.force_filter_hz, factor=plan_downsample(task, log.sample_time),
         merge_gap=ds.merge_gap, min_contact=ds.min_contact, ramp=ds.setpoint_ramp,
         ramp_out=ds.setpoint_ramp_out)
+    from impedance_pbd.pipeline._replay import check_plan_reach
+
+    check_plan_reach(plan, task_robot(task), log.source)  # plan and replay alike
     return ident, plan
 
 
