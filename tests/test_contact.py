@@ -1,4 +1,4 @@
-"""Contact models (SPEC section 1): Kelvin-Voigt (3.3), Hunt-Crossley (3.4), planes, friction."""
+"""Contact models (docs/theory.md §1): Kelvin-Voigt (3.3), Hunt-Crossley (3.4), planes, friction."""
 
 import numpy as np
 import pytest
@@ -25,7 +25,7 @@ def test_kelvin_voigt_is_3_3_inside_and_zero_outside():
     kv = KelvinVoigt(5e4, 25.0, unilateral=False)
     assert kv.normal_force(0.002, 0.01) == pytest.approx(5e4 * 0.002 + 25 * 0.01)
     assert kv.normal_force(-0.002, 0.5) == 0.0
-    # as printed it can pull (SPEC 1.1 NOTE) ...
+    # as printed it can pull (docs/theory.md §1.1) ...
     assert kv.normal_force(1e-5, -1.0) < 0.0
     # ... the default unilateral law never does
     assert KelvinVoigt(5e4, 25.0).normal_force(1e-5, -1.0) == 0.0
@@ -40,8 +40,8 @@ def test_unilateral_contact_never_pulls(d, dd, k, b, e):
 
 
 def test_hunt_crossley_is_3_4_and_reduces_to_kv_spring_for_n_1():
-    # thesis (3.4): f = K x^n + B x^n xdot; for n = 1 the spring is linear (SPEC 1.2
-    # AMBIGUITY: the spring is nonlinear for n != 1, not n != 0)
+    # thesis (3.4): f = K x^n + B x^n xdot; for n = 1 the spring is linear (docs/theory.md §1.2
+    # the spring is nonlinear for n != 1, not n != 0)
     hc = HuntCrossley(1e4, 50.0, 1.5, unilateral=False)
     d, v = 0.003, 0.2
     assert hc.normal_force(d, v) == pytest.approx(1e4 * d**1.5 + 50 * d**1.5 * v)

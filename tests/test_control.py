@@ -1,4 +1,5 @@
-"""Controllers (SPEC section 4): gravity compensation, joint/Cartesian laws, (4.30), transitions."""
+"""Controllers (docs/theory.md §4): gravity compensation, joint/Cartesian laws, (4.30),
+transitions."""
 
 import numpy as np
 import pytest
@@ -38,7 +39,7 @@ def test_fixed_point_iteration_inverts_h(robot):
         np.testing.assert_allclose(static_link_position(robot, theta, 5), q, atol=1e-14)
         # one iteration is not enough: the error contracts by ||K^-1 dg/dq|| per step
         ratio = np.linalg.norm(robot.gravity_jacobian(q) / K[:, None], 2)
-        assert ratio < 0.01  # SPEC 4.2 NOTE: about 0.003 on the simulation arm
+        assert ratio < 0.01  # docs/theory.md §4.2: about 0.003 on the simulation arm
         e1 = np.abs(static_link_position(robot, theta, 1) - q).max()
         e2 = np.abs(static_link_position(robot, theta, 2) - q).max()
         assert e2 <= 1.5 * ratio * e1 + 1e-16  # ratio taken at q, not along the path
@@ -84,7 +85,7 @@ def test_motor_reference_is_h_and_its_derivatives():
 
 @pytest.mark.parametrize("robot", ROBOTS, ids=lambda r: r.name)
 def test_link_jacobian_is_the_exact_gradient_of_lambda_q_bar(robot):
-    # SPEC 4.3: J_bar = J(q_bar) (I + K^-1 dg/dq)^-1 = d Lambda(q_bar(theta)) / d theta
+    # docs/theory.md §4.3: J_bar = J(q_bar) (I + K^-1 dg/dq)^-1 = d Lambda(q_bar(theta)) / d theta
     theta = np.array([0.7, -0.5])
     x, J = link_side_pose(robot, theta, "link", 8)
     eps = 1e-6
@@ -195,7 +196,7 @@ def test_hysteresis_follows_fig_4_4():
     assert hysteresis_step(0, 2.6, tr) == 1
     assert hysteresis_step(1, 1.0, tr) == 1  # safety region: keeps its value
     assert hysteresis_step(0, 1.0, tr) == 0
-    # SPEC 4.6 AMBIGUITY: with f_low = 0 a strict test never fires; non-strict does
+    # docs/theory.md §4.6: with f_low = 0 a strict test never fires; non-strict does
     assert hysteresis_step(1, 0.0, tr) == 0
     with pytest.raises(InputError, match="force_low"):
         Transition(force_high=1.0, force_low=2.0)

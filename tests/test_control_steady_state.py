@@ -1,5 +1,5 @@
-"""Constrained-motion steady state (SPEC 4.5): simulation at rest vs the exact equilibrium
-of (4.35)-(4.36) and the closed forms (4.50)-(4.51)."""
+"""Constrained-motion steady state (docs/theory.md §4.5): simulation at rest vs the exact
+equilibrium of (4.35)-(4.36) and the closed forms (4.50)-(4.51)."""
 
 import dataclasses
 
@@ -44,7 +44,7 @@ def test_press_vs_closed_form_4_51(press):
     # (4.51): k_E k_f / (k_E + k_f) (x_ref - x_E) = 9.99 N for 0.1 m (thesis 5.2.2)
     assert np.linalg.norm(f_cf) == pytest.approx(apparent_stiffness(1e5, 100.0) * 0.1, rel=1e-4)
     assert apparent_stiffness(1e5, 100.0) * 0.1 == pytest.approx(9.99001, abs=1e-5)
-    # the simulation is a little off (4.51), by the neglected joint deflection (SPEC 4.5)
+    # the simulation is a little off (4.51), by the neglected joint deflection (docs/theory.md §4.5)
     rel = abs(r.force[-1, 1] - f_cf[1]) / abs(f_cf[1])
     assert 1e-4 < rel < 0.01
     # force on the environment points into it (-n); tangential error small but non-zero
@@ -54,7 +54,7 @@ def test_press_vs_closed_form_4_51(press):
 
 @pytest.mark.parametrize("mode, spec_value", [("motor", 9.98595), ("link-plain", 9.98622)])
 def test_exact_equilibrium_reproduces_spec_4_5_independent_values(press, mode, spec_value):
-    # SPEC 4.5: with the tip starting on the surface at q = (pi/4, -0.38028), 10 N
+    # docs/theory.md §4.5: with the tip starting on the surface at q = (pi/4, -0.38028), 10 N
     # commanded: 9.98595 N with Lambda(theta), 9.98622 N with Lambda(q_bar), J(q_bar).
     setup, r = press
     cfg = dataclasses.replace(setup.controller, error_at=mode)

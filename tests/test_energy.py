@@ -1,4 +1,4 @@
-"""Passivity (SPEC 4.7): the storage function (4.21) / (A.1)-(A.5) along simulations.
+"""Passivity (docs/theory.md §4.7): the storage function (4.21) / (A.1)-(A.5) along simulations.
 
 With a constant setpoint and the continuous controller, V = S_q + S_theta never
 increases when there is damping, and with all damping zero it is conserved up to
@@ -87,7 +87,7 @@ def test_exact_gradient_matters_for_passivity():
 
 
 def test_sampled_controller_departure_from_passivity():
-    # SPEC 4.6 NOTE: a 1 kHz zero-order hold injects energy at order T_s
+    # docs/theory.md §4.6: a 1 kHz zero-order hold injects energy at order T_s
     _, Vc = _run("joint", timing="continuous", dt=5e-4, T=0.3)
     _, Vs = _run("joint", timing="sampled", dt=5e-4, T=0.3)
     gain_c = (Vc[-1] - Vc[0]) / Vc[0]

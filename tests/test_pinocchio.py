@@ -10,7 +10,7 @@ placement of the next joint (or of the link body) in the joint frame.
 
 Finding: the printed (B.16)/(B.17) agree with Pinocchio to round-off,
 including the products-of-inertia terms when ``I2xy`` etc. are read as the
-entries of the inertia tensor (SPEC 3.2's sympy check confirmed); the
+entries of the inertia tensor (docs/theory.md §3.2's sympy check confirmed); the
 library therefore implements them as printed.
 """
 
@@ -66,7 +66,7 @@ def build_laboratory_arm(arm):
     tip = F3 * se3_dh(math.pi / 2 - arm.beta, 0.0, arm.L2, 0.0) * se3_dh(-math.pi / 2, 0.0,
                                                                          arm.L3, 0.0)
     j1 = model.addJoint(0, pin.JointModelRZ(), A1, "joint1")
-    # c.o.g. 4 (table C.5 with d = 0, see SPEC 3.3 AMBIGUITY): moves with q1 only
+    # c.o.g. 4 (table C.5 with d = 0, see docs/theory.md §3.3): moves with q1 only
     model.appendBodyToJoint(j1, pin.Inertia(arm.m4, np.array([arm.l / 2, 0.0, 0.0]),
                                             np.zeros((3, 3))), pin.SE3.Identity())
     j2 = model.addJoint(j1, pin.JointModelRZ(), F2, "joint2")

@@ -19,7 +19,7 @@ def random_q(rng, n):
 
 
 def dh(theta, d, a, alpha):
-    """A_i = Rot_z(theta) Trans_z(d) Trans_x(a) Rot_x(alpha) (SPEC 3.2)."""
+    """A_i = Rot_z(theta) Trans_z(d) Trans_x(a) Rot_x(alpha) (docs/theory.md §3.2)."""
     ct, st, ca, sa = math.cos(theta), math.sin(theta), math.cos(alpha), math.sin(alpha)
     return np.array([[ct, -st * ca, st * sa, a * ct],
                      [st, ct * ca, -ct * sa, a * st],
@@ -169,7 +169,7 @@ def test_cog_derivatives_match_finite_differences(arm):
 
 @pytest.mark.parametrize("arm_cls", [SimulationArm, LaboratoryArm], ids=IDS)
 def test_gravity_follows_the_gravity_vector(arm_cls):
-    # SPEC 3.2/3.3 AMBIGUITY: the gravity direction is a parameter; flipping it flips g
+    # docs/theory.md §3.2/3.3 the gravity direction is a parameter; flipping it flips g
     rng = np.random.default_rng(10)
     down = arm_cls()
     up = arm_cls(gravity_vector=tuple(-np.array(down.gravity_vector)))
@@ -285,7 +285,8 @@ def test_simulation_arm_dynamics_equal_printed_b16_b17_b19(products):
 
 
 def test_simulation_arm_potential_is_m_g_y_cog():
-    # SPEC 3.2: (B.19) is the gradient of V = m1 g y_cog1 + m2 g y_cog2 (gravity along -Y0)
+    # docs/theory.md §3.2: (B.19) is the gradient of V = m1 g y_cog1 + m2 g y_cog2
+# (gravity along -Y0)
     arm = SimulationArm()
     q1, q2 = 0.7, -1.1
     c1, s1, c2, s2 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
@@ -319,7 +320,7 @@ def lab_dh_chain(arm, q1, q2):
 
 def test_laboratory_arm_kinematics_equal_dh_table_c1_and_c10():
     arm = LaboratoryArm()
-    assert arm.a == pytest.approx(-0.22324, abs=1e-5)  # SPEC 3.3
+    assert arm.a == pytest.approx(-0.22324, abs=1e-5)  # docs/theory.md §3.3
     assert arm.b == pytest.approx(0.57808, abs=1e-5)
     a, b, l = arm.a, arm.b, arm.l
     rng = np.random.default_rng(14)

@@ -1,4 +1,4 @@
-"""Contact models (SPEC section 1): a planar surface by point and outward normal,
+"""Contact models (docs/theory.md §1): a planar surface by point and outward normal,
 Kelvin-Voigt (3.3) and Hunt-Crossley (3.4) normal force, unilateral by default,
 and optional regularised Coulomb friction along the surface.
 

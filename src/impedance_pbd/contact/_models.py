@@ -1,6 +1,6 @@
 """Environment models: a planar surface with a normal-force law and friction.
 
-Sign conventions (SPEC section 0 and (4.31)):
+Sign conventions (docs/theory.md §0 and (4.31)):
 
 * The plane is given by a point ``p`` on it and its *outward* normal ``n``
   (unit, pointing out of the environment into free space).  The environment
@@ -16,11 +16,11 @@ Normal-force laws (penetration ``delta >= 0``; zero outside):
 
 * Kelvin-Voigt (3.3): ``f_n = k delta + b delta_dot``.
 * Hunt-Crossley (3.4): ``f_n = k delta^e + b delta^e delta_dot`` (``e`` is the
-  thesis's ``n``; the spring is nonlinear for ``e != 1``, SPEC 1.2 AMBIGUITY).
+  thesis's ``n``; the spring is nonlinear for ``e != 1``, docs/theory.md §1.2).
 
 As printed, both laws can *pull* (``f_n < 0``) when the tip leaves the surface
 faster than ``k delta / b``; a real surface cannot, so the default is the
-unilateral ``max(0, f_n)`` (SPEC 1.1 NOTE allows it; ``unilateral=False`` gives
+unilateral ``max(0, f_n)`` (docs/theory.md §1.1 allows it; ``unilateral=False`` gives
 the printed law).
 
 Friction along the surface (not in the thesis's simulations, off by default) is

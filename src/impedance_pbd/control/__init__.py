@@ -1,4 +1,4 @@
-"""Passivity-based impedance control of flexible-joint arms (SPEC section 4).
+"""Passivity-based impedance control of flexible-joint arms (docs/theory.md §4).
 
 Glossary (thesis notation): theta motor positions (rad, link side), q link
 positions, tau joint torque K (theta - q), tau_m motor torque, B rotor

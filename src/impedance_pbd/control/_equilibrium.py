@@ -11,7 +11,7 @@ penetration, (4.31)) and ``u`` the configured control input at zero velocity
 (e.g. ``-J_c^T K_x (x_c(theta) - x_ref) + g_bar(theta)`` for the Cartesian
 law).  Unlike the closed forms (4.44)-(4.51) this makes no approximation
 ``q ~ theta``; a simulation at rest must match it to solver accuracy.  The
-equations also have an unstable root near the singular pose (SPEC 4.5): start
+equations also have an unstable root near the singular pose (docs/theory.md §4.5): start
 from the simulated end state.
 """
 

@@ -35,7 +35,7 @@ LAWS = {"joint": 0, "cartesian": 1, "joint-approximation": 2, "gravity": 3}
 # Gravity compensation: none, plain g(theta) (the thesis's experiments),
 # motor-side g(q_bar(theta)) by the fixed-point iteration (5.10)-(5.11).
 GRAVITY_MODES = {"none": 0, "plain": 1, "motor": 2}
-# Where the Cartesian error is evaluated (SPEC 4.3 AMBIGUITY):
+# Where the Cartesian error is evaluated (docs/theory.md §4.3):
 #   "motor"       Lambda(theta), J(theta)               (4.24) as printed
 #   "link"        Lambda(q_bar(theta)), exact gradient  J_bar = J(q_bar) dq_bar/dtheta (default)
 #   "link-plain"  Lambda(q_bar(theta)), J(q_bar)        (approximate gradient)
@@ -148,11 +148,11 @@ class ImpedanceGains:
 
 @dataclass(frozen=True)
 class Transition:
-    """Contact-transition control (SPEC 4.6): force hysteresis and gain filter (5.1).
+    """Contact-transition control (docs/theory.md §4.6): force hysteresis and gain filter (5.1).
 
     ``Q`` switches 0 -> 1 when the normal contact force exceeds ``force_high``
     (strict) and 1 -> 0 when it falls to ``force_low`` or below (non-strict,
-    SPEC 4.6 AMBIGUITY: with ``force_low = 0`` a strict test never fires).
+    docs/theory.md §4.6: with ``force_low = 0`` a strict test never fires).
     """
 
     force_high: float = 2.5  # N, f_thres,high
@@ -176,7 +176,7 @@ class Transition:
 
 @dataclass(frozen=True)
 class ControllerConfig:
-    """A passivity-based impedance controller (SPEC section 4).
+    """A passivity-based impedance controller (docs/theory.md §4).
 
     Attributes
     ----------

@@ -1,4 +1,4 @@
-"""The control laws of SPEC section 4 as plain numpy functions.
+"""The control laws of docs/theory.md §4 as plain numpy functions.
 
 These are the readable reference of the compiled kernels in
 :mod:`impedance_pbd.control._kernels` (tested against them) and are usable on
@@ -82,7 +82,7 @@ def static_link_position(robot, theta: np.ndarray, iterations: int = 5,
 
 def motor_gravity(robot, theta: np.ndarray, mode: str = "motor",
                   iterations: int = 5, solver: str = "fixed-point") -> np.ndarray:
-    """Gravity compensation from motor positions (SPEC 4.2), N m.
+    """Gravity compensation from motor positions (docs/theory.md §4.2), N m.
 
     ``mode="motor"``: ``g_bar(theta) = g(q_hat_n)`` (5.11); ``"plain"``:
     ``g(theta)`` (the thesis's experiments); ``"none"``: zero.
@@ -148,7 +148,7 @@ def motor_reference(robot, q_d: np.ndarray, qd_d: np.ndarray | None = None,
 
 def link_side_pose(robot, theta: np.ndarray, error_at: str = "link", iterations: int = 5,
                    solver: str = "fixed-point"):
-    """Position and Jacobian at which the Cartesian error is evaluated (SPEC 4.3).
+    """Position and Jacobian at which the Cartesian error is evaluated (docs/theory.md §4.3).
 
     Parameters
     ----------

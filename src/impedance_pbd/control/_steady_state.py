@@ -3,7 +3,7 @@
 The environment is the bilateral spring (4.31)-(4.32): the reaction on the
 robot is ``f_ext = -k_E n n^T (x - x_E)``.  Under the thesis's assumptions
 (``J(q_eq) ~ J(theta_eq)``, ``x(q_eq) ~ x(theta_eq)``, ``g(q_eq) ~
-gbar(theta_eq)``; SPEC 4.5) the static balance is (4.38)::
+gbar(theta_eq)``; docs/theory.md §4.5) the static balance is (4.38)::
 
     delta_eq = k_E n n^T (x_E - x_eq) - K_x (x_eq - x_ref)
 
@@ -93,7 +93,7 @@ def steady_state_directional(x_ref, x_E, normal, k_E, k_f, k_p, delta=None):
         f_eq = k_E k_f/(k_E+k_f) n n^T (x_ref - delta/k_f - x_E)           (4.51)
 
     (4.47) is used with ``x_E`` in its last term: the printed ``delta_eq``
-    there contradicts the direct solution of (4.46) (SPEC 4.5 AMBIGUITY;
+    there contradicts the direct solution of (4.46) (docs/theory.md §4.5;
     the tests show the printed form violating the force balance).
 
     Parameters

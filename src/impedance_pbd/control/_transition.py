@@ -1,4 +1,4 @@
-"""Contact-transition control (SPEC 4.6): force hysteresis and gain smoothing (5.1).
+"""Contact-transition control (docs/theory.md §4.6): force hysteresis and gain smoothing (5.1).
 
 The hysteresis selects ``Q in {0, 1}`` (free / constrained gain set) from the
 normal contact force.  The thesis smooths the step change of every gain with

@@ -1,7 +1,7 @@
 """Impedance perception: identify a local linear contact model from a demonstration.
 
 After Kikuuwe & Yoshikawa (ICRA 2002) as used in Denasi (2009), Section 3.3,
-Appendix F.3 (SPEC section 2).
+Appendix F.3 (docs/theory.md §2).
 
 Notation (SI units; ``d`` identified Cartesian components, ``n = 1 + 3d``)
 ---------------------------------------------------------------------------
@@ -18,13 +18,13 @@ Theta_I       [c^T; K^T; B^T; M^T], shape (n, d) (3.18); element [1 + a, b] of
 Theta         T Theta_I (3.16), T = blockdiag(4, T_1 kron I_d) (3.17)
 phi_k         f_k + 2 f_{k-1} + f_{k-2} (3.14), model output
 psi_k         [1, p_k, p_{k-1}, p_{k-2}] (3.15); the estimator uses the
-              better-conditioned psi_I = T^T psi (SPEC 2.3), so Theta_I directly
+              better-conditioned psi_I = T^T psi (docs/theory.md §2.3), so Theta_I directly
 R, Q, F       weighted sums (3.20), recursions (3.33)-(3.35)
 S             residual matrix F - Q^T R^{-1} Q (3.25)
 X_H, T_H      half-lives of forgetting in space (m) and time (s) (3.32)
 du_k, r_k     distance on the scale of forgetting and factor 2^-du (3.31)-(3.32)
 A             size of the confidence ellipsoid (3.28); sigma = sqrt(A S_bb
-              [R^{-1}]_rr) is the half-width of every element (3.29, SPEC 2.5)
+              [R^{-1}]_rr) is the half-width of every element (3.29, docs/theory.md §2.5)
 U, kappa      look-back distance and referential past instant (3.36)
 e             model-mismatch measure (3.41); a discontinuity at kappa_c is
               detected at k_c when e > 1 for every k in kappa_c+1..k_c

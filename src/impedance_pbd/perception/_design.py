@@ -38,7 +38,7 @@ def contact_normal(K: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     ----------
     K : array, shape (d, d)
         Stiffness block in the ``Theta_I`` layout (rows = position
-        components), as recommended by SPEC 2.10 (AMBIGUITY 8).
+        components), as recommended by docs/theory.md §2.10 (§8.8).
 
     Returns
     -------

@@ -1,4 +1,4 @@
-"""Compiled per-sample kernel of the recursive estimator (SPEC 2.11).
+"""Compiled per-sample kernel of the recursive estimator (docs/theory.md §2.11).
 
 One call processes a run of samples and is used both by the streaming
 ``RecursiveEstimator.step`` (one sample) and by ``RecursiveEstimator.run``
@@ -8,7 +8,7 @@ numpy oracle is :mod:`impedance_pbd.perception._reference`.
 Per sample ``k`` (``d`` identified components, ``n = 1 + 3d``):
 
 1. virtual soft finger (3.6)-(3.7), Tustin;
-2. ``phi_k`` (3.14) and ``psi_I,k = T^T psi_k`` (SPEC 2.3 NOTE);
+2. ``phi_k`` (3.14) and ``psi_I,k = T^T psi_k`` (docs/theory.md §2.3);
 3. speed-dependent forgetting ``du_k``, ``r_k = 2^-du_k`` (3.31)-(3.32);
 4. ``R, Q, F`` recursions (3.33)-(3.35) (in the ``psi_I`` parametrisation,
    so ``R`` here is the thesis's ``T^T R T``);
@@ -16,7 +16,7 @@ Per sample ``k`` (``d`` identified components, ``n = 1 + 3d``):
    Cholesky factorisation of the unit-diagonal equilibrated ``R`` with a pivot
    floor (``rcond``) and optional Levenberg-Marquardt damping -- no inverse
    of ``R`` is formed;
-6. uncertainty ``sigma_rb = sqrt(A S_bb [R^{-1}]_rr)`` (3.29, SPEC 2.5);
+6. uncertainty ``sigma_rb = sqrt(A S_bb [R^{-1}]_rr)`` (3.29, docs/theory.md §2.5);
 7. referential instant kappa (3.36) by a monotone pointer into a ring buffer
    of the models of the last ``W`` samples, and the mismatch ``e`` (3.41)
    with that stored model;
@@ -62,7 +62,7 @@ _LN2 = math.log(2.0)
 
 @njit(cache=True)
 def reset_rls(R, Q, F, eps):
-    """``R = eps I``, ``Q = 0``, ``F = eps I`` (SPEC 2.7, AMBIGUITY 7)."""
+    """``R = eps I``, ``Q = 0``, ``F = eps I`` (docs/theory.md §2.7, §8.7)."""
     n = R.shape[0]
     d = F.shape[0]
     for i in range(n):
@@ -184,7 +184,7 @@ def process(
         if k >= 2:
             r = math.exp(-du * _LN2)  # r_k = 2^(-du_k)
             w = 1.0 - r
-            # 2. regression data (3.14) and psi_I = T^T psi (SPEC 2.3 NOTE)
+            # 2. regression data (3.14) and psi_I = T^T psi (docs/theory.md §2.3)
             psi[0] = 4.0
             for j in range(d):
                 phi[j] = f[j] + 2.0 * hist[H_F1, j] + hist[H_F2, j]
@@ -286,7 +286,7 @@ def process(
                 for a in range(b, n):
                     s += G[a, b] * G[a, b]
                 dR[b] = s
-            # 6. uncertainty sigma_rb = sqrt(A S_bb [R^-1]_rr) (3.29, SPEC 2.5)
+            # 6. uncertainty sigma_rb = sqrt(A S_bb [R^-1]_rr) (3.29, docs/theory.md §2.5)
             for b in range(d):
                 sbb = S[b, b]
                 if sbb < 0.0:
@@ -434,7 +434,7 @@ def process(
                         delta = nf - fs[S_FMEAN]
                         fs[S_FMEAN] += delta / fs[S_FCOUNT]
                         fs[S_FM2] += delta * (nf - fs[S_FMEAN])
-        # reset of R, Q, F on a discontinuity (SPEC 2.7 step 5)
+        # reset of R, Q, F on a discontinuity (docs/theory.md §2.7 step 5)
         if detected:
             reset_rls(R, Q, F, eps)
             ist[I_I0] = k + 1

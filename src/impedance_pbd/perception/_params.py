@@ -79,7 +79,7 @@ def _non_negative(name: str, value: float) -> None:
 class EstimatorParams:
     """Design parameters of the recursive and batch estimators.
 
-    The defaults are those of the thesis's experiments (Chapter 6, SPEC 6.3):
+    The defaults are those of the thesis's experiments (Chapter 6, docs/theory.md §6.3):
     identified components x and z, ``A = 0.5``, force-threshold detection with
     0.5 N (App. F.3).  :meth:`simulation` gives the settings of the thesis's
     simulation 5.1 (x and y, ``A = 0.1``, model-mismatch detection).
@@ -106,7 +106,7 @@ class EstimatorParams:
         Sampling time ``T_s``, s.  The data must be uniformly sampled with it.
     detector : {"threshold", "model"}
         Discontinuity detector: Method 1 (force-norm threshold) or Method 2
-        (model mismatch (3.36)-(3.41), moving-kappa reading of SPEC 2.7).
+        (model mismatch (3.36)-(3.41), moving-kappa reading of docs/theory.md §2.7).
         Either resets ``R, Q, F`` at the detection instant.  The threshold
         detector reports the contact onset where the force norm last left the
         no-contact level before crossing the threshold, and the release where
@@ -135,7 +135,7 @@ class EstimatorParams:
         Number of free samples at the start that always enter the noise-floor
         estimate (afterwards only samples below the current level do).
     reset_eps : float
-        Value of the diagonal of R and F after a reset (SPEC 2.7: ``1e-12``).
+        Value of the diagonal of R and F after a reset (docs/theory.md §2.7: ``1e-12``).
     residual_floor : float
         Added to the diagonal of the residual matrix ``S_k``, N^2, so that
         ``S_k^{-1}`` exists when the model fits exactly (zero force in free
@@ -151,7 +151,7 @@ class EstimatorParams:
         F = 0).  0 reproduces the printed algorithm.
     damping : float
         Levenberg-Marquardt damping of the weighted least-squares solve
-        (SPEC 7 item 4): ``R`` is equilibrated to unit diagonal and ``damping``
+        (docs/theory.md §7 item 4): ``R`` is equilibrated to unit diagonal and ``damping``
         is added to its diagonal.  0 reproduces the thesis.
     rcond : float
         Pivot floor of the Cholesky factorisation of the equilibrated ``R``:
@@ -162,7 +162,7 @@ class EstimatorParams:
         After a reset the model-mismatch test is evaluated only with
         referential models at least this far (on the scale of forgetting)
         after the reset, so that the post-reset transient does not trigger
-        repeated detections (SPEC 2.7 NOTE; not in the thesis).  The default
+        repeated detections (docs/theory.md §2.7; not in the thesis).  The default
         0.5 corresponds to the thesis's ~0.5 s post-reset transient at high
         speed; a second discontinuity sooner than ``reset_margin + U`` after a
         reset is not detected.
@@ -265,7 +265,7 @@ class EstimatorParams:
     # ---------------------------------------------------------------- presets
     @classmethod
     def simulation(cls, **changes: object) -> EstimatorParams:
-        """Settings of the thesis's simulation 5.1 (SPEC 6.1).
+        """Settings of the thesis's simulation 5.1 (docs/theory.md §6.1).
 
         Components x and y, ``A = 0.1``, ``U = 0.1``, model-mismatch detection.
         """
@@ -275,7 +275,7 @@ class EstimatorParams:
 
     @classmethod
     def experiment(cls, **changes: object) -> EstimatorParams:
-        """Settings of the thesis's experiments (SPEC 6.3): x and z, ``A = 0.5``."""
+        """Settings of the thesis's experiments (docs/theory.md §6.3): x and z, ``A = 0.5``."""
         base = {"axes": (0, 2), "A": 0.5, "U": 0.1, "detector": "threshold"}
         base.update(changes)
         return cls(**base)  # type: ignore[arg-type]

@@ -88,7 +88,7 @@ class StepOutput(ParameterBlocks):
     theta_I : ndarray, shape (n, d)
         ``[c^T; K^T; B^T; M^T]`` (3.18); NaN for the first two samples.
     sigma_I : ndarray, shape (n, d)
-        Uncertainty (half-width) of every element (3.29, SPEC 2.5).
+        Uncertainty (half-width) of every element (3.29, docs/theory.md §2.5).
     e : float
         Model-mismatch measure (3.41); NaN when not evaluated.
     du : float
@@ -214,7 +214,7 @@ def parameter_names(axes: tuple[int, ...]) -> list[str]:
     """Names of the elements of ``Theta_I`` in row-major order (rows, then columns).
 
     Row ``0`` is ``c_<b>``; rows of the K, B, M blocks are ``K_<a><b>`` with
-    ``a`` the position and ``b`` the force component (SPEC 2.3 convention).
+    ``a`` the position and ``b`` the force component (docs/theory.md §2.3 convention).
 
     Parameters
     ----------
@@ -261,7 +261,7 @@ def _check_series(name: str, arr: np.ndarray, n: int | None, ncol: int | None) -
 class RecursiveEstimator:
     """Weighted recursive least squares with speed-dependent forgetting.
 
-    Implements the thesis's Section 3.3 / SPEC 2.11 per sample: virtual soft
+    Implements the thesis's Section 3.3 / docs/theory.md §2.11 per sample: virtual soft
     finger, Tustin regression, forgetting (3.30)-(3.35), estimate and
     uncertainty (3.23)-(3.29), model-mismatch or force-threshold detection
     (3.36)-(3.41) with reset of ``R, Q, F``.

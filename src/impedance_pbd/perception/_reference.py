@@ -1,6 +1,6 @@
 """Plain-Python/numpy reference of the recursive estimator (the test oracle).
 
-A direct transcription of SPEC 2.11 with the thesis's formulas
+A direct transcription of docs/theory.md §2.11 with the thesis's formulas
 (:mod:`._regression`, :mod:`._uncertainty`): ``numpy.linalg.solve``
 instead of the kernel's Cholesky factorisation, the full history of the
 models instead of a ring buffer, and a binary search (``searchsorted``) for

@@ -6,7 +6,7 @@ estimator (:mod:`._kernel`) implements the same formulas sample by sample.
 Layout of the parameter matrices (``d`` identified components, ``n = 1 + 3d``):
 
 * ``Theta_I = [c^T; K^T; B^T; M^T]``, shape ``(n, d)`` (3.18).  Row ``1 + a``,
-  column ``b`` of the K block is ``dF_b/dp_a`` (SPEC 2.3 index convention).
+  column ``b`` of the K block is ``dF_b/dp_a`` (docs/theory.md §2.3 index convention).
 * ``Theta = T Theta_I`` (3.16) with ``T = blockdiag(4, T_1 kron I_d)`` (3.17).
 """
 
@@ -74,7 +74,7 @@ def tustin_matrix(n_axes: int, sample_time: float) -> np.ndarray:
 
 
 def tustin_matrix_inverse(n_axes: int, sample_time: float) -> np.ndarray:
-    """Closed-form ``T^{-1} = blockdiag(1/4, T_1^{-1} kron I_d)`` (SPEC 2.3).
+    """Closed-form ``T^{-1} = blockdiag(1/4, T_1^{-1} kron I_d)`` (docs/theory.md §2.3).
 
     Parameters
     ----------
@@ -139,7 +139,7 @@ def regressor(p_k: np.ndarray, p_k1: np.ndarray, p_k2: np.ndarray) -> np.ndarray
 def regressor_I(
     p_k: np.ndarray, p_k1: np.ndarray, p_k2: np.ndarray, sample_time: float
 ) -> np.ndarray:
-    """Well-conditioned regression vector ``psi_I,k = T^T psi_k`` (SPEC 2.3 NOTE).
+    """Well-conditioned regression vector ``psi_I,k = T^T psi_k`` (docs/theory.md §2.3).
 
     ``psi_I = [4, p_k + 2p_{k-1} + p_{k-2}, (2/T_s)(p_k - p_{k-2}),
     (4/T_s^2)(p_k - 2p_{k-1} + p_{k-2})]`` so that
@@ -196,7 +196,7 @@ def theta_from_theta_I(theta_I: np.ndarray, sample_time: float) -> np.ndarray:
 
 
 def theta_I_from_theta(theta: np.ndarray, sample_time: float) -> np.ndarray:
-    """``Theta_I = T^{-1} Theta``: recover ``[c^T; K^T; B^T; M^T]`` (SPEC 2.3).
+    """``Theta_I = T^{-1} Theta``: recover ``[c^T; K^T; B^T; M^T]`` (docs/theory.md §2.3).
 
     Equivalent to ``c^T = theta_0/4``, ``K^T = (Th_1+Th_2+Th_3)/4``,
     ``B^T = T_s (Th_1-Th_3)/4``, ``M^T = T_s^2 (Th_1-Th_2+Th_3)/16``.

@@ -154,7 +154,7 @@ class PlaneContactScenario:
             m, base frame.
         force : ndarray, shape (n_samples, 3)
             N, base frame; ``-(k d + b d') n`` (KV) or ``-(k d^n + b d^n d') n``
-            (HC) while the penetration ``d > 0``, else 0 (SPEC 1.1, 1.2, as
+            (HC) while the penetration ``d > 0``, else 0 (docs/theory.md §1.1, 1.2, as
             printed, unclamped).
         """
         t = np.asarray(t, dtype=float)

@@ -60,7 +60,7 @@ def weighted_ls(
 
 
 def parameter_uncertainty(R_inv_diag: np.ndarray, S_diag: np.ndarray, A: float) -> np.ndarray:
-    """Half-widths ``sigma_rb = sqrt(A S_bb [R^{-1}]_rr)`` (3.29, SPEC 2.5).
+    """Half-widths ``sigma_rb = sqrt(A S_bb [R^{-1}]_rr)`` (3.29, docs/theory.md §2.5).
 
     Parameters
     ----------

@@ -3,12 +3,12 @@
 The measured force drives a simulated displacement ``dp_v`` of a virtual
 visco-elastic fingertip, ``f = K_v dp_v + B_v d(dp_v)/dt`` (3.6), and the
 identification uses ``p = p_r + dp_v`` (3.7).  The ODE is discretised with the
-bilinear (Tustin) transform, the same map as the regression (3.9) (SPEC 2.2):
+bilinear (Tustin) transform, the same map as the regression (3.9) (docs/theory.md §2.2):
 
     dp_v,k = [f_k + f_{k-1} + (2 B_v/T_s - K_v) dp_v,k-1] / (2 B_v/T_s + K_v)
 
 The recursion starts from the static equilibrium ``dp_v,0 = f_0 / K_v``; this
-equals SPEC's ``dp_v,0 = 0`` whenever the log starts without force and avoids a
+equals the ``dp_v,0 = 0`` of docs/theory.md §2.2 whenever the log starts without force and avoids a
 14 ms start transient when it starts with a force bias.
 """
 

@@ -3,7 +3,7 @@
 demonstrate   a simulated kinesthetic demonstration (zero-gravity arm, virtual hand,
               sensor models) -> :class:`Demonstration` with a DemonstrationLog
 design_plan   identification -> :class:`ReplayPlan` (normal by SVD, K_x (F.3),
-              setpoints (F.4), smoothing and downsampling of SPEC 5.4)
+              setpoints (F.4), smoothing and downsampling of docs/theory.md §5.4)
 replay        a plan on an arm and a surface with Cartesian impedance control and
               force-hysteresis contact transitions -> SimResult
 evaluate_replay  position/force errors, impact, contact losses

@@ -4,7 +4,7 @@ The arm runs in zero-gravity mode (its motors apply only the gravity
 compensation) and a virtual hand (:mod:`impedance_pbd.pipeline._hand`) guides
 the end-effector through free approach, contact (press and wipe) and free
 retreat.  The recorded log is what a real set-up records: the end-effector
-position from the motor encoders, ``Lambda(theta)`` (SPEC 3.3), quantised by
+position from the motor encoders, ``Lambda(theta)`` (docs/theory.md §3.3), quantised by
 the encoders, and the contact force from the F/T sensor with noise and bias.
 """
 

@@ -5,7 +5,7 @@ stiffness (F.2), the stiffness ``K_x = k_f n n^T + k_p (I - n n^T)`` (F.3) and
 the setpoint ``x_ref = x_demo + n n^T F_demo / k_f`` (F.4), which lies inside
 the surface so that the replay presses with the demonstrated force (6.8).
 Free segments keep the demonstrated path with the free-motion gains.  As in
-the thesis (SPEC 5.4), positions are smoothed by a 2nd-order 20 Hz and forces
+the thesis (docs/theory.md §5.4), positions are smoothed by a 2nd-order 20 Hz and forces
 by a 1st-order 5 Hz Butterworth filter run forward and backward (filtfilt),
 then everything is downsampled by 10.
 """
@@ -53,7 +53,7 @@ def contact_spans(segments, merge_gap: float) -> list[list]:
 
 def smooth_demonstration(log: DemonstrationLog, position_hz: float = D.POSITION_FILTER_HZ,
                          force_hz: float = D.FORCE_FILTER_HZ) -> tuple[np.ndarray, np.ndarray]:
-    """Zero-phase smoothed positions (2nd order) and forces (1st order), SPEC 5.4.
+    """Zero-phase smoothed positions (2nd order) and forces (1st order), docs/theory.md §5.4.
 
     Parameters
     ----------

@@ -141,7 +141,7 @@ class SensorSpec:
 
 @dataclass(frozen=True)
 class IdentSpec:
-    """``[identification]`` (defaults: the thesis's experiments, SPEC 6.3)."""
+    """``[identification]`` (defaults: the thesis's experiments, docs/theory.md §6.3)."""
 
     detector: str = field(default="threshold", metadata=spec(
         "str", choices=("threshold", "model")))
@@ -164,7 +164,7 @@ class IdentSpec:
 
 @dataclass(frozen=True)
 class DesignSpec:
-    """``[design]`` (SPEC 2.10, 5.4)."""
+    """``[design]`` (docs/theory.md §2.10, 5.4)."""
 
     k_f: float = field(default=D.K_F, metadata=spec("float", minimum=0.0,
                                                     exclusive_minimum=True, unit="N/m"))
@@ -188,7 +188,7 @@ class DesignSpec:
 
 @dataclass(frozen=True)
 class ReplaySpec:
-    """``[replay]`` (defaults: the thesis's C8 gains, SPEC 6.3.3).
+    """``[replay]`` (defaults: the thesis's C8 gains, docs/theory.md §6.3.3).
 
     The constrained stiffness is the design of ``[design]``
     (``K_x = k_f n n^T + k_p (I - n n^T)``, F.3); the constrained damping is

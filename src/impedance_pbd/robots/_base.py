@@ -70,8 +70,8 @@ class Robot(ABC):
         :meth:`christoffel_symbols`, :meth:`coriolis_matrix` (Spong's
         convention, thesis (B.17)-(B.18)), :meth:`potential_energy`,
         :meth:`gravity` ``= (dV/dq)^T`` and :meth:`gravity_jacobian`, all from
-        the c.o.g. data and ``gravity_vector`` (thesis (4.1), SPEC 3.2
-        AMBIGUITY on the gravity direction).
+        the c.o.g. data and ``gravity_vector`` (thesis (4.1); on the gravity
+        direction, docs/theory.md §3.2 and §8.10).
 
     A new arm also needs kernels and a dispatch branch in
     :mod:`impedance_pbd.robots._kernels` (the simulator's hot loop), and a

@@ -48,7 +48,7 @@ LAB_ARM = 1
 # Simulation arm (thesis appendix B).  Parameter vector: SIM_ARM_LAYOUT, packed
 # by SimulationArm.kernel_params and read by field below.  Products of inertia
 # are zero (table B.2).  Centres of gravity: link 1 at l1cz*z1, link 2 at
-# o2 - l2cx*x2 - l2cy*y2 (SPEC 3.2, verified with sympy).
+# o2 - l2cx*x2 - l2cy*y2 (docs/theory.md §3.2, verified with sympy).
 # ---------------------------------------------------------------------------
 SIM_ARM_LAYOUT = FlatLayout("simulation arm", (
     ("l", 1, "offset l (table B.1), m"),

@@ -13,7 +13,7 @@ from impedance_pbd.robots._kernels import LAB_ARM, LAB_ARM_LAYOUT, LAB_ARM_MASS
 
 __all__ = ["LaboratoryArm"]
 
-GRAVITY = 9.81  # m/s^2, SPEC section 0 (the thesis gives no value)
+GRAVITY = 9.81  # m/s^2, docs/theory.md §0 (the thesis gives no value)
 
 
 def _generic_point(rho: float, phi: float, lam: float, kap: float, q1: float, q2: float):
@@ -56,13 +56,13 @@ class LaboratoryArm(Robot):
     motor data from table 6.1 (reflected rotor inertia 0.1592 kg m^2).
 
     Gravity acts along ``gravity_vector``; the default (0, 0, +g) reproduces
-    the printed (C.12)-(C.13) (SPEC 3.3 AMBIGUITY on the sign: Z points down).
+    the printed (C.12)-(C.13) (docs/theory.md §3.3 on the sign: Z points down).
 
     Assumption (not in the thesis): the thesis gives no inertia matrix for
     this arm, so M(q) and C are built from the four masses as point masses at
     their c.o.g. (C.11), ``M = sum_b m_b J_b^T J_b``.  Masses 1-3 move with
     link 2, mass 4 with link 1 only.  The c.o.g. 4 is taken as printed in
-    (C.11) (``y = 0``; SPEC 3.3 AMBIGUITY on table C.5, no effect on gravity).
+    (C.11) (``y = 0``; docs/theory.md §3.3 on table C.5, no effect on gravity).
 
     The joint stiffness is not given by the thesis; 5000 N m/rad per joint,
     as in the simulation, is assumed.
@@ -173,9 +173,9 @@ class LaboratoryArm(Robot):
     def end_effector_rotation(self, q) -> np.ndarray:
         """Rotation of the last DH frame (row 5 of table C.1) in the base frame, (3, 3).
 
-        Its x axis is along L3 and its z axis along the joint-2 axis (SPEC 3.3
+        Its x axis is along L3 and its z axis along the joint-2 axis (docs/theory.md §3.3
         NOTE, derived from the DH table; used for the tool-weight compensation
-        of SPEC 5.6).  The real F/T-sensor frame may differ by a constant
+        of docs/theory.md §5.6).  The real F/T-sensor frame may differ by a constant
         rotation.
         """
         q1, q2 = as_vector(q, 2, "q")
@@ -191,7 +191,7 @@ class LaboratoryArm(Robot):
         Branch 1 has ``m = a s2 + b c2 = +mu``, branch 2 ``m = -mu``, with
         ``mu = sqrt(x^2 + z^2 - l^2)`` (C.6); q1 (C.7) and q2 (C.9) are paired
         within a branch.  (C.8) is used with the corrected forward matrix
-        ``[[a, b], [-b, a]]`` (SPEC 3.3 AMBIGUITY).
+        ``[[a, b], [-b, a]]`` (docs/theory.md §3.3).
 
         Parameters
         ----------

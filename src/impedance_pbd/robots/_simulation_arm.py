@@ -13,7 +13,7 @@ from impedance_pbd.robots._kernels import SIM_ARM, SIM_ARM_LAYOUT
 
 __all__ = ["SimulationArm"]
 
-GRAVITY = 9.81  # m/s^2, SPEC section 0 (the thesis gives no value)
+GRAVITY = 9.81  # m/s^2, docs/theory.md §0 (the thesis gives no value)
 
 
 @dataclass(frozen=True, eq=False)
@@ -25,7 +25,7 @@ class SimulationArm(Robot):
     link 2: alpha = 0, a = L, d = l).  The link-1 c.o.g. lies at ``l1cz`` on
     the frame-1 z axis, the link-2 c.o.g. at ``o2 - l2cx x2 - l2cy y2``
     (frame-2 axes); the inertia tensors are about the c.o.g. in link frames 1
-    and 2 (SPEC 3.2, verified with sympy and, in the tests, with Pinocchio).
+    and 2 (docs/theory.md §3.2, verified with sympy and, in the tests, with Pinocchio).
 
     The products of inertia (table B.2: all zero) are the off-diagonal
     *entries* of the symmetric inertia tensor (``I2xy = I[0, 1] = -int x y
@@ -34,19 +34,19 @@ class SimulationArm(Robot):
     support zero products only; :meth:`kernel_params` refuses others.
 
     Gravity acts along ``gravity_vector`` in the base frame; the default
-    (0, -g, 0) reproduces the printed gravity torque (B.19) (SPEC 3.2
-    AMBIGUITY: +Y0 points up).
+    (0, -g, 0) reproduces the printed gravity torque (B.19) (docs/theory.md §3.2
+    +Y0 points up).
 
     ``l2cy = 0.803 m`` is used as printed although it is longer than the link
-    (SPEC 3.2 AMBIGUITY; table B.2's ``a = 0.803 m`` is unused).  The joint
-    stiffness 5000 is read as N m/rad (SPEC 3.2 AMBIGUITY on its unit).
+    (docs/theory.md §3.2; table B.2's ``a = 0.803 m`` is unused).  The joint
+    stiffness 5000 is read as N m/rad (docs/theory.md §3.2 on its unit).
     """
 
     l: float = 0.05  # m, offset along z1 (DH d_2), table B.2
     L: float = 0.7  # m, link-2 length (DH a_2), table B.2
     l1cz: float = 0.025  # m, link-1 c.o.g. along z1, table B.2
     l2cx: float = 0.4667  # m, link-2 c.o.g. offset along -x2, table B.2
-    l2cy: float = 0.803  # m, link-2 c.o.g. offset along -y2 (as printed, SPEC AMBIGUITY)
+    l2cy: float = 0.803  # m, link-2 c.o.g. offset along -y2 (as printed, docs/theory.md §8.9)
     m1: float = 0.6  # kg, table B.2
     m2: float = 2.0  # kg, table B.2
     I1xx: float = 0.00035  # kg m^2, table B.2
@@ -57,7 +57,7 @@ class SimulationArm(Robot):
     I2zz: float = 0.00105  # kg m^2, table B.2
     gravity_vector: tuple[float, float, float] = (0.0, -GRAVITY, 0.0)  # m/s^2
     joint_stiffness: np.ndarray = field(default_factory=lambda: np.array([5000.0, 5000.0]))
-    # N m/rad per joint (table B.2 prints "N/m", SPEC 3.2 AMBIGUITY)
+    # N m/rad per joint (table B.2 prints "N/m", docs/theory.md §3.2)
     rotor_inertia: np.ndarray = field(default_factory=lambda: np.array([0.1592, 0.1592]))
     # kg m^2 per joint, reflected to the link side (table B.2 / 6.1)
     # products of inertia (tensor entries, symmetric), table B.2: all zero
@@ -188,7 +188,7 @@ class SimulationArm(Robot):
 
         Branch 1 has ``L c2 = +rho`` (``cos q2 > 0``), branch 2 ``L c2 = -rho``,
         with ``rho = sqrt(x^2 + y^2 - l^2)``; q1 and q2 are paired within a
-        branch (SPEC 3.2).
+        branch (docs/theory.md §3.2).
 
         Parameters
         ----------

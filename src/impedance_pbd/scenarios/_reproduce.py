@@ -188,7 +188,7 @@ def _contact(sc) -> Reproduction:
         "rest_force_vs_closed_form_4_51": quantity(
             abs(f_sim - f_cf) / f_cf, "relative", criterion="under about 1 %",
             ok=abs(f_sim - f_cf) / f_cf < 0.01,
-            note=f"(4.51): {f_cf:.6f} N; the closed forms assume q = theta (SPEC 4.5)"),
+            note=f"(4.51): {f_cf:.6f} N; the closed forms assume q = theta (docs/theory.md §4.5)"),
         "rest_position_vs_closed_form_4_50": quantity(dx_cf, "m"),
         "rest_force_error_vs_design_10N": quantity(f_sim - abs(design), "N",
                                                    thesis="small, non-zero (figs. 5.18/5.21)"),
@@ -200,7 +200,7 @@ def _contact(sc) -> Reproduction:
                                        note="k_E k_f/(k_E + k_f), (4.51)"),
     }
     if sc.name == "thesis-5.2-press":
-        # SPEC 4.5: independently computed equilibria for the start pose
+        # docs/theory.md §4.5: independently computed equilibria for the start pose
         # q = (pi/4, -0.38028): 9.98595 N with Lambda(theta), 9.98622 N with
         # Lambda(q_bar(theta)) and plain J(q_bar).
         for mode, spec_value in (("motor", 9.98595), ("link-plain", 9.98622)):
@@ -210,7 +210,8 @@ def _contact(sc) -> Reproduction:
                                    env, r.q[-1], r.theta[-1])
             f2 = float(e2.force @ -n)
             quantities[f"exact_equilibrium_error_at_{mode}"] = quantity(
-                f2, "N", thesis=spec_value, criterion="SPEC 4.5 independent value, 1e-4 rel",
+                f2, "N", thesis=spec_value,
+                criterion="docs/theory.md §4.5 independent value, 1e-4 rel",
                 ok=abs(f2 - spec_value) / spec_value < 1e-4)
     notes = ["Time step 0.5 ms: with B_theta = 0.0796 and D_xx = 1000 N s/m the fastest "
              "closed-loop mode lies outside the Dormand-Prince stability interval at 1 ms "
@@ -228,7 +229,7 @@ def _identification_demo(sc) -> Reproduction:
 
     The estimator runs on the simulated x-y end-effector position and the force
     on the environment with K_v = 700, B_v = 10, X_H = 0.02, T_H = 1, A = 0.1,
-    U = 0.1 and the model-mismatch detector (SPEC 6.1); batch least squares on
+    U = 0.1 and the model-mismatch detector (docs/theory.md §6.1); batch least squares on
     the constrained segment between the two discontinuities.
     """
     from impedance_pbd.perception import EstimatorParams, identify
@@ -252,7 +253,7 @@ def _identification_demo(sc) -> Reproduction:
                                  criterion="exactly 0 (no friction modelled)",
                                  ok=float(np.abs(r.force[:, [0, 2]]).max()) == 0.0),
     }
-    # -- impedance perception on the simulated demonstration (SPEC 6.1) -----------------
+    # -- impedance perception on the simulated demonstration (docs/theory.md §6.1) -----------------
     params = EstimatorParams(axes=(0, 1), sample_time=float(r.t[1] - r.t[0]), K_v=700.0,
                              B_v=10.0, X_H=0.02, T_H=1.0, A=0.1, U=0.1, detector="model",
                              residual_floor_relative=RELATIVE_FLOOR_5_1)
@@ -308,7 +309,7 @@ def _identification_demo(sc) -> Reproduction:
                 seg.environment_stiffness_uncertainty, "N/m"),
         })
     # free phases: bias and stiffness near zero once the reset transients (about
-    # 0.5 s, SPEC 6.1) have died out
+    # 0.5 s, docs/theory.md §6.1) have died out
     rec = ident.recursive
     free_ok = []
     for seg in ident.segments:

@@ -28,7 +28,7 @@ Tables and keys (units in brackets; defaults in parentheses)::
                   A matrix is a number (isotropic), a list (diagonal; for K_x,
                   D_x one entry per controlled axis, or 3) or a full matrix.
     [controller.transition]  force_high [N] (2.5), force_low [N] (0),
-                  omega_n [rad/s] (30), zeta (1)       (SPEC 4.6)
+                  omega_n [rad/s] (30), zeta (1)       (docs/theory.md §4.6)
     [reference]   space ("cartesian" | "joint"), axes (["x","y"], specified
                   Cartesian axes, the rest from the kinematics), shape
                   ("point-to-point" (5.4) | "step"), omega_n [rad/s] (4), zeta (1),
@@ -170,7 +170,7 @@ class GainSpec:
 
 @dataclass(frozen=True)
 class TransitionSpec:
-    """``[controller.transition]`` (SPEC 4.6)."""
+    """``[controller.transition]`` (docs/theory.md §4.6)."""
 
     force_high: float = field(default=2.5, metadata=spec("float", minimum=0.0, unit="N"))
     force_low: float = field(default=0.0, metadata=spec("float", minimum=0.0, unit="N"))

@@ -1,4 +1,4 @@
-"""Numerical differentiation (SPEC 5.3)."""
+"""Numerical differentiation (docs/theory.md §5.3)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Butterworth filtering and rate changes (SPEC 5.4)."""
+"""Butterworth filtering and rate changes (docs/theory.md §5.4)."""
 
 from __future__ import annotations
 
@@ -25,7 +25,7 @@ def butter_lowpass(
         Signal, filtered along axis 0.
     cutoff : float
         Cut-off frequency, Hz (the -3 dB point of one pass; with ``zero_phase``
-        the forward-backward pass makes it the -6 dB point, SPEC 5.4 NOTE).
+        the forward-backward pass makes it the -6 dB point, docs/theory.md §5.4).
     sample_rate : float
         Sampling rate, Hz.
     order : int
@@ -57,7 +57,7 @@ def butter_lowpass(
 
 
 def downsample(x: np.ndarray, factor: int) -> np.ndarray:
-    """Keep every ``factor``-th sample (the thesis's downsampling by 10, SPEC 5.4).
+    """Keep every ``factor``-th sample (the thesis's downsampling by 10, docs/theory.md §5.4).
 
     Parameters
     ----------

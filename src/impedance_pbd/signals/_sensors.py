@@ -111,7 +111,7 @@ def remove_tool_weight(
         Weight of the tool and its plate, N (0.95 N in the thesis).
     gravity_direction : 3 floats
         Unit vector of gravity in the base frame (+Z for the laboratory arm's
-        printed convention, SPEC 3.3).
+        printed convention, docs/theory.md §3.3).
 
     Returns
     -------
@@ -124,7 +124,7 @@ def remove_tool_weight(
     return np.einsum("nij,nj->ni", R, comp)
 
 
-# Table D.1 with the torque columns in reverse order (SPEC 5.6 AMBIGUITY: as
+# Table D.1 with the torque columns in reverse order (docs/theory.md §5.6: as
 # printed the torques are not linear in the hung mass; reversed they are).
 _TABLE_D1_MASS = np.array([0.0, 0.05, 0.1, 0.2, 0.5, 1.0])  # kg
 _TABLE_D1_T1 = np.array([2.0947, 1.4644, 1.0862, 0.9602, 0.8971, 0.8341])[::-1]  # Nm
@@ -142,7 +142,7 @@ def fit_torque_sensor_calibration(
     ----------
     voltage, torque : array, shape (n,), optional
         Calibration pairs (V, N m).  When omitted, returns the fits of both
-        sensors from table D.1 (torques reversed, SPEC 5.6) as
+        sensors from table D.1 (torques reversed, docs/theory.md §5.6) as
         ``((gain1, bias1), (gain2, bias2))``.
 
     Returns

@@ -1,4 +1,4 @@
-"""Closed-loop simulation of the flexible-joint arm (SPEC 3.1, (4.1)-(4.5)).
+"""Closed-loop simulation of the flexible-joint arm (docs/theory.md §3.1, (4.1)-(4.5)).
 
 The plant is the link side (4.1), the motor side (4.2) and the joint springs
 (4.3) (optional joint damping (4.5)), with the environment's force and a

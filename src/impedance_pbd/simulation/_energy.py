@@ -10,14 +10,14 @@ For a constant setpoint the Lyapunov function is ``V = S_q + S_theta``:
   potential ``U_c = 1/2 th_err^T K_th th_err`` (joint law) or
   ``1/2 x_err^T K_x x_err`` (Cartesian law, ``x_err`` at the configured
   evaluation point), and ``Vbar_g(theta) = V_g(q_bar) +
-  1/2 g(q_bar)^T K^{-1} g(q_bar)`` (SPEC 4.2 AMBIGUITY), whose gradient is
+  1/2 g(q_bar)^T K^{-1} g(q_bar)`` (docs/theory.md §4.2), whose gradient is
   ``g(q_bar(theta))``; for the plain compensation ``g(theta)`` it is
   ``V_g(theta)``.
 
 Then ``dV/dt = -thd^T D_th thd`` (4.22) or ``-xd^T D_x xd`` (A.3) minus the
 environment's and the joints' damping losses: ``V`` never increases, and with
 all damping zero it is conserved (the continuous controller; the sampled one
-is not exactly passive, SPEC 4.6 NOTE).  The joint-space approximation (4.30)
+is not exactly passive, docs/theory.md §4.6).  The joint-space approximation (4.30)
 has no such potential and ``law="gravity"`` none either (use the hand's work).
 """
 

@@ -1,4 +1,4 @@
-"""Flexible-joint plant (SPEC 3.1, (4.1)-(4.5)): options beyond the robot model.
+"""Flexible-joint plant (docs/theory.md §3.1, (4.1)-(4.5)): options beyond the robot model.
 
 The robot (:mod:`impedance_pbd.robots`) carries the joint stiffness ``K`` and
 the reflected rotor inertia ``B``; this module adds what the thesis's

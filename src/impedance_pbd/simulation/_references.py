@@ -1,8 +1,8 @@
 """Reference signals for the simulator: Cartesian completion and motor-side references.
 
 The 2-DOF arms reach a 2-D surface of Cartesian space, so a Cartesian
-reference is specified along two axes and completed by the kinematics (SPEC
-4.3, option 1): the link reference ``q_d(t)`` follows the specified axes by
+reference is specified along two axes and completed by the kinematics
+(docs/theory.md §4.3, option 1): the link reference ``q_d(t)`` follows the specified axes by
 Newton continuation from a start configuration (which fixes the IK branch),
 and ``x_ref = Lambda(q_d)`` with its derivatives.  The motor-side reference is
 ``theta_ref = h(q_d) = q_d + K^{-1} g(q_d)`` (4.14) for the link-side error

@@ -3,7 +3,7 @@
 Glossary (thesis notation): x_ref reference position (Cartesian, m) or
 theta_ref / q_ref (joint, rad); omega_n, zeta natural frequency (rad/s) and
 damping of the point-to-point filter (5.4); v_max, a_max speed and
-acceleration limits of the trapezoidal profile (SPEC 5.2); x_E restitution
+acceleration limits of the trapezoidal profile (docs/theory.md §5.2); x_E restitution
 point of the surface, n its normal, k_f the controller stiffness along n,
 k_E the environment stiffness (6.5)-(6.9).
 

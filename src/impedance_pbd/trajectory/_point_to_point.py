@@ -19,7 +19,7 @@ __all__ = ["point_to_point", "filter_state_matrices"]
 def filter_state_matrices(omega_n: float, zeta: float) -> tuple[np.ndarray, np.ndarray]:
     """State-space form of ``G(s) = (omega_n^2 / (s^2 + 2 zeta omega_n s + omega_n^2))^2``.
 
-    Two cascaded second-order sections (SPEC 5.1 NOTE) with state
+    Two cascaded second-order sections (docs/theory.md §5.1) with state
     ``(y1, y1d, y2, y2d)`` and input ``u``::
 
         y1dd = omega_n^2 (u - y1) - 2 zeta omega_n y1d
@@ -67,7 +67,7 @@ def point_to_point(t, step_times, step_values, initial, omega_n: float = 4.0,
     The filter is discretised exactly for this piecewise-constant input
     (matrix exponential of the state-space form, split at the step times),
     so the samples are the exact continuous response.  Velocity and
-    acceleration are the filter's own states (SPEC 5.1 NOTE):
+    acceleration are the filter's own states (docs/theory.md §5.1):
     ``xd = y2d``, ``xdd = omega_n^2 (y1 - y2) - 2 zeta omega_n y2d``.
     With ``zeta = 1`` this is four cascaded first-order lags with time
     constant ``1/omega_n``.
@@ -158,5 +158,5 @@ def point_to_point(t, step_times, step_values, initial, omega_n: float = 4.0,
         states[k + 1] = state
 
     y1, y2, y2d = states[:, 0], states[:, 2], states[:, 3]
-    acc = omega_n * omega_n * (y1 - y2) - 2.0 * zeta * omega_n * y2d  # SPEC 5.1 NOTE
+    acc = omega_n * omega_n * (y1 - y2) - 2.0 * zeta * omega_n * y2d  # docs/theory.md §5.1
     return ReferenceTrajectory(t=t, position=y2, velocity=y2d, acceleration=acc)

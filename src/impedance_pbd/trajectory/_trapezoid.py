@@ -1,4 +1,4 @@
-"""Trapezoidal velocity profiles (SPEC 5.2, the joint-space moves of Fig. 6.16)."""
+"""Trapezoidal velocity profiles (docs/theory.md §5.2, the joint-space moves of Fig. 6.16)."""
 
 from __future__ import annotations
 
@@ -21,7 +21,7 @@ def trapezoid_duration(distance: float, v_max: float, a_max: float) -> float:
     """Moving time of the standard trapezoidal (or triangular) profile, s.
 
     ``t_f = D/v + v/a`` when ``D >= v^2/a`` (the cruise speed ``v`` is
-    reached), otherwise ``t_f = 2 sqrt(D/a)`` (triangular, SPEC 5.2 NOTE).
+    reached), otherwise ``t_f = 2 sqrt(D/a)`` (triangular, docs/theory.md §5.2).
 
     Parameters
     ----------
@@ -85,7 +85,7 @@ def trapezoid(t, start, goal, v_max, a_max, t_start: float = 0.0) -> ReferenceTr
 
     The path parameter follows the standard profile (constant acceleration,
     cruise, constant deceleration; triangular when the move is too short to
-    reach the cruise speed, SPEC 5.2).  All coordinates move together along
+    reach the cruise speed, docs/theory.md §5.2).  All coordinates move together along
     the straight line from ``start`` to ``goal``, starting at ``t_start``
     and arriving after :func:`trapezoid_duration`.  The position is
     ``start`` before and ``goal`` after the move.
