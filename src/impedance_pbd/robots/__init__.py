@@ -15,13 +15,24 @@ plain numpy, SI): ``forward_kinematics(q) -> (3,)``, ``jacobian(q) -> (3, 2)``,
 ``cog_positions(q) -> (n_bodies, 3)``.  The compiled kernels in
 :mod:`impedance_pbd.robots._kernels` are the simulator's versions of the same
 models (``arm.arm_id``, ``arm.kernel_params()``).
+
+Arms with n joints from a URDF: :class:`UrdfArm` (Pinocchio builds the model;
+``pip install 'impedance-pbd[arms]'``), with per-joint flexible-joint data
+:class:`FlexibleJoints` read from a robot configuration TOML
+(:func:`load_arm_config`); :func:`panda` is the shipped Franka Emika Panda.
+Their closed loop is :mod:`impedance_pbd.simulation` ``simulate_nlink``.
 """
 
 from impedance_pbd.robots._base import Robot
+from impedance_pbd.robots._flexible import ArmConfig, FlexibleJoints, load_arm_config
 from impedance_pbd.robots._laboratory_arm import LaboratoryArm
+from impedance_pbd.robots._panda import example_robot_data_file, panda
 from impedance_pbd.robots._simulation_arm import SimulationArm
+from impedance_pbd.robots._urdf import JointLimits, UrdfArm
 
-__all__ = ["Robot", "SimulationArm", "LaboratoryArm", "get_robot"]
+__all__ = ["Robot", "SimulationArm", "LaboratoryArm", "get_robot", "UrdfArm", "JointLimits",
+           "FlexibleJoints", "ArmConfig", "load_arm_config", "panda",
+           "example_robot_data_file"]
 
 
 def get_robot(name: str) -> Robot:
