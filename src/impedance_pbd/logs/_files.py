@@ -25,8 +25,10 @@ import numpy as np
 from impedance_pbd._io import atomic_write_bytes
 from impedance_pbd.errors import InputError, warn_input
 from impedance_pbd.logs._log import (
+    ORIENTATION_COLUMNS,
     REQUIRED_COLUMNS,
     TIME_TOLERANCE,
+    TORQUE_COLUMNS,
     DemonstrationLog,
     check_time,
     resample_uniform,
@@ -34,7 +36,8 @@ from impedance_pbd.logs._log import (
     validate_samples,
 )
 
-__all__ = ["read_log", "write_log", "log_format", "write_table"]
+__all__ = ["read_log", "write_log", "log_format", "write_table", "TIME_UNITS", "POSITION_UNITS",
+           "FORCE_UNITS"]
 
 
 def log_format(path: str | os.PathLike) -> str:
@@ -356,7 +359,9 @@ _UNITS = {"t": "the time in s", "x": "a position in m", "y": "a position in m",
           "fz": "a force in N"}
 
 
-def read_log(path: str | os.PathLike, resample: bool = True) -> DemonstrationLog:
+def read_log(path: str | os.PathLike, resample: bool = True,
+             columns: dict[str, str] | None = None, position_unit: str = "m",
+             time_unit: str = "s", force_unit: str = "N") -> DemonstrationLog:
     """Read and validate a demonstration log; resample jittered timestamps.
 
     Parameters
@@ -364,7 +369,18 @@ def read_log(path: str | os.PathLike, resample: bool = True) -> DemonstrationLog
     path : str or path-like
         ``.csv``, ``.csv.gz`` or ``.parquet`` file with the columns
         ``t,x,y,z,fx,fy,fz`` (any order, whitespace around names ignored;
-        other columns ignored, numeric finite ones kept as ``extra``).
+        other columns ignored, numeric finite ones kept as ``extra``;
+        ``qx,qy,qz,qw``, when all four are there, are the end-effector
+        orientation and are normalised).
+    columns : dict of str to str, optional
+        Column map, canonical name -> the file's name (e.g. ``{"t": "time",
+        "x": "ee_x"}``); unmapped canonical names are looked up as they are.
+    position_unit : {"m", "cm", "mm", "um"}
+        Unit of ``x, y, z`` in the file (converted to m).
+    time_unit : {"s", "ms", "us", "ns"}
+        Unit of ``t`` in the file (converted to s).
+    force_unit : {"N", "mN"}
+        Unit of ``fx, fy, fz`` in the file (converted to N).
     resample : bool
         Timestamps that jitter (intervals more than ``TIME_TOLERANCE`` from
         the median, as a ROS system records them) are resampled onto a
@@ -413,15 +429,21 @@ def read_log(path: str | os.PathLike, resample: bool = True) -> DemonstrationLog
             raise InputError(f"{p}: column {n!r} appears twice (columns {seen[n] + 1} and "
                              f"{j + 1}); expected each column once")
         seen[n] = j
+    shown = [n if n.isprintable() else "?" for n in names[:12]]
+    got = ",".join(shown) + (",..." if len(names) > 12 else "")
+    names, raw_names = _apply_column_map(p, names, raw_names, columns or {}, got)
     table = table.rename_columns(names)
     missing = [c for c in REQUIRED_COLUMNS if c not in names]
     if missing:
-        shown = [n if n.isprintable() else "?" for n in names[:12]]
-        got = ",".join(shown) + (",..." if len(names) > 12 else "")
+        hint = (" (--columns t=...,x=... or a log profile maps other names)"
+                if not columns else "")
         raise InputError(
             f"{p}: missing column(s) {','.join(missing)}; expected a header with "
-            f"{','.join(REQUIRED_COLUMNS)}, got {got or 'no columns'}"
+            f"{','.join(REQUIRED_COLUMNS)}, got {got or 'no columns'}{hint}"
         )
+    scale_t = _unit_factor(time_unit, TIME_UNITS, "--time-unit")
+    scale_p = _unit_factor(position_unit, POSITION_UNITS, "--position-unit")
+    scale_f = _unit_factor(force_unit, FORCE_UNITS, "--force-unit")
     if table.num_rows < 2:
         raise InputError(f"{p}: expected at least 2 samples, got {table.num_rows}")
 
@@ -452,9 +474,9 @@ def read_log(path: str | os.PathLike, resample: bool = True) -> DemonstrationLog
             raise InputError(f"{p}: {where(i)}, column '{name}': expected a finite number, got "
                              f"null")
         cols[name] = arr
-    t = cols["t"]
-    pos = np.column_stack([cols["x"], cols["y"], cols["z"]])
-    frc = np.column_stack([cols["fx"], cols["fy"], cols["fz"]])
+    t = cols["t"] * scale_t if scale_t != 1.0 else cols["t"]
+    pos = np.column_stack([cols["x"], cols["y"], cols["z"]]) * scale_p
+    frc = np.column_stack([cols["fx"], cols["fy"], cols["fz"]]) * scale_f
     validate_samples(t, pos, frc, str(p), where, uniform=False)
     extra = {}
     for name in names:
@@ -475,11 +497,55 @@ def read_log(path: str | os.PathLike, resample: bool = True) -> DemonstrationLog
                              f"by up to {jitter:.1%}")
         t, pos, frc, extra, note = resample_uniform(t, pos, frc, extra, str(p), where)
         notes.append(note)
+    if all(c in extra for c in ORIENTATION_COLUMNS):
+        from impedance_pbd.logs._frames import quat_normalize
+
+        q = quat_normalize(np.column_stack([extra[c] for c in ORIENTATION_COLUMNS]), str(p))
+        extra.update({c: q[:, j] for j, c in enumerate(ORIENTATION_COLUMNS)})
     notes += unit_warnings(t, pos, str(p))
     for note in notes:
         warn_input(note)
     return DemonstrationLog(t=t, position=pos, force=frc, extra=extra, source=str(p),
                             notes=tuple(notes))
+
+
+#: Units accepted for the file's columns and their factor to SI.
+TIME_UNITS = {"s": 1.0, "ms": 1e-3, "us": 1e-6, "ns": 1e-9}
+POSITION_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6}
+FORCE_UNITS = {"N": 1.0, "mN": 1e-3}
+
+
+def _unit_factor(unit: str, table: dict[str, float], option: str) -> float:
+    if unit not in table:
+        raise InputError(f"{option}: expected one of {', '.join(table)}, got {unit!r}")
+    return table[unit]
+
+
+def _apply_column_map(p: Path, names: list[str], raw_names: list[str],
+                      columns: dict[str, str], got: str) -> tuple[list[str], list[str]]:
+    """The file's column names with the mapped ones renamed to their canonical names."""
+    if not columns:
+        return names, raw_names
+    known = set(REQUIRED_COLUMNS) | set(ORIENTATION_COLUMNS) | set(TORQUE_COLUMNS)
+    rename: dict[str, str] = {}
+    for canon, src in columns.items():
+        if canon not in known:
+            raise InputError(f"--columns: unknown column {canon!r}; expected some of "
+                             f"{','.join(sorted(known))}")
+        if src not in names:
+            raise InputError(f"{p}: column {src!r} (given for {canon!r} by the column map) is "
+                             f"not in the file; it has {got or 'no columns'}")
+        if src in rename:
+            raise InputError(f"--columns: column {src!r} is mapped twice ({rename[src]!r} "
+                             f"and {canon!r})")
+        rename[src] = canon
+    for n in names:
+        if n in rename.values() and n not in rename:
+            raise InputError(f"{p}: the file has a column {n!r} and the column map names "
+                             f"another column for it; map or rename one of them")
+    new = [rename.get(n, n) for n in names]
+    raw = [rename.get(n.strip(), n.strip()) for n in raw_names]
+    return new, raw
 
 
 def write_table(columns: dict[str, np.ndarray], path: str | os.PathLike,

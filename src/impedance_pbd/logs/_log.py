@@ -10,11 +10,18 @@ import numpy as np
 from impedance_pbd.errors import InputError
 
 __all__ = ["DemonstrationLog", "validate_samples", "check_time", "resample_uniform",
-           "unit_warnings", "REQUIRED_COLUMNS", "TIME_TOLERANCE", "MAX_POSITION", "MAX_FORCE",
+           "unit_warnings", "REQUIRED_COLUMNS", "ORIENTATION_COLUMNS", "TORQUE_COLUMNS",
+           "TIME_TOLERANCE", "MAX_POSITION", "MAX_FORCE",
            "MAX_SAMPLE_TIME", "MIN_SAMPLE_TIME", "MAX_GAP", "WARN_POSITION", "WARN_SAMPLE_TIME"]
 
 #: Columns every log must have, in the order they are written.
 REQUIRED_COLUMNS = ("t", "x", "y", "z", "fx", "fy", "fz")
+
+#: Optional end-effector orientation columns: unit quaternion (ROS order) of the
+#: tool frame in the base frame.
+ORIENTATION_COLUMNS = ("qx", "qy", "qz", "qw")
+#: Optional torque columns: about the tool point, base frame, N m (from a bag's wrench).
+TORQUE_COLUMNS = ("tx", "ty", "tz")
 
 #: Largest allowed deviation of a sample interval from the median interval (relative).
 TIME_TOLERANCE = 0.01
@@ -301,7 +308,10 @@ class DemonstrationLog:
         Force the end-effector exerts *on the environment*, base frame, N
         (pressing down on a floor whose outward normal is +z gives fz < 0).
     extra : dict of str to ndarray, shape (n_samples,)
-        Other numeric columns of the file, by name (ignored by the analysis).
+        Other numeric columns of the file, by name (ignored by the analysis);
+        ``qx, qy, qz, qw`` (all four, unit norm within 1e-6) are the
+        end-effector orientation (:attr:`orientation`), ``tx, ty, tz`` the
+        torque about the tool point (N m, base frame).
     source : str
         Where the log came from (file name), used in messages.
     notes : tuple of str
@@ -330,6 +340,17 @@ class DemonstrationLog:
             if k in REQUIRED_COLUMNS:
                 raise InputError(f"{self.source}: extra column {k!r} clashes with a required one")
             extra[str(k)] = a
+        present = [c for c in ORIENTATION_COLUMNS if c in extra]
+        if present and len(present) != 4:
+            raise InputError(f"{self.source}: orientation columns {','.join(present)} without "
+                             f"the others; expected all of qx,qy,qz,qw or none")
+        if present:
+            norm = np.sqrt(sum(extra[c] ** 2 for c in ORIENTATION_COLUMNS))
+            bad = np.nonzero(~(np.abs(norm - 1.0) <= 1e-6))[0]
+            if len(bad):
+                i = int(bad[0])
+                raise InputError(f"{self.source}: sample {i}: the orientation qx,qy,qz,qw has "
+                                 f"norm {norm[i]:.9g}; expected a unit quaternion")
         for a in (t, pos, frc, *extra.values()):
             a.setflags(write=False)
         object.__setattr__(self, "t", t)
@@ -349,6 +370,13 @@ class DemonstrationLog:
         (Validation guarantees every interval is within 1 % of the median.)
         """
         return float(f"{(self.t[-1] - self.t[0]) / (self.n_samples - 1):.12g}")
+
+    @property
+    def orientation(self) -> np.ndarray | None:
+        """End-effector orientation ``(qx, qy, qz, qw)`` per sample, shape (n, 4), or ``None``."""
+        if not all(c in self.extra for c in ORIENTATION_COLUMNS):
+            return None
+        return np.column_stack([self.extra[c] for c in ORIENTATION_COLUMNS])
 
     @property
     def duration(self) -> float:

@@ -1,0 +1,439 @@
+"""ROS 1 bags, ROS 2 bags (sqlite3 and MCAP) through ``rosbags`` (no ROS installation).
+
+Read: the end-effector pose from ``geometry_msgs/msg/PoseStamped``,
+``geometry_msgs/msg/TransformStamped`` or ``tf2_msgs/msg/TFMessage`` (a frame
+pair ``BASE:TOOL``, chained through the tree and ``/tf_static``), the F/T
+wrench from ``geometry_msgs/msg/WrenchStamped``.  Each stream keeps its own
+stamps (``header.stamp`` by default, or the bag's receive time); alignment,
+frames and the sensor's corrections are applied by
+:func:`impedance_pbd.logs.read_source`.
+
+Fixed-layout messages (a PoseStamped or WrenchStamped whose ``frame_id``
+does not change) are decoded in bulk with numpy from the raw CDR / ROS 1
+bytes; the first and last message of each topic are checked against
+``rosbags``' own deserializer, and any other layout goes through it message by
+message.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from impedance_pbd.errors import InputError
+from impedance_pbd.logs._frames import quat_multiply, quat_normalize, quat_to_matrix, slerp
+
+__all__ = ["TopicInfo", "list_topics", "is_bag", "read_pose_stream", "read_wrench_stream",
+           "POSE_TYPES", "WRENCH_TYPES", "open_bag"]
+
+POSE_TYPES = ("geometry_msgs/msg/PoseStamped", "geometry_msgs/msg/TransformStamped",
+              "tf2_msgs/msg/TFMessage")
+WRENCH_TYPES = ("geometry_msgs/msg/WrenchStamped",)
+
+
+def _require_rosbags():
+    try:
+        import rosbags  # noqa: F401
+    except ImportError:
+        raise InputError("reading ROS bags needs the 'rosbags' package: pip install "
+                         "'impedance-pbd[robot]'") from None
+
+
+def is_bag(path: str | os.PathLike) -> bool:
+    """A ROS 1 ``.bag``, an ``.mcap`` file, or a ROS 2 bag directory (``metadata.yaml``)."""
+    p = Path(path)
+    if p.is_dir():
+        return (p / "metadata.yaml").exists()
+    return p.suffix.lower() in (".bag", ".mcap", ".db3")
+
+
+def open_bag(path: str | os.PathLike):
+    """An opened ``rosbags.highlevel.AnyReader`` (use as a context manager), or InputError."""
+    _require_rosbags()
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    p = Path(path)
+    if not p.exists():
+        raise InputError(f"{p}: cannot read: no such file or directory")
+    if p.suffix.lower() == ".db3" and (p.parent / "metadata.yaml").exists():
+        p = p.parent
+    try:
+        reader = AnyReader([p], default_typestore=get_typestore(Stores.ROS2_HUMBLE))
+        reader.open()
+    except Exception as exc:  # rosbags raises its own error types for corrupt bags
+        msg = " ".join(str(exc).split())[:160]
+        raise InputError(f"{p}: cannot read as a ROS bag: {msg or type(exc).__name__}") from None
+    return _Opened(reader)
+
+
+class _Opened:
+    """An open AnyReader as a context manager that closes it."""
+
+    def __init__(self, reader) -> None:
+        self.reader = reader
+
+    def __enter__(self):
+        return self.reader
+
+    def __exit__(self, *exc) -> None:
+        self.reader.close()
+
+
+@dataclass(frozen=True)
+class TopicInfo:
+    """One topic of a bag: name, message type, count, rate (Hz) and span (s)."""
+
+    topic: str
+    msgtype: str
+    count: int
+    rate_hz: float | None
+    t_start: float | None
+    t_end: float | None
+    frames: tuple[str, ...] = ()
+
+    def line(self) -> str:
+        rate = f"{self.rate_hz:9.2f} Hz" if self.rate_hz else "        - Hz"
+        fr = f"  frames: {', '.join(self.frames)}" if self.frames else ""
+        return f"{self.topic:32s} {self.msgtype:40s} {self.count:9d} {rate}{fr}"
+
+
+def list_topics(path: str | os.PathLike, frames: bool = True) -> list[TopicInfo]:
+    """What a bag holds: per topic its type, message count and rate (from receive times).
+
+    Parameters
+    ----------
+    path : str or path-like
+        ``.bag``, ``.mcap`` or a ROS 2 bag directory.
+    frames : bool
+        Also list the frame pairs (``parent->child``) of TF and TransformStamped topics
+        and the ``frame_id`` of stamped messages (reads those topics' messages).
+
+    Returns
+    -------
+    list of TopicInfo
+    """
+    with open_bag(path) as reader:
+        out = []
+        for conn_topic, conns in _by_topic(reader.connections).items():
+            msgtype = conns[0].msgtype
+            stamps = np.fromiter((ts for _c, ts, _r in reader.messages(connections=conns)),
+                                 dtype=np.int64)
+            n = int(stamps.size)
+            rate = t0 = t1 = None
+            if n >= 2:
+                span = (stamps[-1] - stamps[0]) * 1e-9
+                rate = (n - 1) / span if span > 0 else None
+            if n:
+                t0, t1 = stamps[0] * 1e-9, stamps[-1] * 1e-9
+            fr: tuple[str, ...] = ()
+            if frames and n and msgtype in ("tf2_msgs/msg/TFMessage",
+                                            "geometry_msgs/msg/TransformStamped"):
+                pairs = set()
+                for _c, _ts, raw in _limit(reader.messages(connections=conns), 2000):
+                    msg = reader.deserialize(raw, msgtype)
+                    tfs = msg.transforms if hasattr(msg, "transforms") else [msg]
+                    pairs.update(f"{x.header.frame_id}->{x.child_frame_id}" for x in tfs)
+                fr = tuple(sorted(pairs))
+            elif frames and n and hasattr(_type(reader, msgtype), "header"):
+                _c, _ts, raw = next(iter(reader.messages(connections=conns)))
+                fr = (reader.deserialize(raw, msgtype).header.frame_id,)
+            out.append(TopicInfo(conn_topic, msgtype, n, rate, t0, t1, fr))
+        return out
+
+
+def _limit(it: Iterable, n: int):
+    for k, v in enumerate(it):
+        if k >= n:
+            break
+        yield v
+
+
+def _type(reader, msgtype: str):
+    try:
+        return reader.typestore.types[msgtype]
+    except KeyError:
+        return None
+
+
+def _by_topic(connections) -> dict[str, list]:
+    out: dict[str, list] = {}
+    for c in connections:
+        out.setdefault(c.topic, []).append(c)
+    return dict(sorted(out.items()))
+
+
+def _topic(reader, topic: str, path, allowed: tuple[str, ...], what: str):
+    conns = [c for c in reader.connections if c.topic == topic]
+    if not conns:
+        have = ", ".join(f"{t} ({cs[0].msgtype})" for t, cs in _by_topic(reader.connections)
+                         .items())
+        raise InputError(f"{path}: no topic {topic!r} in the bag (it has {have or 'no topics'});"
+                         f" 'impedance-pbd topics {path}' lists them")
+    msgtype = conns[0].msgtype
+    if msgtype not in allowed:
+        raise InputError(f"{path}: topic {topic!r} holds {msgtype}, which cannot give {what}; "
+                         f"expected {' or '.join(allowed)}")
+    return conns, msgtype
+
+
+def _stamps_ns(sec: np.ndarray, nsec: np.ndarray) -> np.ndarray:
+    return sec.astype(np.int64) * 1_000_000_000 + nsec.astype(np.int64)
+
+
+def _bulk(reader, conns, msgtype: str, n_values: int):
+    """Decode fixed-layout stamped messages with numpy: (stamp_ns, recv_ns, values, frame_id).
+
+    Returns ``None`` when the layout is not fixed (the slow path is then used).
+    """
+    recv: list[int] = []
+    raws: list[bytes] = []
+    for _c, ts, raw in reader.messages(connections=conns):
+        recv.append(ts)
+        raws.append(bytes(raw))
+    if not raws:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, n_values)), ""
+    size = len(raws[0])
+    if any(len(r) != size for r in raws):
+        return None
+    is2 = reader.is2
+    first = raws[0]
+    if is2:
+        if first[:2] not in (b"\x00\x01",):  # little-endian plain CDR only
+            return None
+        strlen = int(np.frombuffer(first, "<u4", 1, 12)[0])
+        data_at = 4 + -(-(16 + strlen - 4) // 8) * 8
+        frame = first[16:16 + strlen].rstrip(b"\x00").decode("utf-8", "replace")
+        sec_at, nsec_at = 4, 8
+    else:
+        strlen = int(np.frombuffer(first, "<u4", 1, 12)[0])
+        data_at = 16 + strlen
+        frame = first[16:16 + strlen].decode("utf-8", "replace")
+        sec_at, nsec_at = 4, 8
+    if data_at + 8 * n_values != size:
+        return None
+    buf = np.frombuffer(b"".join(raws), dtype=np.uint8).reshape(len(raws), size)
+    sec = buf[:, sec_at:sec_at + 4].copy().view("<i4")[:, 0]
+    nsec = buf[:, nsec_at:nsec_at + 4].copy().view("<u4")[:, 0]
+    vals = buf[:, data_at:data_at + 8 * n_values].copy().view("<f8")
+    if buf.shape[0] and np.any(buf[:, 12:16 + strlen] != buf[0, 12:16 + strlen]):
+        return None  # frame_id changes
+    # check against rosbags' deserializer
+    for k in {0, len(raws) - 1}:
+        msg = reader.deserialize(raws[k], msgtype)
+        ref = _values(msg, msgtype)
+        if not np.array_equal(ref, vals[k]) or msg.header.frame_id != frame or (
+                msg.header.stamp.sec != sec[k] or msg.header.stamp.nanosec != nsec[k]):
+            return None
+    return _stamps_ns(sec, nsec), np.asarray(recv, np.int64), vals, frame
+
+
+def _values(msg, msgtype: str) -> np.ndarray:
+    if msgtype == "geometry_msgs/msg/PoseStamped":
+        p, o = msg.pose.position, msg.pose.orientation
+        return np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w])
+    if msgtype == "geometry_msgs/msg/WrenchStamped":
+        f, m = msg.wrench.force, msg.wrench.torque
+        return np.array([f.x, f.y, f.z, m.x, m.y, m.z])
+    if msgtype == "geometry_msgs/msg/TransformStamped":
+        p, o = msg.transform.translation, msg.transform.rotation
+        return np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w])
+    raise AssertionError(msgtype)
+
+
+def _slow(reader, conns, msgtype: str, frame_check: bool = True):
+    stamps, recv, vals, frames = [], [], [], set()
+    for _c, ts, raw in reader.messages(connections=conns):
+        msg = reader.deserialize(raw, msgtype)
+        recv.append(ts)
+        stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+        vals.append(_values(msg, msgtype))
+        frames.add(msg.header.frame_id)
+    return (np.asarray(stamps, np.int64), np.asarray(recv, np.int64),
+            np.asarray(vals, float).reshape(-1, 7 if "Wrench" not in msgtype else 6), frames)
+
+
+def _pick(stamp_ns: np.ndarray, recv_ns: np.ndarray, stamp: str, topic: str, path) -> np.ndarray:
+    if stamp == "bag":
+        return recv_ns
+    if stamp != "header":
+        raise InputError(f"--stamp: expected header or bag, got {stamp!r}")
+    if stamp_ns.size and np.all(stamp_ns == 0):
+        raise InputError(f"{path}: topic {topic!r}: every header stamp is zero; use --stamp bag "
+                         f"(the bag's receive time)")
+    return stamp_ns
+
+
+def read_wrench_stream(reader, path, topic: str, stamp: str = "header"):
+    """A WrenchStamped topic: ``(stamps_ns (n,), force (n, 3) N, torque (n, 3) N m, frame_id)``.
+
+    Parameters
+    ----------
+    reader : rosbags.highlevel.AnyReader
+        From :func:`open_bag`.
+    path : str or path-like
+        The bag, for messages.
+    topic : str
+    stamp : {"header", "bag"}
+        Which time to use.
+    """
+    conns, msgtype = _topic(reader, topic, path, WRENCH_TYPES, "a wrench")
+    got = _bulk(reader, conns, msgtype, 6)
+    if got is None:
+        st, rv, vals, frames = _slow(reader, conns, msgtype)
+        if len(frames) > 1:
+            raise InputError(f"{path}: topic {topic!r}: the wrench's frame_id changes "
+                             f"({', '.join(sorted(frames))}); expected one sensor frame")
+        frame = next(iter(frames), "")
+    else:
+        st, rv, vals, frame = got
+    if st.size < 2:
+        raise InputError(f"{path}: topic {topic!r} holds {st.size} message(s); expected a "
+                         f"wrench stream")
+    return _pick(st, rv, stamp, topic, path), vals[:, :3], vals[:, 3:], frame
+
+
+def _tf_edges(reader, path, topics: list[str], stamp: str):
+    """Every transform on TF topics: {(parent, child): (stamps_ns, pos (n,3), quat (n,4))}."""
+    edges: dict[tuple[str, str], list] = {}
+    for topic in topics:
+        conns = [c for c in reader.connections if c.topic == topic]
+        if not conns:
+            continue
+        msgtype = conns[0].msgtype
+        static = topic.endswith("tf_static")
+        for _c, ts, raw in reader.messages(connections=conns):
+            msg = reader.deserialize(raw, msgtype)
+            tfs = msg.transforms if hasattr(msg, "transforms") else [msg]
+            for x in tfs:
+                st = x.header.stamp.sec * 1_000_000_000 + x.header.stamp.nanosec
+                key = (x.header.frame_id.lstrip("/"), x.child_frame_id.lstrip("/"))
+                tr, ro = x.transform.translation, x.transform.rotation
+                edges.setdefault(key, []).append(
+                    (ts if stamp == "bag" else st, static, tr.x, tr.y, tr.z, ro.x, ro.y, ro.z,
+                     ro.w))
+    out = {}
+    for key, rows in edges.items():
+        a = np.asarray([r[2:] for r in rows], float)
+        st = np.asarray([r[0] for r in rows], np.int64)
+        static = all(r[1] for r in rows)
+        order = np.argsort(st, kind="stable")
+        out[key] = (st[order], a[order, :3], a[order, 3:], static)
+    return out
+
+
+def _chain(edges, parent: str, child: str, path, topics):
+    """Edges (key, inverted) from ``parent`` to ``child`` through the TF tree."""
+    nbr: dict[str, list] = {}
+    for (a, b) in edges:
+        nbr.setdefault(a, []).append(((a, b), False, b))
+        nbr.setdefault(b, []).append(((a, b), True, a))
+    frames = sorted(nbr)
+    for f in (parent, child):
+        if f not in nbr:
+            raise InputError(f"{path}: frame {f!r} does not exist in {', '.join(topics)} (frames:"
+                             f" {', '.join(frames) or 'none'})")
+    prev: dict[str, tuple] = {parent: ()}
+    queue = [parent]
+    while queue:
+        f = queue.pop(0)
+        for key, inv, g in nbr[f]:
+            if g not in prev:
+                prev[g] = (f, key, inv)
+                queue.append(g)
+    if child not in prev:
+        raise InputError(f"{path}: frames {parent!r} and {child!r} are not connected in "
+                         f"{', '.join(topics)}")
+    out = []
+    f = child
+    while f != parent:
+        g, key, inv = prev[f]
+        out.append((key, inv))
+        f = g
+    return out[::-1]
+
+
+def read_pose_stream(reader, path, topic: str, frames: tuple[str, str] | None = None,
+                     stamp: str = "header"):
+    """The end-effector pose: ``(stamps_ns (n,), position (n, 3) m, quaternion (n, 4), frame)``.
+
+    Parameters
+    ----------
+    reader : rosbags.highlevel.AnyReader
+    path : str or path-like
+        The bag, for messages.
+    topic : str
+        A PoseStamped, TransformStamped or TFMessage topic.
+    frames : (str, str), optional
+        ``(base, tool)``: required for TF topics (the transform of ``tool`` in
+        ``base``, chained through the tree and ``/tf_static``); for a
+        PoseStamped topic, ``base`` must be its ``frame_id``.
+    stamp : {"header", "bag"}
+
+    Returns
+    -------
+    stamps_ns, position, quaternion, frame_id
+        ``frame_id`` is the base frame the pose is given in.
+    """
+    conns, msgtype = _topic(reader, topic, path, POSE_TYPES, "a pose")
+    if msgtype == "geometry_msgs/msg/PoseStamped":
+        got = _bulk(reader, conns, msgtype, 7)
+        if got is None:
+            st, rv, vals, fr = _slow(reader, conns, msgtype)
+            if len(fr) > 1:
+                raise InputError(f"{path}: topic {topic!r}: the pose's frame_id changes "
+                                 f"({', '.join(sorted(fr))}); expected one base frame")
+            frame = next(iter(fr), "")
+        else:
+            st, rv, vals, frame = got
+        if frames is not None and frames[0] and frames[0] != frame:
+            raise InputError(f"{path}: topic {topic!r} gives the pose in frame {frame!r}, not "
+                             f"in {frames[0]!r} (--frames); frame {frames[0]!r} does not exist "
+                             f"on that topic")
+        if st.size < 2:
+            raise InputError(f"{path}: topic {topic!r} holds {st.size} message(s); expected a "
+                             f"pose stream")
+        return (_pick(st, rv, stamp, topic, path), vals[:, :3],
+                quat_normalize(vals[:, 3:], f"{path}: topic {topic!r}"), frame)
+    if frames is None or not frames[0] or not frames[1]:
+        raise InputError(f"{path}: topic {topic!r} holds {msgtype}: name the frame pair with "
+                         f"--frames BASE:TOOL ('impedance-pbd topics {path}' lists them)")
+    topics = [topic] + [t for t in ("/tf_static", "tf_static")
+                        if t != topic and any(c.topic == t for c in reader.connections)]
+    edges = _tf_edges(reader, path, topics, stamp)
+    chain = _chain(edges, frames[0], frames[1], path, topics)
+    dynamic = [edges[k] for k, _inv in chain if not edges[k][3]]
+    if not dynamic:
+        raise InputError(f"{path}: the transform {frames[0]}->{frames[1]} is static in "
+                         f"{', '.join(topics)}; expected a moving end-effector")
+    times = max(dynamic, key=lambda e: e[0].size)[0]
+    times = np.unique(times)
+    if times.size < 2:
+        raise InputError(f"{path}: the transform {frames[0]}->{frames[1]} has {times.size} "
+                         f"stamp(s); expected a pose stream")
+    tq = (times - times[0]) * 1e-9
+    pos = np.zeros((times.size, 3))
+    quat = np.tile([0.0, 0.0, 0.0, 1.0], (times.size, 1))
+    for key, inv in chain:
+        st, p, q, static = edges[key]
+        ts = (st - times[0]) * 1e-9
+        if static or st.size == 1:
+            pe = np.repeat(p[-1:], times.size, 0)
+            qe = np.repeat(quat_normalize(q[-1:]), times.size, 0)
+        else:
+            _, first = np.unique(ts, return_index=True)
+            ts, p, q = ts[first], p[first], q[first]
+            pe = np.column_stack([np.interp(tq, ts, p[:, j]) for j in range(3)])
+            qe = slerp(tq, ts, q)
+        if inv:
+            qe = qe * np.array([-1.0, -1.0, -1.0, 1.0])
+            pe = -np.einsum("nij,nj->ni", quat_to_matrix(qe), pe)
+        # compose: T = T * T_edge
+        pos = pos + np.einsum("nij,nj->ni", quat_to_matrix(quat), pe)
+        quat = quat_normalize(quat_multiply(quat, qe))
+    quat[quat[:, 3] < 0] *= -1.0
+    return times, pos, quat, frames[0]

@@ -1,0 +1,586 @@
+"""Every supported demonstration source read into one canonical log.
+
+Sources: the canonical CSV / CSV.gz / Parquet log (with a column map and
+units for other names), ROS 1 bags, ROS 2 bags (sqlite3 or MCAP) and HDF5
+files.  :class:`SourceOptions` holds what a source needs (topics, frames,
+dataset paths, units, the sensor's frame, bias and tool weight); it can be
+saved as a small TOML *log profile* (a ``[log]`` table with the same keys) and
+reused with ``--profile``.  :func:`read_source` returns the canonical
+:class:`DemonstrationLog` (uniformly sampled, SI, base frame, force on the
+environment; ``qx,qy,qz,qw`` and ``tx,ty,tz`` when the source has them) and a
+conversion report (what was read, rates, gaps, jitter, frames applied, bias
+and tool weight removed).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import os
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from impedance_pbd.errors import InputError, warn_input
+from impedance_pbd.logs._align import Stream, align_streams
+from impedance_pbd.logs._files import FORCE_UNITS, POSITION_UNITS, TIME_UNITS, read_log
+from impedance_pbd.logs._frames import (
+    compensate_wrench,
+    estimate_tool,
+    quat_multiply,
+    quat_normalize,
+    quat_to_matrix,
+)
+from impedance_pbd.logs._log import (
+    MAX_GAP,
+    ORIENTATION_COLUMNS,
+    TORQUE_COLUMNS,
+    DemonstrationLog,
+    check_time,
+    resample_uniform,
+    unit_warnings,
+)
+
+__all__ = ["SourceOptions", "read_source", "source_kind", "load_profile", "profile_text",
+           "report_lines", "parse_column_map"]
+
+
+@dataclass(frozen=True)
+class SourceOptions:
+    """How to read a demonstration source (every field has a CLI option of the same name).
+
+    Attributes
+    ----------
+    columns : dict of str to str, optional
+        Column map: canonical name (``t, x, y, z, fx, fy, fz, qx, qy, qz, qw,
+        tx, ty, tz``; for HDF5 also ``position, force, orientation, torque``)
+        -> the source's name or dataset path.
+    position_unit : {"m", "cm", "mm", "um"}
+    time_unit : {"s", "ms", "us", "ns"}
+    force_unit : {"N", "mN"}
+    force_sign : {1, -1}
+        +1: the force (wrench) in the source is the force on the
+        environment; -1: the reaction on the robot, what an F/T sensor
+        reports (``--force-is-reaction``).
+    pose_topic, wrench_topic : str, optional
+        Bag topics (PoseStamped / TransformStamped / TFMessage; WrenchStamped).
+    frames : (str, str), optional
+        ``(base, tool)``: the frame pair of a TF topic; for a PoseStamped
+        topic, the frame its poses must be in.
+    stamp : {"header", "bag"}
+        Message time: ``header.stamp`` or the bag's receive time.
+    rate_hz : float, optional
+        Grid rate, Hz (default: the fastest stream's); for an HDF5 source
+        without a time dataset, its sampling rate.
+    max_gap : float
+        Longest dropout bridged, in intervals of the stream.
+    wrench_frame : {"auto", "sensor", "base"}
+        Frame of the force readings: ``sensor`` rotates them by the
+        end-effector orientation and ``sensor_rotation``; ``auto`` (bags):
+        ``base`` when the wrench's frame_id is the pose's base frame, else
+        ``sensor``; tables and HDF5: ``base``.
+    sensor_rotation : (4,) floats
+        The sensor frame in the end-effector frame, ``qx,qy,qz,qw``.
+    tool_point : (3,) floats
+        The tool point (where the force acts) in the end-effector frame, m:
+        the log's position is moved there and the torque taken about it.
+    tool_mass : float or "estimate"
+        Mass of the tool beyond the sensor, kg (0: no weight removed;
+        ``estimate``: fitted on the free-motion samples, which needs several
+        orientations there).
+    centre_of_mass : (3,) floats
+        The tool's centre of mass in the sensor frame, m (torques only).
+    gravity : (3,) floats
+        Gravity in the base frame, m/s^2.
+    bias : "none", "auto" or (3,) floats
+        Sensor bias, N (sensor frame): ``auto`` fits it on the free-motion samples.
+    free_motion : (float, float)
+        Window without contact, s from the log's start, for the bias and mass.
+    demo : str, optional
+        HDF5 demonstration group.
+    """
+
+    columns: dict[str, str] | None = None
+    position_unit: str = "m"
+    time_unit: str = "s"
+    force_unit: str = "N"
+    force_sign: int = 1
+    pose_topic: str | None = None
+    wrench_topic: str | None = None
+    frames: tuple[str, str] | None = None
+    stamp: str = "header"
+    rate_hz: float | None = None
+    max_gap: float = MAX_GAP
+    wrench_frame: str = "auto"
+    sensor_rotation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
+    tool_point: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    tool_mass: float | str = 0.0
+    centre_of_mass: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+    bias: str | tuple[float, float, float] = "none"
+    free_motion: tuple[float, float] = (0.0, 0.5)
+    demo: str | None = None
+
+    def __post_init__(self) -> None:
+        def vec(name, n):
+            v = getattr(self, name)
+            try:
+                a = tuple(float(x) for x in v)
+            except (TypeError, ValueError):
+                raise InputError(f"{name}: expected {n} numbers, got {v!r}") from None
+            if len(a) != n or not all(math.isfinite(x) for x in a):
+                raise InputError(f"{name}: expected {n} finite numbers, got {v!r}")
+            object.__setattr__(self, name, a)
+
+        for name, n in (("sensor_rotation", 4), ("tool_point", 3), ("centre_of_mass", 3),
+                        ("gravity", 3), ("free_motion", 2)):
+            vec(name, n)
+        q = np.asarray(self.sensor_rotation)
+        if abs(np.linalg.norm(q) - 1.0) > 1e-3:
+            raise InputError(f"sensor_rotation: expected a unit quaternion qx,qy,qz,qw, got "
+                             f"{list(self.sensor_rotation)}")
+        choices = (("position_unit", tuple(POSITION_UNITS)), ("time_unit", tuple(TIME_UNITS)),
+                   ("force_unit", tuple(FORCE_UNITS)), ("stamp", ("header", "bag")),
+                   ("wrench_frame", ("auto", "sensor", "base")))
+        for name, allowed in choices:
+            if getattr(self, name) not in allowed:
+                raise InputError(f"{name}: expected one of {', '.join(allowed)}, got "
+                                 f"{getattr(self, name)!r}")
+        if self.force_sign not in (1, -1):
+            raise InputError(f"force_sign: expected 1 or -1, got {self.force_sign!r}")
+        if isinstance(self.bias, str):
+            if self.bias not in ("none", "auto"):
+                raise InputError(f"bias: expected none, auto or fx,fy,fz, got {self.bias!r}")
+        else:
+            vec("bias", 3)
+        if isinstance(self.tool_mass, str):
+            if self.tool_mass != "estimate":
+                raise InputError(f"tool_mass: expected a mass in kg or 'estimate', got "
+                                 f"{self.tool_mass!r}")
+        elif not (math.isfinite(float(self.tool_mass)) and float(self.tool_mass) >= 0):
+            raise InputError(f"tool_mass: expected a non-negative mass in kg, got "
+                             f"{self.tool_mass!r}")
+        if self.rate_hz is not None and not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
+            raise InputError(f"rate_hz: expected a positive rate in Hz, got {self.rate_hz!r}")
+        if not (math.isfinite(self.max_gap) and self.max_gap >= 1):
+            raise InputError(f"max_gap: expected a number of intervals >= 1, got {self.max_gap!r}")
+        lo, hi = self.free_motion
+        if not (0 <= lo < hi):
+            raise InputError(f"free_motion: expected START:END with 0 <= START < END (s), got "
+                             f"{lo:g}:{hi:g}")
+        if self.frames is not None:
+            fr = tuple(str(f).lstrip("/") for f in self.frames)
+            if len(fr) != 2 or not fr[0] or not fr[1]:
+                raise InputError(f"frames: expected BASE:TOOL, got {self.frames!r}")
+            object.__setattr__(self, "frames", fr)
+        if self.columns is not None:
+            object.__setattr__(self, "columns", {str(k): str(v)
+                                                 for k, v in dict(self.columns).items()})
+
+    def replace(self, **changes: Any) -> SourceOptions:
+        """A copy with the given fields changed (``None`` values are ignored)."""
+        return dataclasses.replace(self, **{k: v for k, v in changes.items() if v is not None})
+
+
+def parse_column_map(text: str, option: str = "--columns") -> dict[str, str]:
+    """``"t=time,x=ee_x"`` -> ``{"t": "time", "x": "ee_x"}``.
+
+    Parameters
+    ----------
+    text : str
+    option : str
+        Names the option in messages.
+
+    Returns
+    -------
+    dict of str to str
+    """
+    out: dict[str, str] = {}
+    for part in str(text).split(","):
+        if not part.strip():
+            continue
+        k, sep, v = part.partition("=")
+        if not sep or not k.strip() or not v.strip():
+            raise InputError(f"{option}: expected NAME=SOURCE pairs separated by commas (e.g. "
+                             f"t=time,x=ee_x), got {part.strip()!r}")
+        if k.strip() in out:
+            raise InputError(f"{option}: {k.strip()!r} is given twice")
+        out[k.strip()] = v.strip()
+    if not out:
+        raise InputError(f"{option}: expected NAME=SOURCE pairs, got {text!r}")
+    return out
+
+
+_FIELDS = {f.name for f in dataclasses.fields(SourceOptions)}
+
+
+def load_profile(path: str | os.PathLike) -> SourceOptions:
+    """A log profile: a TOML file whose ``[log]`` table holds :class:`SourceOptions` keys.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    SourceOptions
+    """
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"{p}: cannot read the log profile: no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{p}: cannot read the log profile ({exc})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{p}: not valid TOML ({' '.join(str(exc).split())})") from None
+    extra = sorted(set(data) - {"log"})
+    if extra or not isinstance(data.get("log"), dict):
+        raise InputError(f"{p}: expected one [log] table, got "
+                         f"{', '.join(extra) if extra else 'none'}")
+    tab = dict(data["log"])
+    unknown = sorted(set(tab) - _FIELDS - {"force_is_reaction"})
+    if unknown:
+        raise InputError(f"{p}: [log] unknown key(s) {', '.join(unknown)}; expected some of "
+                         f"{', '.join(sorted(_FIELDS))}")
+    if "force_is_reaction" in tab:
+        v = tab.pop("force_is_reaction")
+        if not isinstance(v, bool):
+            raise InputError(f"{p}: [log] force_is_reaction: expected true or false")
+        tab.setdefault("force_sign", -1 if v else 1)
+    try:
+        return SourceOptions(**tab)
+    except InputError as exc:
+        raise InputError(f"{p}: [log] {exc}") from None
+    except TypeError as exc:
+        raise InputError(f"{p}: [log] {exc}") from None
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int | float):
+        return repr(float(v)) if isinstance(v, float) else str(v)
+    if isinstance(v, dict):
+        return "{ " + ", ".join(f'"{k}" = {_toml_value(x)}' for k, x in v.items()) + " }"
+    return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+
+
+def profile_text(opts: SourceOptions) -> str:
+    """The options as a log profile (TOML), only the fields that differ from the defaults."""
+    default = SourceOptions()
+    lines = ["# impedance-pbd log profile (impedance-pbd convert/identify/plan --profile FILE)",
+             "[log]"]
+    for f in dataclasses.fields(SourceOptions):
+        v = getattr(opts, f.name)
+        if v is None or v == getattr(default, f.name):
+            continue
+        lines.append(f"{f.name} = {_toml_value(v)}")
+    return "\n".join(lines) + "\n"
+
+
+def source_kind(path: str | os.PathLike) -> str:
+    """``"bag"``, ``"hdf5"`` or ``"table"`` (CSV / CSV.gz / Parquet) from the name or bytes."""
+    from impedance_pbd.logs._hdf5 import is_hdf5
+    from impedance_pbd.logs._ros import is_bag
+
+    if is_bag(path):
+        return "bag"
+    if is_hdf5(path):
+        return "hdf5"
+    return "table"
+
+
+@dataclass
+class _Raw:
+    t: np.ndarray
+    position: np.ndarray
+    force: np.ndarray
+    orientation: np.ndarray | None = None
+    torque: np.ndarray | None = None
+    extra: dict[str, np.ndarray] = field(default_factory=dict)
+    wrench_frame: str = "base"
+    frame_id: str | None = None
+    report: dict[str, Any] = field(default_factory=dict)
+    notes: list[str] = field(default_factory=list)
+
+
+def _read_table(path, opts: SourceOptions) -> _Raw:
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        log = read_log(path, columns=opts.columns, position_unit=opts.position_unit,
+                       time_unit=opts.time_unit, force_unit=opts.force_unit)
+    extra = dict(log.extra)
+    q = log.orientation
+    tq = None
+    for c in ORIENTATION_COLUMNS:
+        extra.pop(c, None)
+    if all(c in extra for c in TORQUE_COLUMNS):
+        tq = np.column_stack([extra.pop(c) for c in TORQUE_COLUMNS])
+    frame = "base" if opts.wrench_frame == "auto" else opts.wrench_frame
+    rep = {"kind": "table", "columns": opts.columns or {}, "samples_read": log.n_samples}
+    notes = [str(w.message) for w in caught]
+    return _Raw(log.t, log.position, log.force, q, tq, extra, frame, None, rep,
+                [n for n in notes if not n.endswith("(the log's positions are in m)")
+                 and "too slow for contact dynamics" not in n])
+
+
+def _read_hdf5(path, opts: SourceOptions) -> _Raw:
+    from impedance_pbd.logs._hdf5 import read_hdf5_arrays
+
+    demo, a = read_hdf5_arrays(path, opts.demo, opts.columns or {})
+    src = f"{path}:{demo}"
+
+    def vec(name: str, comps: tuple[str, ...], required: bool):
+        if name in a:
+            return a[name]
+        if all(c in a for c in comps):
+            return np.column_stack([a[c] for c in comps])
+        if required:
+            raise InputError(f"{src}: no {name} dataset; give --columns {name}=PATH (or "
+                             f"{','.join(c + '=PATH' for c in comps)})")
+        return None
+
+    pos = vec("position", ("x", "y", "z"), True) * POSITION_UNITS[opts.position_unit]
+    frc = vec("force", ("fx", "fy", "fz"), True) * FORCE_UNITS[opts.force_unit]
+    q = vec("orientation", ORIENTATION_COLUMNS, False)
+    tq = vec("torque", TORQUE_COLUMNS, False)
+    n = pos.shape[0]
+    if "t" in a:
+        t = a["t"] * TIME_UNITS[opts.time_unit]
+    elif opts.rate_hz is not None:
+        t = np.arange(n) / opts.rate_hz
+    else:
+        raise InputError(f"{src}: no time dataset; give --columns t=PATH or --rate HZ")
+    if q is not None:
+        q = quat_normalize(q, src)
+    rep = {"kind": "hdf5", "demo": demo, "datasets": opts.columns or {}, "samples_read": int(n)}
+    notes: list[str] = []
+    for name, arr in (("t", t), ("position", pos), ("force", frc)):
+        bad = np.nonzero(~np.all(np.isfinite(arr.reshape(n, -1)), axis=1))[0]
+        if len(bad):
+            raise InputError(f"{src}: row {int(bad[0])} of {name}: expected finite numbers")
+    if np.any(np.diff(t) <= 0):
+        i = int(np.nonzero(np.diff(t) <= 0)[0][0]) + 1
+        raise InputError(f"{src}: row {i} of t: expected strictly increasing time, got "
+                         f"{t[i]!r} after {t[i - 1]!r}")
+    grid = check_time(t, src, lambda i: f"row {i}")
+    if grid is not None:
+        extra = {f"q{j}": q[:, j] for j in range(4)} if q is not None else {}
+        if tq is not None:
+            extra.update({f"tq{j}": tq[:, j] for j in range(3)})
+        t, pos, frc, ex, note = resample_uniform(t, pos, frc, extra, src, lambda i: f"row {i}")
+        notes.append(note)
+        if q is not None:
+            q = quat_normalize(np.column_stack([ex[f"q{j}"] for j in range(4)]), src)
+        if tq is not None:
+            tq = np.column_stack([ex[f"tq{j}"] for j in range(3)])
+    frame = "base" if opts.wrench_frame == "auto" else opts.wrench_frame
+    return _Raw(t, pos, frc, q, tq, {}, frame, None, rep, notes)
+
+
+def _read_bag(path, opts: SourceOptions) -> _Raw:
+    from impedance_pbd.logs._ros import list_topics, open_bag, read_pose_stream, read_wrench_stream
+
+    if not opts.pose_topic or not opts.wrench_topic:
+        have = ", ".join(f"{ti.topic} ({ti.msgtype})" for ti in list_topics(path, frames=False))
+        missing = " and ".join(o for o, v in (("--pose-topic", opts.pose_topic),
+                                              ("--wrench-topic", opts.wrench_topic)) if not v)
+        raise InputError(f"{path}: a bag needs {missing} (it has {have or 'no topics'})")
+    with open_bag(path) as reader:
+        st_p, pos, quat, base = read_pose_stream(reader, path, opts.pose_topic, opts.frames,
+                                                 opts.stamp)
+        st_w, frc, tq, wframe = read_wrench_stream(reader, path, opts.wrench_topic, opts.stamp)
+    scale_p = POSITION_UNITS[opts.position_unit]
+    scale_f = FORCE_UNITS[opts.force_unit]
+    origin = int(min(st_p[0], st_w[0]))
+    sp = Stream(opts.pose_topic, (st_p - origin) * 1e-9, {"position": pos * scale_p,
+                                                          "orientation": quat})
+    sw = Stream(opts.wrench_topic, (st_w - origin) * 1e-9, {"force": frc * scale_f,
+                                                            "torque": tq * scale_f})
+    tg, v, stats = align_streams([sp, sw], opts.rate_hz, opts.max_gap)
+    frame = opts.wrench_frame
+    if frame == "auto":
+        frame = "base" if wframe.lstrip("/") == base.lstrip("/") else "sensor"
+    rep = {"kind": "bag", "t_origin_ns": origin, "streams": [s.to_dict() for s in stats],
+           "pose_topic": opts.pose_topic, "wrench_topic": opts.wrench_topic,
+           "pose_frame": base, "wrench_frame_id": wframe, "stamp": opts.stamp}
+    notes = []
+    for s in stats:
+        if s.jitter > 0.01:
+            notes.append(f"{path}: {s.name}: stamps jitter by up to {s.jitter:.1%} of its "
+                         f"{1e3 / s.rate_hz:.4g} ms interval (largest gap {s.largest_gap * 1e3:.4g}"
+                         f" ms); aligned by interpolation")
+    return _Raw(tg, v["position"], v["force"], v["orientation"], v["torque"], {}, frame,
+                base or None, rep, notes)
+
+
+def read_source(path: str | os.PathLike, opts: SourceOptions | None = None
+                ) -> tuple[DemonstrationLog, dict[str, Any]]:
+    """Read any supported source into the canonical log, with a conversion report.
+
+    Parameters
+    ----------
+    path : str or path-like
+        ``.csv``, ``.csv.gz``, ``.parquet``, ``.bag``, ``.mcap``, a ROS 2 bag
+        directory, or ``.h5``/``.hdf5``.
+    opts : SourceOptions, optional
+
+    Returns
+    -------
+    log : DemonstrationLog
+        Uniformly sampled, SI, base frame, force on the environment; the
+        orientation (``qx..qw``) and the torque about the tool point
+        (``tx..tz``, N m, base frame) as extra columns when the source has them.
+    report : dict
+        What was read and done (JSON-able): ``kind``, ``source``, streams or
+        columns, ``grid`` (rate, samples, span), ``frames``, ``force_sign``,
+        ``bias``, ``tool_mass``, ``notes``.
+
+    Raises
+    ------
+    InputError
+        One line naming the source and the topic, frame, dataset, column or
+        option at fault.
+
+    Warns
+    -----
+    InputWarning
+        Jittered or resampled stamps, likely unit mistakes, contact inside
+        the free-motion window.
+    """
+    opts = opts or SourceOptions()
+    path = Path(path)
+    kind = source_kind(path)
+    if not path.exists() and not os.path.lexists(path):
+        raise InputError(f"{path}: cannot read: no such file")
+    raw = {"bag": _read_bag, "hdf5": _read_hdf5, "table": _read_table}[kind](path, opts)
+    src = str(path)
+    n = raw.t.size
+    R_ee = quat_to_matrix(raw.orientation) if raw.orientation is not None else None
+    q_fs = np.asarray(opts.sensor_rotation)
+    needs_q = raw.wrench_frame == "sensor" or any(opts.tool_point)
+    if needs_q and R_ee is None:
+        what = ("the wrench is in the sensor frame" if raw.wrench_frame == "sensor"
+                else "--tool-point is set")
+        raise InputError(f"{src}: {what} but the source has no end-effector orientation "
+                         f"(qx,qy,qz,qw); give the orientation or --wrench-frame base")
+    if raw.wrench_frame == "sensor":
+        R_s = quat_to_matrix(quat_multiply(raw.orientation, q_fs))
+        R_fs = quat_to_matrix(q_fs)
+    else:
+        R_s = np.broadcast_to(np.eye(3), (n, 3, 3))
+        R_fs = np.eye(3)
+    g = np.asarray(opts.gravity)
+    sign = int(opts.force_sign)
+    lo, hi = opts.free_motion
+    win = (raw.t - raw.t[0] >= lo) & (raw.t - raw.t[0] <= hi)
+    bias = np.zeros(3)
+    mass = 0.0 if opts.tool_mass == "estimate" else float(opts.tool_mass)
+    spread = None
+    if opts.bias == "auto" or opts.tool_mass == "estimate":
+        if win.sum() < 10:
+            raise InputError(f"{src}: free_motion window {lo:g}-{hi:g} s holds {int(win.sum())} "
+                             f"samples; expected at least 10 for the bias / tool mass")
+        m_given = None if opts.tool_mass == "estimate" else mass
+        mass, b_fit, spread = estimate_tool(raw.force[win], R_s[win], g, sign, m_given)
+        if opts.bias == "auto":
+            bias = b_fit
+        if opts.tool_mass == "estimate" and spread < 5.0:
+            raw.notes.append(f"{src}: the sensor's orientation varies by {spread:.2g} deg in the "
+                             f"free-motion window: the tool mass cannot be told from the bias "
+                             f"(both removed as one offset); give --tool-mass for a tool that "
+                             f"turns")
+    elif not isinstance(opts.bias, str):
+        bias = np.asarray(opts.bias, dtype=float)
+    tool_s = R_fs.T @ np.asarray(opts.tool_point)  # tool point in the sensor frame
+    t_bias = None
+    if raw.torque is not None and opts.bias == "auto":
+        # the torque bias: the free-motion torque less the tool weight's moment
+        w_s = -sign * mass * np.einsum("nji,j->ni", R_s[win], g)
+        t_bias = (raw.torque[win] - np.cross(np.asarray(opts.centre_of_mass), w_s)).mean(axis=0)
+    force, torque = compensate_wrench(raw.force, R_s, sign, bias, mass, g, raw.torque, t_bias,
+                                      tool_s, np.asarray(opts.centre_of_mass))
+    pos = raw.position
+    if any(opts.tool_point):
+        pos = pos + np.einsum("nij,j->ni", R_ee, np.asarray(opts.tool_point))
+    extra = dict(raw.extra)
+    if raw.orientation is not None:
+        q = quat_normalize(raw.orientation)
+        extra.update({c: q[:, j] for j, c in enumerate(ORIENTATION_COLUMNS)})
+    if torque is not None:
+        extra.update({c: torque[:, j] for j, c in enumerate(TORQUE_COLUMNS)})
+    notes = list(raw.notes)
+    if win.sum() >= 2 and (opts.bias == "auto" or mass):
+        resid = float(np.max(np.linalg.norm(force[win], axis=1)))
+        if resid > 0.5:
+            notes.append(f"{src}: after removing the bias and tool weight the force still "
+                         f"reaches {resid:.3g} N in the free-motion window {lo:g}-{hi:g} s: "
+                         f"contact there, or a wrong --tool-mass / --sensor-rotation?")
+    notes += unit_warnings(raw.t, pos, src)
+    log = DemonstrationLog(t=raw.t, position=pos, force=force, extra=extra, source=src,
+                           notes=tuple(notes))
+    for note in notes:
+        warn_input(note)
+    report = dict(raw.report)
+    report.update({
+        "source": src,
+        "units": {"position": opts.position_unit, "time": opts.time_unit,
+                  "force": opts.force_unit},
+        "grid": {"rate_hz": 1.0 / log.sample_time, "n_samples": log.n_samples,
+                 "t_start": float(log.t[0]), "t_end": float(log.t[-1])},
+        "frames": {"base": raw.frame_id, "wrench": raw.wrench_frame,
+                   "sensor_rotation": list(opts.sensor_rotation),
+                   "tool_point": list(opts.tool_point),
+                   "orientation": raw.orientation is not None},
+        "force_sign": sign,
+        "bias": {"mode": opts.bias if isinstance(opts.bias, str) else "given",
+                 "force": bias.tolist(), "torque": None if t_bias is None else t_bias.tolist()},
+        "tool_mass": {"mode": "estimate" if opts.tool_mass == "estimate" else "given",
+                      "kg": mass, "orientation_spread_deg": spread},
+        "free_motion": [lo, hi],
+        "columns_out": list(log.columns()),
+        "notes": notes,
+    })
+    return log, report
+
+
+def report_lines(report: dict[str, Any]) -> list[str]:
+    """The conversion report as short human-readable lines."""
+    out = [f"source {report['source']} ({report['kind']})"]
+    for s in report.get("streams", []):
+        out.append(f"  {s['name']}: {s['messages']} messages, {s['rate_hz']:.2f} Hz, "
+                   f"jitter {s['jitter']:.1%}, largest gap {s['largest_gap_s'] * 1e3:.3g} ms "
+                   f"at t = {s['largest_gap_at']:.3f} s")
+    if report.get("demo"):
+        out.append(f"  demonstration {report['demo']}: {report['samples_read']} rows")
+    if report.get("columns"):
+        out.append("  columns " + ",".join(f"{k}={v}" for k, v in report["columns"].items()))
+    g = report["grid"]
+    out.append(f"  grid {g['rate_hz']:.6g} Hz, {g['n_samples']} samples, "
+               f"{g['t_start']:.4f}-{g['t_end']:.4f} s")
+    u = report["units"]
+    out.append(f"  units in: position {u['position']}, time {u['time']}, force {u['force']}")
+    f = report["frames"]
+    out.append(f"  frames: base {f['base'] or '(as given)'}, wrench in the {f['wrench']} frame"
+               + (f", sensor rotation {f['sensor_rotation']}" if f["wrench"] == "sensor" else "")
+               + (f", tool point {f['tool_point']} m" if any(f["tool_point"]) else "")
+               + ("" if f["orientation"] else ", no orientation"))
+    out.append(f"  force sign {report['force_sign']:+d} ("
+               + ("reaction on the robot, negated" if report["force_sign"] < 0
+                  else "force on the environment") + ")")
+    b = report["bias"]
+    m = report["tool_mass"]
+    out.append(f"  bias {b['mode']}: [{', '.join(f'{v:.4g}' for v in b['force'])}] N; "
+               f"tool mass {m['mode']}: {m['kg']:.4g} kg"
+               + (f" (orientation spread {m['orientation_spread_deg']:.3g} deg)"
+                  if m["orientation_spread_deg"] is not None else ""))
+    out.append("  columns out: " + ",".join(report["columns_out"]))
+    return out
