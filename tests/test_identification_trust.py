@@ -202,3 +202,31 @@ def test_plan_runs_at_the_log_rate(tmp_path):
     ident, plan = plan_from_log(load_task("wipe-laboratory"), log)
     assert ident.sample_time == pytest.approx(2e-3)
     assert plan.sample_time == pytest.approx(0.01)
+
+
+def test_stuck_tip_and_stick_slip_stay_one_contact_with_the_right_normal():
+    # MuJoCo's exact Coulomb friction (mu = 0.4): while the tip is stuck the tangential
+    # direction is held by static friction, so the finger alone sets its stiffness
+    # (K_xx = K_v, above the normal's); the model test also fires at stick -> slip.  One
+    # contact, the normal along the force, not the stiffest direction.
+    mp = pytest.importorskip("mujoco_probe")
+    log, truth = mp.case("friction")
+    ident = identify(log, EstimatorParams(sample_time=log.sample_time, detector="model"))
+    (s,) = ident.contact_segments
+    assert math.degrees(math.acos(min(1.0, abs(float(s.normal @ truth.normal))))) < 2.0
+    assert abs(s.start_time - truth.contact_start) < 0.03
+    assert abs(s.end_time - truth.contact_end) < 0.03
+    assert ident.merged_discontinuities  # the stick -> slip detection, merged
+    k_true = truth.stiffness * K_V / (truth.stiffness + K_V)
+    assert s.apparent_stiffness == pytest.approx(k_true, rel=0.02)
+
+
+@pytest.mark.parametrize("name", ["press_flat", "slide_flat", "tilted", "soft", "stiff",
+                                  "noisy"])
+def test_model_detector_one_segment_per_mujoco_contact(name):
+    mp = pytest.importorskip("mujoco_probe")
+    log, truth = mp.case(name)
+    ident = identify(log, EstimatorParams(sample_time=log.sample_time, detector="model"))
+    (s,) = ident.contact_segments
+    assert abs(s.start_time - truth.contact_start) < 0.03
+    assert abs(s.end_time - truth.contact_end) < 0.03

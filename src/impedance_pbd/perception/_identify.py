@@ -313,6 +313,7 @@ def identify(
     k_f: float = D.K_F,
     k_p: float = D.K_P,
     decimation: int = 1,
+    friction: bool = False,
 ) -> Identification:
     """Identify the contact impedance of a demonstration.
 
@@ -329,6 +330,11 @@ def identify(
         ``K_x`` (F.3), N/m.
     decimation : int
         Keep every ``decimation``-th recursive output.
+    friction : bool
+        Also fit Coulomb + viscous friction along the surface and the normal
+        impedance with it removed, per contact segment, into
+        ``quality["friction"]`` (:func:`impedance_pbd.perception.friction_aware_fit`;
+        opt-in beyond the thesis, the linear estimates are unchanged).
 
     Returns
     -------
@@ -390,6 +396,13 @@ def identify(
     warnings: list[str] = []
     for s0, s1 in spans:
         seg, warn = _segment(len(segments), s0, s1, t, pos, p_vsf, f_ax, fnorm, prm, k_f, k_p)
+        if friction and seg.in_contact and seg.quality is not None:
+            from dataclasses import replace
+
+            from impedance_pbd.perception._beyond import segment_extras
+
+            extra = segment_extras(seg, pos[:, ax], f_ax, prm, friction=friction)
+            seg = replace(seg, quality={**seg.quality, **extra})
         segments.append(seg)
         warnings += warn
     return Identification(
@@ -496,9 +509,12 @@ def _merge_within_contact(
     returned to the threshold between the two spans) is kept only when it
     marks a change of environment: when one batch model over both spans
     leaves a residual larger than ``1.5`` times the pooled residual of the
-    two separate fits *and* larger than 2 % of the RMS contact force.  A
-    change of excitation alone (a slow hold, sliding at constant depth) fits
-    one model within that and is merged.
+    two separate fits *and* larger than 2 % of the RMS contact force, *and*
+    the two sides see different surfaces (normals more than 5 deg apart, or
+    surface offsets more than 2 mm apart, or stiffness along the normal
+    differing by more than 10 % where both excite it).  A change of
+    excitation alone (a slow hold, sliding at constant depth, stick to slip)
+    is merged.
 
     Returns
     -------
@@ -545,7 +561,81 @@ def _same_contact(left, right, p_vsf, f_ax, fnorm, prm) -> bool:
               if parts else 0.0)
     # Tustin outputs are sums of three samples (3.14): 4x the force
     f_rms = 4.0 * float(np.sqrt(np.mean(fnorm[a0:b1 + 1] ** 2)))
-    return fm[0] <= max(1.5 * pooled, 0.02 * f_rms)
+    if fm[0] <= max(1.5 * pooled, 0.02 * f_rms):
+        return True
+    # the linear model cannot absorb the change (stick-slip friction, say): still one
+    # environment if both sides see the same surface -- normal, location and (where
+    # both excite it) stiffness along it
+    ga, gb = _geometry(p_vsf, f_ax, prm, a0, a1), _geometry(p_vsf, f_ax, prm, b0, b1)
+    if ga is None or gb is None:
+        return False
+    (na, oa, ka), (nb, ob, kb) = ga, gb
+    if float(na @ nb) < math.cos(math.radians(5.0)) or abs(oa - ob) > 2e-3:
+        return False
+    return ka is None or kb is None or abs(ka - kb) <= 0.1 * max(abs(ka), abs(kb))
+
+
+def _geometry(p_vsf, f_ax, prm, a, b) -> tuple[np.ndarray, float, float | None] | None:
+    """Normal (identified axes), surface offset (m) and k_app (N/m, or None) of a span."""
+    if b + 1 - (a + 2) < 2 * prm.n_regressors:
+        return None
+    fit = batch_from_vsf(p_vsf, f_ax, prm.sample_time, prm.A, a, b + 1, prm.rcond,
+                         prm.residual_floor)
+    sl = slice(a, b + 1)
+    exc = excitation(p_vsf[sl], prm.sample_time)
+    mean_f = f_ax[sl].mean(axis=0)
+    n_d, _, excited, _ = _choose_normal(fit.K, exc, mean_f)
+    ref = p_vsf[sl].mean(axis=0)
+    if not excited:
+        return n_d, float(ref @ n_d), None
+    _, off = surface_point(fit.c, fit.K, n_d, ref)
+    proj = exc.basis @ (exc.basis.T @ n_d)
+    return n_d, off, float(proj @ fit.K @ n_d) / float(proj @ proj)
+
+
+def _choose_normal(K: np.ndarray, exc, mean_f: np.ndarray
+                   ) -> tuple[np.ndarray, bool, bool, float]:
+    """The contact normal a segment's data support (identified axes).
+
+    Returns ``(normal, stuck, normal_excited, along)``: the outward unit normal;
+    whether the stiffest direction was a tangential one held by static
+    friction; whether the motion excited the normal (at least half of it in
+    the excited subspace); and that fraction.
+    """
+    nf = float(np.linalg.norm(mean_f))
+    n_force = -mean_f / nf if nf > 0 else None
+    _, _, U = contact_normal(K)
+    E = exc.basis
+    d = K.shape[0]
+    if E.shape[1] == d:
+        cands = U.T  # (F.2): every direction excited; u_1 first
+    elif E.shape[1] > 0:
+        # only the excited rows of K carry information: the normal is the force
+        # response to the excited motion (right singular vectors of E E^T K)
+        _, _, vt = np.linalg.svd(E @ E.T @ K)
+        cands = vt[: E.shape[1]]
+    else:
+        cands = np.array([n_force if n_force is not None else U[:, 0]])
+    n_d = cands[0]
+    cone = math.cos(math.atan(D.FRICTION_CONE_MU))
+    stuck = False
+    if n_force is not None and abs(float(n_d @ n_force)) < cone and len(cands) > 1:
+        # the stiffest direction lies outside any friction cone around the contact force:
+        # a tangential direction held by static friction (the tip stuck, so the finger
+        # alone sets its stiffness, K = K_v).  The unilateral normal is the stiff
+        # direction along the force.
+        best = max(cands[1:], key=lambda u: abs(float(u @ n_force)))
+        if abs(float(best @ n_force)) >= cone:
+            n_d, stuck = best, True
+    n_d = orient_normal(n_d, mean_f)
+    along = exc.along(n_d)
+    normal_excited = along >= 0.5  # at least 30 deg of the motion's reach
+    if not normal_excited and n_force is not None:
+        # sliding at constant depth or a static hold: the stiffness along the normal
+        # is not in the data; the normal is the contact force's direction
+        n_d = orient_normal(n_force, mean_f)
+        along = exc.along(n_d)
+    return n_d, stuck, normal_excited, along
 
 
 def _segment(
@@ -580,23 +670,11 @@ def _segment(
     E = exc.basis
     d = prm.n_axes
     _, sv, _ = contact_normal(K)
-    if E.shape[1] == d:
-        n_d = contact_normal(K)[0]  # (F.2): every direction excited
-    elif E.shape[1] > 0:
-        # only the excited rows of K carry information: the normal is the force
-        # response to the excited motion (right singular vector of E E^T K)
-        _, _, vt = np.linalg.svd(E @ E.T @ K)
-        n_d = vt[0]
-    else:
-        n_d = n_force if n_force is not None else contact_normal(K)[0]
-    n_d = orient_normal(n_d, mean_f)
-    along = exc.along(n_d)
-    normal_excited = along >= 0.5  # at least 30 deg of the motion's reach
-    if not normal_excited and n_force is not None:
-        # sliding at constant depth or a static hold: the stiffness along the normal
-        # is not in the data; the normal is the contact force's direction
-        n_d = orient_normal(n_force, mean_f)
-        along = exc.along(n_d)
+    n_d, stuck, normal_excited, along = _choose_normal(K, exc, mean_f)
+    if stuck:
+        warnings.append(f"{where}: the stiffest direction ({sv[0]:.4g} N/m) is tangential, "
+                        "held by static friction (the tip was stuck); the normal is the stiff "
+                        "direction along the contact force")
     unexcited = [embed_axes(exc.directions[:, j], prm.axes, 0.0)
                  for j in range(d) if not exc.excited[j]]
     if unexcited:
