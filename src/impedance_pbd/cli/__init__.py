@@ -31,6 +31,8 @@ _COMMAND_MODULES = (
     "reproduce",
     "simulate",
     "scenarios",
+    "convert",
+    "topics",
 )
 
 

@@ -22,6 +22,7 @@ import math
 import sys
 
 from impedance_pbd import defaults as D
+from impedance_pbd.cli._source import add_source_options
 
 __all__ = ["register", "handler"]
 
@@ -102,7 +103,9 @@ def register(subparsers) -> None:
             "Defaults are the thesis's experiments."
         ),
     )
-    p.add_argument("log", metavar="LOG", help="demonstration log (.csv, .csv.gz, .parquet)")
+    p.add_argument("log", metavar="SOURCE",
+                   help="demonstration log (.csv, .csv.gz, .parquet) or recording (.bag, "
+                        ".mcap, ROS 2 bag directory, .h5; see the source options)")
     p.add_argument("--out", metavar="DIR", required=True, help="output directory")
     p.add_argument("--scenario", metavar="NAME|FILE", default=None,
                    help="apply a task's [identification] and [design] settings (prefilter, "
@@ -113,10 +116,6 @@ def register(subparsers) -> None:
                    help="identified components, e.g. xz or xyz (default: the axes the data "
                         "span, i.e. along which the tip moved > 1 mm or pushed more than the "
                         "force threshold)")
-    p.add_argument("--force-sign", type=int, choices=(1, -1), default=1,
-                   help="+1 (default): the force columns are the force applied to the "
-                        "environment; -1: they are the reaction on the robot (an F/T "
-                        "sensor's reading), negate them")
     p.add_argument("--prefilter-hz", type=_non_negative("--prefilter-hz"),
                    default=D.PREFILTER_HZ, metavar="HZ",
                    help="zero-phase 4th-order low-pass of position and force before "
@@ -157,30 +156,36 @@ def register(subparsers) -> None:
                    metavar="S", help="longest stored look-back for kappa, s")
     p.add_argument("--decimate", type=_positive_int("--decimate"), default=1, metavar="N",
                    help="write every N-th sample to recursive.csv (default 1)")
+    p.add_argument("--friction", action="store_true",
+                   help="also fit Coulomb + viscous friction along the surface (mu, b_t with "
+                        "95 %% intervals) and the normal impedance with it removed, per contact "
+                        "segment, into identification.json (beyond the thesis; off by default)")
     p.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
+    add_source_options(p)
     p.set_defaults(func=handler)
 
 
 def handler(args: argparse.Namespace) -> int:
     """Run the identification and write the outputs (atomically)."""
     from impedance_pbd._io import check_out_dir, staged_dir, write_json
+    from impedance_pbd.cli._source import read_source
     from impedance_pbd.errors import InputError
-    from impedance_pbd.logs import read_log, write_table
+    from impedance_pbd.logs import write_table
     from impedance_pbd.perception import EstimatorParams, data_axes, identify, parse_axes
-    from impedance_pbd.pipeline._run import prefilter, with_force_sign
+    from impedance_pbd.pipeline._run import prefilter
 
     def say(msg: str) -> None:
         print(msg, file=sys.stdout, flush=True)
 
-    inputs = [args.log] + ([args.scenario] if args.scenario else [])
+    inputs = [args.log] + ([args.scenario] if args.scenario else []) + (
+        [args.profile] if args.profile else [])
     check_out_dir(args.out, inputs)
     task = None
     if args.scenario is not None:
         from impedance_pbd.pipeline import load_task
 
         task = load_task(args.scenario)
-    log = read_log(args.log)
-    log = with_force_sign(log, args.force_sign)
+    log, _report = read_source(args)  # any source, the force sign and sensor options applied
     ts = log.sample_time
     say(f"read {args.log}: {log.n_samples} samples, T_s = {ts * 1e3:.6g} ms, "
         f"{log.duration:.3f} s")
@@ -192,7 +197,14 @@ def handler(args: argparse.Namespace) -> int:
             axes = parse_axes("".join(task.task.axes), "--scenario axes")
         say(f"identifying axes {''.join('xyz'[a] for a in axes)} with the settings of task "
             f"{task.name} ...")
-        ident = identify_log(task, log, axes)
+        if args.friction:  # identify_log's settings, with the friction fit
+            from impedance_pbd.pipeline._run import estimator_params
+
+            ident = identify(prefilter(log, task.identification.prefilter_hz),
+                             estimator_params(task, log.sample_time, axes), k_f=task.design.k_f,
+                             k_p=task.design.k_p, friction=True)
+        else:
+            ident = identify_log(task, log, axes)
         if args.decimate != 1:
             say("note: --decimate is ignored with --scenario")
     else:
@@ -224,7 +236,7 @@ def handler(args: argparse.Namespace) -> int:
             raise InputError(msg) from None
         say(f"identifying axes {params.axis_names} with the {params.detector} detector ...")
         ident = identify(prefilter(log, args.prefilter_hz), params, k_f=args.kf, k_p=args.kp,
-                         decimation=args.decimate)
+                         decimation=args.decimate, friction=args.friction)
     for w in ident.warnings:
         print(f"impedance-pbd: warning: {w}", file=sys.stderr, flush=True)
     n_c = len(ident.contact_segments)
@@ -235,6 +247,10 @@ def handler(args: argparse.Namespace) -> int:
             say(f"  contact {s.start_time:.3f}-{s.end_time:.3f} s: k_app = "
                 f"{s.apparent_stiffness:.4g} N/m, normal = "
                 f"[{', '.join(f'{v:.3f}' for v in s.normal)}]")
+        fr = (s.quality or {}).get("friction")
+        if fr and fr.get("mu") is not None:
+            say(f"    friction: mu = {fr['mu']:.4f} +- {1.96 * fr['mu_stderr']:.4f}, b_t = "
+                f"{fr['b_t']:.3g} N s/m; without it k_app = {fr['apparent_stiffness']:.4g} N/m")
     with staged_dir(args.out, [args.log]) as stage:
         write_json(stage / "identification.json", ident.to_dict())
         write_table(ident.recursive.columns(), stage / "recursive.csv", missing_as_empty=True)

@@ -6,6 +6,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from impedance_pbd.cli._source import add_source_options
+
 __all__ = ["register"]
 
 
@@ -17,26 +19,26 @@ def register(subparsers) -> None:
                     "Cartesian impedance controller.  Identification, design and gain "
                     "settings come from a task scenario (its [identification], [design] and "
                     "[replay] tables).")
-    p.add_argument("log", metavar="LOG", help="CSV, CSV.gz or Parquet demonstration log")
+    p.add_argument("log", metavar="SOURCE",
+                   help="CSV, CSV.gz or Parquet demonstration log, or a recording (.bag, .mcap, "
+                        "ROS 2 bag directory, .h5; see the source options)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--scenario", default="wipe-laboratory", metavar="NAME|FILE",
                    help="task scenario with the settings (default: %(default)s)")
-    p.add_argument("--force-sign", type=int, choices=(1, -1), default=1,
-                   help="+1 (default): the force columns are the force applied to the "
-                        "environment; -1: they are the reaction on the robot, negate them")
+    add_source_options(p)
     p.set_defaults(func=run_plan)
 
 
 def run_plan(args: argparse.Namespace) -> int:
     from impedance_pbd._io import check_out_dir, staged_dir, write_json
-    from impedance_pbd.logs import read_log
-    from impedance_pbd.pipeline import load_task, plan_from_log, with_force_sign
+    from impedance_pbd.cli._source import read_source
+    from impedance_pbd.pipeline import load_task, plan_from_log
     from impedance_pbd.pipeline._build import task_robot
     from impedance_pbd.pipeline._replay import check_plan_reach
 
     check_out_dir(args.out, [args.log, args.scenario])
     task = load_task(args.scenario)
-    log = with_force_sign(read_log(args.log), args.force_sign)
+    log, _report = read_source(args)  # any source, the force sign and sensor options applied
     print(f"read {log.n_samples} samples ({log.duration:.3g} s) from {args.log}", flush=True)
     ident, plan = plan_from_log(task, log)
     for w in ident.warnings:

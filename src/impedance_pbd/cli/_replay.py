@@ -6,6 +6,8 @@ import argparse
 import time
 from pathlib import Path
 
+from impedance_pbd.cli._source import add_source_options
+
 __all__ = ["register"]
 
 
@@ -15,26 +17,25 @@ def register(subparsers) -> None:
         description="Identify a recorded log, design its plan and replay it on the arm and "
                     "the surfaces (nominal and perturbed) of a task scenario; writes the "
                     "same outputs as 'demo'.")
-    p.add_argument("log", metavar="LOG", help="CSV, CSV.gz or Parquet demonstration log")
+    p.add_argument("log", metavar="SOURCE",
+                   help="CSV, CSV.gz or Parquet demonstration log, or a recording (.bag, .mcap, "
+                        "ROS 2 bag directory, .h5; see the source options)")
     p.add_argument("--scenario", required=True, metavar="NAME|FILE",
                    help="task scenario: arm, surface, perturbations and settings")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
-    p.add_argument("--force-sign", type=int, choices=(1, -1), default=1,
-                   help="+1 (default): the force columns are the force applied to the "
-                        "environment; -1: they are the reaction on the robot, negate them")
+    add_source_options(p)
     p.set_defaults(func=run_replay)
 
 
 def run_replay(args: argparse.Namespace) -> int:
     from impedance_pbd._io import check_out_dir, staged_dir
     from impedance_pbd.cli._demo import _print_summary, _progress, write_task_outputs
-    from impedance_pbd.logs import read_log
+    from impedance_pbd.cli._source import read_source
     from impedance_pbd.pipeline import (
         TaskResult,
         load_task,
         plan_from_log,
         replay_task,
-        with_force_sign,
     )
     from impedance_pbd.pipeline._build import task_environment, task_robot
     from impedance_pbd.pipeline._evaluate import replay_cross_checks, surface_cross_check
@@ -43,7 +44,7 @@ def run_replay(args: argparse.Namespace) -> int:
     check_out_dir(args.out, [args.log, args.scenario])
     say = _progress(time.perf_counter())
     task = load_task(args.scenario)
-    log = with_force_sign(read_log(args.log), args.force_sign)
+    log, _report = read_source(args)  # any source, the force sign and sensor options applied
     say(f"read {log.n_samples} samples from {args.log}; identifying")
     ident, plan = plan_from_log(task, log)
     robot = task_robot(task)

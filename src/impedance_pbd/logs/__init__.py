@@ -16,9 +16,17 @@ Bad input raises :class:`impedance_pbd.InputError` with one line naming the
 file, the line (CSV, header = line 1) or row (Parquet) and the column;
 doubtful input (a likely unit mistake, a resampled log) issues an
 :class:`impedance_pbd.errors.InputWarning`.
+
+Other sources -- CSV/Parquet with other column names and units, ROS 1 bags,
+ROS 2 bags (sqlite3, MCAP), HDF5 -- are read by :func:`read_source` with
+:class:`SourceOptions` (or a TOML log profile, :func:`load_profile`) into the
+same canonical log, with a conversion report; the bag and HDF5 readers need
+the ``robot`` extra (``rosbags``, ``h5py``).
 """
 
+from impedance_pbd.logs._align import Stream, StreamStats, align_streams
 from impedance_pbd.logs._files import log_format, read_log, write_log, write_table
+from impedance_pbd.logs._hdf5 import list_demos
 from impedance_pbd.logs._log import (
     MAX_FORCE,
     MAX_GAP,
@@ -37,8 +45,33 @@ from impedance_pbd.logs._log import (
     unit_warnings,
     validate_samples,
 )
+from impedance_pbd.logs._ros import list_topics
+from impedance_pbd.logs._source import (
+    SourceOptions,
+    load_profile,
+    parse_column_map,
+    profile_text,
+    read_source,
+    report_lines,
+    source_kind,
+)
+from impedance_pbd.logs._synthetic import RecordingSpec, write_recording
 
 __all__ = [
+    "read_source",
+    "SourceOptions",
+    "load_profile",
+    "profile_text",
+    "parse_column_map",
+    "report_lines",
+    "source_kind",
+    "list_topics",
+    "list_demos",
+    "Stream",
+    "StreamStats",
+    "align_streams",
+    "RecordingSpec",
+    "write_recording",
     "DemonstrationLog",
     "read_log",
     "write_log",

@@ -26,9 +26,6 @@ HDF5_KEYS = {"t": 1, "position": 3, "force": 3, "orientation": 4, "torque": 3,
              "x": 1, "y": 1, "z": 1, "fx": 1, "fy": 1, "fz": 1,
              "qx": 1, "qy": 1, "qz": 1, "qw": 1, "tx": 1, "ty": 1, "tz": 1}
 
-_MAGIC = b"\x89HDF\r\n\x1a\n"
-
-
 def _h5py():
     try:
         import h5py
@@ -39,15 +36,8 @@ def _h5py():
 
 
 def is_hdf5(path: str | os.PathLike) -> bool:
-    """An ``.h5``/``.hdf5``/``.hdf`` name, or an HDF5 signature in the first bytes."""
-    p = Path(path)
-    if p.suffix.lower() in (".h5", ".hdf5", ".hdf", ".he5"):
-        return True
-    try:
-        with open(p, "rb") as fh:
-            return fh.read(8) == _MAGIC
-    except OSError:
-        return False
+    """An ``.h5``/``.hdf5``/``.hdf``/``.he5`` name (a misnamed file is reported by the reader)."""
+    return Path(path).suffix.lower() in (".h5", ".hdf5", ".hdf", ".he5")
 
 
 def _open(path):
