@@ -21,6 +21,15 @@ and link-accurate), Lambda(q_bar) with J(q_bar), or Lambda(theta), J(theta)
 (the literal (4.24)); see :data:`ERROR_MODES`.
 """
 
+from impedance_pbd.control._cartesian_n import (
+    CartesianGainsN,
+    cartesian_input_n,
+    link_side_pose_n,
+    motor_torque_n,
+    quaternion_error,
+    static_link_position_n,
+    task_potential_n,
+)
 from impedance_pbd.control._equilibrium import Equilibrium, exact_equilibrium
 from impedance_pbd.control._gains import (
     AXES,
@@ -56,6 +65,13 @@ from impedance_pbd.control._transition import (
 )
 
 __all__ = [
+    "CartesianGainsN",
+    "cartesian_input_n",
+    "link_side_pose_n",
+    "motor_torque_n",
+    "quaternion_error",
+    "static_link_position_n",
+    "task_potential_n",
     "AXES",
     "ERROR_MODES",
     "GRAVITY_MODES",

@@ -31,6 +31,14 @@ from impedance_pbd.simulation._references import (
     motor_side_reference,
     track_cartesian,
 )
+from impedance_pbd.simulation._nlink import (
+    NLinkReferences,
+    NLinkResult,
+    NLinkSetup,
+    rest_state_nlink,
+    simulate_nlink,
+    storage_function_nlink,
+)
 from impedance_pbd.simulation._result import SimResult
 from impedance_pbd.simulation._runner import (
     GainSchedule,
@@ -48,6 +56,12 @@ from impedance_pbd.simulation._twin import (
 )
 
 __all__ = [
+    "NLinkReferences",
+    "NLinkResult",
+    "NLinkSetup",
+    "rest_state_nlink",
+    "simulate_nlink",
+    "storage_function_nlink",
     "DORMAND_PRINCE",
     "FlexibleJointPlant",
     "GainSchedule",
