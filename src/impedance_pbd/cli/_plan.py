@@ -25,6 +25,14 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
     p.add_argument("--scenario", default="wipe-laboratory", metavar="NAME|FILE",
                    help="task scenario with the settings (default: %(default)s)")
+    p.add_argument("--robot", metavar="NAME|none", default=None,
+                   help="the arm the plan is for, named in plan.json (default: the scenario's "
+                        "arm for a canonical log, none for a bag or HDF5 recording); "
+                        "inertia_scaling is kept only for the scenario's arm")
+    p.add_argument("--rotational-stiffness", type=float, default=None, metavar="NM_PER_RAD",
+                   help="rotational stiffness written with the per-phase gains (default none)")
+    p.add_argument("--rotational-damping", type=float, default=None, metavar="NMS_PER_RAD",
+                   help="rotational damping written with the per-phase gains (default none)")
     add_source_options(p)
     p.set_defaults(func=run_plan)
 
@@ -38,14 +46,16 @@ def run_plan(args: argparse.Namespace) -> int:
 
     check_out_dir(args.out, [args.log, args.scenario])
     task = load_task(args.scenario)
-    log, _report = read_source(args)  # any source, the force sign and sensor options applied
+    log, report = read_source(args)  # any source, the force sign and sensor options applied
     print(f"read {log.n_samples} samples ({log.duration:.3g} s) from {args.log}", flush=True)
     ident, plan = plan_from_log(task, log)
     for w in ident.warnings:
         print(f"impedance-pbd: warning: {w}", file=sys.stderr, flush=True)
     check_plan_reach(plan, task_robot(task), args.log)  # the same check as 'replay'
+    plan = _for_source(plan, log, report, args)
     with staged_dir(Path(args.out), [args.log, args.scenario]) as stage:
         plan.write(stage)
+        _write_robot_formats(plan, stage)
         write_json(stage / "identification.json", ident.to_dict())
     for c in plan.contacts:
         print(f"constrained phase {c['start']:.3f}-{c['end']:.3f} s, normal "
@@ -53,3 +63,31 @@ def run_plan(args: argparse.Namespace) -> int:
     print(f"wrote {Path(args.out) / 'plan.csv'} ({plan.t.size} samples at "
           f"{1.0 / plan.sample_time:.0f} Hz)")
     return 0
+
+
+def _for_source(plan, log, report, args):
+    """Robot name, frame and orientation of the plan from the source and the options."""
+    from impedance_pbd.errors import InputError
+    from impedance_pbd.pipeline._plan import for_robot
+
+    for name in ("rotational_stiffness", "rotational_damping"):
+        v = getattr(args, name)
+        if v is not None and not v >= 0:
+            raise InputError(f"--{name.replace('_', '-')}: expected a number >= 0, got {v!r}")
+    if args.robot is not None:
+        robot = None if args.robot.lower() == "none" else args.robot
+    else:
+        robot = plan.robot if report.get("kind") == "table" else None
+    return for_robot(plan, log, robot, (report.get("frames") or {}).get("base") or None,
+                     args.rotational_stiffness, args.rotational_damping)
+
+
+def _write_robot_formats(plan, stage) -> None:
+    """plan_gains.yaml, and the MCAP export when rosbags is installed."""
+    import importlib.util
+
+    mcap = importlib.util.find_spec("rosbags") is not None
+    plan.write_robot_formats(stage, mcap=mcap)
+    if not mcap:
+        print("note: no MCAP export (pip install 'impedance-pbd[robot]' for rosbags)",
+              flush=True)
