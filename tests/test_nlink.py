@@ -14,7 +14,13 @@ pytest.importorskip("pinocchio")
 from scipy.optimize import root  # noqa: E402
 from scipy.spatial.transform import Rotation  # noqa: E402
 
-from impedance_pbd.contact import Environment, KelvinVoigt, Plane  # noqa: E402
+from impedance_pbd.contact import (  # noqa: E402
+    CoulombFriction,
+    Environment,
+    HuntCrossley,
+    KelvinVoigt,
+    Plane,
+)
 from impedance_pbd.control import (  # noqa: E402
     CartesianGainsN,
     cartesian_input_n,
@@ -90,6 +96,24 @@ def test_nullspace_torque_makes_no_task_force(arm):
     Jb = info["J_bar"]
     assert np.linalg.norm(tn) > 0.1
     np.testing.assert_allclose(np.linalg.solve(Jb @ Jb.T, Jb @ tn), 0.0, atol=1e-10)
+
+
+@pytest.mark.parametrize("law", [KelvinVoigt(8e3, 40.0), KelvinVoigt(8e3, 40.0, unilateral=False),
+                                 HuntCrossley(3e5, 2e3, 1.5)])
+def test_inlined_contact_equals_environment(arm, law):
+    from impedance_pbd.simulation._nlink import _Loop
+
+    env = Environment(Plane(point=[0.3, 0.0, 0.4], normal=[0.1, 0.2, 1.0]), law,
+                      CoulombFriction(0.3, 1e-3))
+    x0, R0 = arm.end_effector_pose(arm.home)
+    loop = _Loop(NLinkSetup(arm, CartesianGainsN(), env), NLinkReferences(x=x0[None]))
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        x = env.plane.point + rng.normal(0.0, 0.01, 3)
+        xd = rng.normal(0.0, 0.3, 3)
+        f, fn = loop.contact_force(x, xd)
+        np.testing.assert_allclose(f, env.force_on_robot(x, xd), rtol=1e-13, atol=1e-12)
+        np.testing.assert_allclose(fn, env.normal_force(x, xd), rtol=1e-13, atol=1e-12)
 
 
 def test_rest_is_an_equilibrium(arm):

@@ -230,6 +230,15 @@ class _Loop:
         self.limit = j.torque_limit
         env = setup.environment
         self.env = env if env is not None and env.law is not None else None
+        if self.env is not None:  # the law's numbers, read once (contact_force checks them)
+            law = self.env.law
+            self.c_point, self.c_normal = self.env.plane.point, self.env.plane.normal
+            self.c_k, self.c_b = law.stiffness, law.damping
+            self.c_e = float(getattr(law, "exponent", 1.0))
+            self.c_hc = isinstance(law, HuntCrossley)
+            self.c_uni = bool(law.unilateral)
+            self.c_mu = self.env.friction.coefficient
+            self.c_veps2 = self.env.friction.regularization_velocity ** 2
         self.hand = setup.hand
         self.LWA = self.pin.LOCAL_WORLD_ALIGNED
 
@@ -244,6 +253,24 @@ class _Loop:
             J = np.array(pin.getFrameJacobian(self.model, self.data, self.fid, self.LWA))[:3]
         return x, J, oMf
 
+    def contact_force(self, x, xd):
+        """Reaction on the end-effector (3,) N and normal force, N: ``Environment.force_on_robot``
+        for one sample, inlined (tests/test_nlink.py checks the two agree)."""
+        n = self.c_normal
+        delta = float((self.c_point - x) @ n)
+        if delta < 0.0:
+            return np.zeros(3), 0.0
+        vn = float(xd @ n)
+        de = delta ** self.c_e if self.c_hc else delta
+        fn = self.c_k * de - self.c_b * de * vn if self.c_hc else self.c_k * delta - self.c_b * vn
+        if self.c_uni and fn < 0.0:
+            fn = 0.0
+        f = fn * n
+        if self.c_mu > 0.0:
+            vt = xd - vn * n
+            f = f - (self.c_mu * fn / np.sqrt(vt @ vt + self.c_veps2)) * vt
+        return f, fn
+
     def external(self, k: int, c: float, x, J, qd):
         """Contact and hand forces on the end-effector (3,), N."""
         f_c = np.zeros(3)
@@ -252,8 +279,8 @@ class _Loop:
             return f_c, f_h, x, np.zeros(3)
         xd = J @ qd
         env = self.env
-        if env is not None and float((env.plane.point - x) @ env.plane.normal) > 0.0:
-            f_c = env.force_on_robot(x, xd)
+        if env is not None:
+            f_c = self.contact_force(x, xd)[0]
         if self.hand is not None:
             r = self.refs
             hp = r.hand_position[k] if c == 0.0 or k + 1 >= r.n_steps else (
@@ -347,7 +374,7 @@ def simulate_nlink(setup: NLinkSetup, refs: NLinkReferences, y0=None) -> NLinkRe
         out["x"][k], out["xd"][k] = x, (xd if J is not None else arm.jacobian(q) @ qd)
         out["f_env"][k], out["f_hand"][k] = -f_c, f_h
         if loop.env is not None:
-            f_n[k] = float(loop.env.normal_force(x, out["xd"][k]))
+            f_n[k] = loop.contact_force(x, out["xd"][k])[1]
         if k == N - 1:
             break
         ks = [k1]
