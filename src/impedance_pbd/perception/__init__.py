@@ -38,6 +38,11 @@ identify, Identification, Segment, virtual_soft_finger, contact_normal,
 contact_directions, normal_stiffness, environment_stiffness, surface_point,
 stiffness_design, replay_setpoint, tustin_matrix, theta_from_theta_I,
 theta_I_from_theta, split_theta_I, PlaneContactScenario (synthetic data).
+
+Beyond the thesis (its section 7.2, issue 14; opt-in): friction_batch,
+friction_recursive, friction_aware_fit (Coulomb + viscous friction along the
+surface and the normal impedance with it removed; ``identify(...,
+friction=True)``).
 """
 
 from impedance_pbd.perception._batch import BatchEstimate, batch_estimate, batch_from_vsf
@@ -51,6 +56,17 @@ from impedance_pbd.perception._design import (
     replay_setpoint,
     stiffness_design,
     surface_point,
+)
+from impedance_pbd.perception._friction import (
+    FrictionAwareFit,
+    FrictionEstimate,
+    FrictionTrack,
+    friction_aware_fit,
+    friction_batch,
+    friction_force,
+    friction_recursive,
+    friction_regressors,
+    tip_velocity,
 )
 from impedance_pbd.perception._identify import (
     LAYOUT_NOTE,
@@ -125,4 +141,13 @@ __all__ = [
     "split_theta_I",
     "join_theta_I",
     "PlaneContactScenario",
+    "FrictionEstimate",
+    "FrictionTrack",
+    "FrictionAwareFit",
+    "friction_batch",
+    "friction_recursive",
+    "friction_aware_fit",
+    "friction_force",
+    "friction_regressors",
+    "tip_velocity",
 ]

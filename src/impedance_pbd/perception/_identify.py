@@ -401,7 +401,7 @@ def identify(
 
             from impedance_pbd.perception._beyond import segment_extras
 
-            extra = segment_extras(seg, pos[:, ax], f_ax, prm, friction=friction)
+            extra = segment_extras(seg, pos, frc, prm, friction=friction)
             seg = replace(seg, quality={**seg.quality, **extra})
         segments.append(seg)
         warnings += warn

@@ -1,0 +1,93 @@
+"""Opt-in identification beyond the thesis (its section 7.2, issue 14), per contact segment.
+
+:func:`segment_extras` is what :func:`impedance_pbd.perception.identify`
+calls for every contact segment when one of its opt-ins is set; the results
+go into the segment's ``quality`` dict (so into ``identification.json``), and
+never change the thesis's estimates beside them.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from impedance_pbd import defaults as D
+from impedance_pbd.perception._design import embed_axes, environment_stiffness, surface_point
+from impedance_pbd.perception._friction import friction_aware_fit, friction_recursive
+from impedance_pbd.perception._params import EstimatorParams
+
+__all__ = ["segment_extras", "friction_quality"]
+
+
+def friction_quality(seg: Any, pos: np.ndarray, force: np.ndarray,
+                     prm: EstimatorParams) -> dict[str, Any]:
+    """``quality["friction"]`` of one contact segment (see README, "Friction").
+
+    Parameters
+    ----------
+    seg : Segment
+        A contact segment of the linear identification (its normal starts the fit).
+    pos, force : array, shape (n, 3)
+        Real tip position (m) and force applied to the environment (N), base
+        frame, whole log (friction acts in the whole tangent plane).
+    prm : EstimatorParams
+
+    Returns
+    -------
+    dict
+        ``mu``, ``mu_stderr``, ``mu_interval``, ``b_t`` (N s/m) with the same,
+        ``n_sliding``, ``speed_range`` (m/s), ``v_eps`` (m/s), ``residual_rms``
+        (N), ``mu_recursive_end`` (the recursive estimate at the segment's
+        end) and the normal impedance with the friction removed: ``normal``,
+        ``normal_change_deg`` (from the linear fit's), ``apparent_stiffness``,
+        ``environment_stiffness`` (N/m), ``surface_point`` (m),
+        ``surface_offset`` (m); ``None`` values when the segment never slides.
+    """
+    s0, s1 = seg.start_index, seg.end_index
+    ax = list(prm.axes)
+    n_lin = np.asarray(seg.normal, dtype=float)[ax]
+    if s1 + 1 - (s0 + 2) < 4 * prm.n_regressors or seg.end_time - seg.start_time < D.MIN_CONTACT:
+        return {"mu": None, "b_t": None,
+                "note": f"a contact shorter than {D.MIN_CONTACT:g} s: no friction fit"}
+    fit = friction_aware_fit(pos, force, n_lin, s0, s1 + 1, prm.sample_time, prm.K_v,
+                             prm.B_v, axes=prm.axes)
+    pos_ax = pos[:, ax]
+    n_d = fit.normal
+    k_app = float(n_d @ fit.K @ n_d)
+    k_E, _, _ = environment_stiffness(k_app, 0.0, prm.K_v)
+    ref = pos_ax[s0 : s1 + 1].mean(axis=0)
+    pt_d, _ = surface_point(fit.c, fit.K, n_d, ref)
+    point3 = embed_axes(pt_d, prm.axes, np.asarray(seg.surface_point, dtype=float))
+    normal3 = embed_axes(n_d, prm.axes, 0.0)
+    out: dict[str, Any] = {
+        "normal": normal3,
+        "normal_change_deg": math.degrees(math.acos(min(1.0, abs(float(n_d @ n_lin))))),
+        "apparent_stiffness": k_app,
+        "environment_stiffness": k_E,
+        "surface_point": point3,
+        "surface_offset": float(normal3 @ point3),
+    }
+    fr = fit.friction
+    if fr is None:
+        out.update({"mu": None, "b_t": None, "note": "the segment does not slide: no friction"})
+        return out
+    out.update(fr.to_dict())
+    track = friction_recursive(pos[s0 : s1 + 1], force[s0 : s1 + 1], normal3,
+                               prm.sample_time, v_eps=fr.v_eps)
+    ok = np.flatnonzero(np.isfinite(track.mu))
+    out["mu_recursive_end"] = float(track.mu[ok[-1]]) if ok.size else None
+    return out
+
+
+def segment_extras(seg: Any, pos: np.ndarray, force: np.ndarray, prm: EstimatorParams, *,
+                   friction: bool = False) -> dict[str, Any]:
+    """The opt-in results of one contact segment, keyed for its ``quality`` dict.
+
+    ``pos``, ``force``: shape (n, 3), m and N, base frame, the whole log.
+    """
+    out: dict[str, Any] = {}
+    if friction:
+        out["friction"] = friction_quality(seg, pos, force, prm)
+    return out

@@ -1,0 +1,157 @@
+"""Friction-aware identification (issue 14, part 1) against known truth.
+
+Truth: MuJoCo's exact Coulomb friction (elliptic cone, no-slip solver;
+``tests/mujoco_probe.py``: mu from the model, normal stiffness from its own
+quasi-static calibration, the plane from the model) and the project
+simulator's regularised Coulomb friction (the ``wipe-laboratory`` task,
+mu = 0.2 in its scenario file), and constructed signals with a known law.
+Acceptance: mu within 0.02; the normal stiffness and surface with the friction
+removed within today's tolerances (tests/test_mujoco_validation.py: 2 % on
+k_app, 5 % on k_E, 1 mm, 2 deg); the default identification unchanged.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from impedance_pbd.perception import (
+    EstimatorParams,
+    friction_batch,
+    friction_recursive,
+    identify,
+)
+
+MU_TOL = 0.02
+K_APP_REL_TOL = 0.02
+K_E_REL_TOL = 0.05
+SURFACE_TOL = 1e-3
+NORMAL_TOL_DEG = 2.0
+K_V = EstimatorParams().K_v
+
+
+def test_batch_recovers_a_constructed_law():
+    """f_t = mu f_n v/sqrt(v^2+eps^2) + b_t v exactly: mu and b_t come back."""
+    ts = 1e-3
+    t = np.arange(0, 4, ts)
+    n = np.array([0.0, 0.0, 1.0])
+    x = 0.03 * np.sin(2 * np.pi * 0.4 * t) + 0.01 * np.sin(2 * np.pi * 1.3 * t)
+    y = 0.02 * np.cos(2 * np.pi * 0.7 * t)
+    pos = np.column_stack([x, y, np.full_like(t, -0.001)])
+    v = np.gradient(pos, ts, axis=0)
+    fn = 5.0 + 2.0 * np.sin(2 * np.pi * 0.9 * t)
+    vt = v.copy()
+    vt[:, 2] = 0
+    sp = np.linalg.norm(vt, axis=1)
+    mu, bt, eps = 0.35, 1.5, 1e-3
+    f = mu * fn[:, None] * vt / np.sqrt(sp**2 + eps**2)[:, None] + bt * vt - fn[:, None] * n
+    est = friction_batch(pos, f, n, ts, v_eps=eps, velocity=v)
+    assert est.mu == pytest.approx(mu, abs=1e-9)
+    assert est.b_t == pytest.approx(bt, abs=1e-7)
+    track = friction_recursive(pos, f, n, ts, v_eps=eps, velocity=v)
+    ok = np.isfinite(track.mu)
+    assert ok[-1] and np.allclose(track.mu[ok], mu, atol=1e-8)
+    # the wrong law (no viscous part) leaves a residual the right one does not
+    bad = friction_batch(pos, f, n, ts, v_eps=eps, velocity=v, viscous=False)
+    assert bad.residual_rms > 1e3 * max(est.residual_rms, 1e-15)
+
+
+mujoco = pytest.importorskip("mujoco")
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import mujoco_probe as mp  # noqa: E402
+
+# mu 0.1-0.8 sliding 1-10 cm/s: the 1.5 s minimum-jerk slide peaks at 1.875 x slide / 1.5 s
+FRICTION_CASES = {
+    "mu0.1_1cm/s": mp.ProbeCase("mu0.1", mu=0.1, slide=0.008, seed=21),
+    "mu0.4_5cm/s": mp.ProbeCase("mu0.4", mu=0.4, slide=0.04, seed=22),
+    "mu0.8_10cm/s": mp.ProbeCase("mu0.8", mu=0.8, slide=0.08, seed=23),
+    "mu0.6_tilted": mp.ProbeCase("mu0.6t", mu=0.6, slide=0.05, tilt_deg=20.0, seed=24),
+    "mu0.3_noisy": mp.ProbeCase("mu0.3n", mu=0.3, slide=0.04, force_noise=0.05,
+                                position_quantum=1e-5, seed=25),
+}
+
+
+@functools.cache
+def _mujoco(name: str):
+    log, truth = mp.simulate(FRICTION_CASES[name])
+    prm = EstimatorParams(sample_time=log.sample_time)
+    return log, truth, identify(log, prm), identify(log, prm, friction=True)
+
+
+@pytest.mark.parametrize("name", list(FRICTION_CASES))
+def test_mujoco_mu_and_normal_impedance(name):
+    log, truth, lin, fr = _mujoco(name)
+    (seg,) = fr.contact_segments
+    q = seg.quality["friction"]
+    assert abs(q["mu"] - truth.mu) <= MU_TOL, f"mu {q['mu']:.4f} vs {truth.mu}"
+    lo, hi = q["mu_interval"]
+    assert lo <= q["mu"] <= hi
+    k_exp = truth.stiffness * K_V / (truth.stiffness + K_V)
+    assert abs(q["apparent_stiffness"] / k_exp - 1) <= K_APP_REL_TOL
+    assert abs(q["environment_stiffness"] / truth.stiffness - 1) <= K_E_REL_TOL
+    err = float(truth.normal @ np.asarray(q["surface_point"])) - truth.surface_offset
+    assert abs(err) <= SURFACE_TOL
+    ang = math.degrees(math.acos(min(1.0, abs(float(truth.normal @ q["normal"])))))
+    assert ang <= NORMAL_TOL_DEG
+    # the recursive estimate ends near the batch one
+    assert abs(q["mu_recursive_end"] - truth.mu) <= MU_TOL
+
+
+@pytest.mark.parametrize("name", ["mu0.4_5cm/s", "mu0.8_10cm/s"])
+def test_friction_removal_improves_on_the_linear_fit(name):
+    """The linear fit absorbs the drag (k_E, normal off); removing friction brings both back."""
+    log, truth, lin, fr = _mujoco(name)
+    (seg,) = fr.contact_segments
+    q = seg.quality["friction"]
+    lin_err = abs(seg.environment_stiffness / truth.stiffness - 1)
+    fr_err = abs(q["environment_stiffness"] / truth.stiffness - 1)
+    assert fr_err < 0.5 * lin_err
+    ang = lambda n: math.degrees(math.acos(min(1.0, abs(float(truth.normal @ n)))))  # noqa: E731
+    assert ang(q["normal"]) < 0.5 * ang(seg.normal)
+
+
+def test_default_identification_unchanged():
+    """friction=True adds quality['friction'] and changes nothing else."""
+    log, truth, lin, fr = _mujoco("mu0.4_5cm/s")
+    a, b = lin.to_dict(), fr.to_dict()
+    for sa, sb in zip(a["segments"], b["segments"], strict=True):
+        sb = dict(sb)
+        sb.pop("friction", None)
+        assert set(sa) == set(sb)
+        for k in sa:
+            np.testing.assert_equal(sa[k], sb[k])
+
+
+def test_frictionless_contact_gives_zero_mu():
+    log, truth = mp.case("slide_flat")
+    ident = identify(log, EstimatorParams(sample_time=log.sample_time), friction=True)
+    (seg,) = ident.contact_segments
+    assert abs(seg.quality["friction"]["mu"]) <= MU_TOL
+
+
+def test_project_simulator_wipe_task():
+    """The simulator's own regularised Coulomb friction (wipe-laboratory: mu = 0.2)."""
+    from impedance_pbd.pipeline import demonstrate, load_task
+    from impedance_pbd.pipeline._run import estimator_params, prefilter
+
+    task = load_task("wipe-laboratory")
+    mu_true = task.environment.friction
+    k_E = task.environment.stiffness
+    log = demonstrate(task).log
+    ident = identify(prefilter(log, task.identification.prefilter_hz),
+                     estimator_params(task, log.sample_time), k_f=task.design.k_f,
+                     k_p=task.design.k_p, friction=True)
+    main = max(ident.contact_segments, key=lambda s: s.n_samples)
+    q = main.quality["friction"]
+    assert abs(q["mu"] - mu_true) <= MU_TOL
+    assert q["v_eps"] == pytest.approx(task.environment.friction_velocity)
+    k_exp = k_E * K_V / (k_E + K_V)
+    assert abs(q["apparent_stiffness"] / k_exp - 1) <= K_APP_REL_TOL
+    n_true = np.asarray(task.environment.normal, dtype=float)
+    ang = math.degrees(math.acos(min(1.0, abs(float(n_true @ q["normal"])))))
+    assert ang <= NORMAL_TOL_DEG
