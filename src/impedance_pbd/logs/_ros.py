@@ -139,7 +139,8 @@ def list_topics(path: str | os.PathLike, frames: bool = True) -> list[TopicInfo]
                     tfs = msg.transforms if hasattr(msg, "transforms") else [msg]
                     pairs.update(f"{x.header.frame_id}->{x.child_frame_id}" for x in tfs)
                 fr = tuple(sorted(pairs))
-            elif frames and n and hasattr(_type(reader, msgtype), "header"):
+            elif frames and n and "header" in getattr(_type(reader, msgtype),
+                                                      "__dataclass_fields__", {}):
                 _c, _ts, raw = next(iter(reader.messages(connections=conns)))
                 fr = (reader.deserialize(raw, msgtype).header.frame_id,)
             out.append(TopicInfo(conn_topic, msgtype, n, rate, t0, t1, fr))
