@@ -17,6 +17,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from impedance_pbd import defaults as D
+
 __all__ = ["vsf_coefficients", "virtual_soft_finger", "virtual_soft_finger_reference"]
 
 
@@ -43,7 +45,8 @@ def _vsf_kernel(force: np.ndarray, K_v: float, B_v: float, sample_time: float) -
 
 
 def virtual_soft_finger(
-    force: np.ndarray, K_v: float = 700.0, B_v: float = 10.0, sample_time: float = 1e-3
+    force: np.ndarray, K_v: float = D.K_V, B_v: float = D.B_V,
+    sample_time: float = D.SAMPLE_TIME
 ) -> np.ndarray:
     """Displacement of the virtual soft finger (3.6), Tustin-discretised.
 

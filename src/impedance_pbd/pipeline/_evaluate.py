@@ -10,6 +10,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from impedance_pbd import defaults as D
 from impedance_pbd.errors import InputError
 
 __all__ = ["ErrorStats", "ImpactStats", "ReplayEvaluation", "evaluate_replay", "error_stats",
@@ -91,8 +92,8 @@ def error_stats(err: np.ndarray, steady: np.ndarray) -> ErrorStats:
     return ErrorStats(float(e.max()), float(np.sqrt(np.mean(e**2))), st)
 
 
-def count_contact_losses(normal_force: np.ndarray, f_high: float = 2.5,
-                         f_low: float = 0.5) -> int:
+def count_contact_losses(normal_force: np.ndarray, f_high: float = D.HYSTERESIS_HIGH,
+                         f_low: float = D.HYSTERESIS_LOW) -> int:
     """Number of times established contact was lost and regained (chattering).
 
     Contact is established when the normal force exceeds ``f_high`` and lost
@@ -169,8 +170,8 @@ def evaluate_replay(
     controlled_axes: tuple[int, ...] = (0, 1, 2),
     settle: float = 1.0,
     contact_threshold: float = 0.5,
-    f_high: float = 2.5,
-    f_low: float = 0.5,
+    f_high: float = D.HYSTERESIS_HIGH,
+    f_low: float = D.HYSTERESIS_LOW,
 ) -> ReplayEvaluation:
     """Compare a replay with its demonstration on a common time base.
 
