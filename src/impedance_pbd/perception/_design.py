@@ -26,6 +26,7 @@ __all__ = [
     "environment_stiffness",
     "surface_point",
     "stiffness_design",
+    "recursive_stiffness_design",
     "replay_setpoint",
     "embed_axes",
 ]
@@ -242,6 +243,32 @@ def stiffness_design(normal: np.ndarray, k_f: float = D.K_F, k_p: float = D.K_P)
         if not (math.isfinite(v) and v > 0):
             raise InputError(f"{name}: expected a positive finite stiffness in N/m, got {v!r}")
     return directional_matrix(normal, k_f, k_p)
+
+
+def recursive_stiffness_design(normals: np.ndarray, axes: tuple[int, ...], k_f: float = D.K_F,
+                               k_p: float = D.K_P) -> np.ndarray:
+    """``K_x`` (F.3) along a time series of normals (Fig. F.27).
+
+    Parameters
+    ----------
+    normals : array, shape (m, d)
+        Unit normals in the identified axes (e.g. the first left singular
+        vector of each recursive ``K``); rows with NaN give NaN.
+    axes : tuple of int
+        The identified axes (``d`` of them).
+    k_f, k_p : float
+        N/m.
+
+    Returns
+    -------
+    ndarray, shape (m, 3, 3)
+        N/m.
+    """
+    u = np.asarray(normals, dtype=float)
+    out = np.full((len(u), 3, 3), np.nan)
+    for j in np.nonzero(np.all(np.isfinite(u), axis=1))[0]:
+        out[j] = stiffness_design(embed_axes(u[j], tuple(axes), 0.0), k_f, k_p)
+    return out
 
 
 def replay_setpoint(

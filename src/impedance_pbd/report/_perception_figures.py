@@ -296,7 +296,7 @@ def plot_contact_directions(ident, fig=None):
     matplotlib.figure.Figure or None
         None when no sample is in contact.
     """
-    from impedance_pbd.perception._design import contact_directions, stiffness_design
+    from impedance_pbd.perception._design import contact_directions, recursive_stiffness_design
 
     rec = ident.recursive
     prm = ident.params
@@ -322,12 +322,8 @@ def plot_contact_directions(ident, fig=None):
     axs[0].set_title(f"singular vectors of K (F.2): {what}")
     axs[1].set_ylabel("N/m")
     axs[1].set_title("singular values of K")
-    # designed controller stiffness K_x (F.3) along the recursive normal
-    kx = np.full((len(tt), 3, 3), np.nan)
-    for j in np.nonzero(np.all(np.isfinite(U[:, :, 0]), axis=1))[0]:
-        n3 = np.zeros(3)
-        n3[list(prm.axes)] = U[j, :, 0]
-        kx[j] = stiffness_design(n3, ident.k_f, ident.k_p)
+    # designed controller stiffness K_x (F.3) along the recursive normal (Fig. F.27)
+    kx = recursive_stiffness_design(U[:, :, 0], prm.axes, ident.k_f, ident.k_p)
     for a in range(d):
         for b in range(a, d):
             ia, ib = prm.axes[a], prm.axes[b]

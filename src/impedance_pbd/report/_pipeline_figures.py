@@ -195,7 +195,8 @@ def plot_errors(result, fig=None):
     """
     from impedance_pbd.pipeline._design import smooth_demonstration
 
-    pos, frc = smooth_demonstration(result.log)
+    ds = result.task.design  # the filters the evaluation used (summary.json agrees)
+    pos, frc = smooth_demonstration(result.log, ds.position_filter_hz, ds.force_filter_hz)
     fig, ax = subplots_in(fig, (9, 4.6), 2, 1, sharex=True)
     ax = ax[:, 0]
     for o in result.replays:
