@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from impedance_pbd._geometry import directional_matrix
 from impedance_pbd.control._layouts import CTRL, CTRL_NPARAM, GAIN, GAIN_NPARAM
 from impedance_pbd.errors import InputError
 
@@ -88,10 +89,7 @@ def normal_tangential_stiffness(normal, k_normal: float, k_tangential: float) ->
     -------
     K : array, shape (3, 3)
     """
-    n = np.asarray(normal, dtype=np.float64)
-    n = n / np.linalg.norm(n)
-    P = np.outer(n, n)
-    return k_normal * P + k_tangential * (np.eye(3) - P)
+    return directional_matrix(normal, k_normal, k_tangential)  # the one home of (F.3)
 
 
 @dataclass(frozen=True)
