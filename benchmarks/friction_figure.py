@@ -110,6 +110,32 @@ def main() -> None:
     fig.savefig(args.out, dpi=110)
     print(f"wrote {args.out}")
 
+    # the plan uses it: setpoint lead f_fric / k_p, replay with and without
+    from impedance_pbd.pipeline._friction import friction_compensation_effect
+
+    r = friction_compensation_effect(task, log)
+    for key in ("uncompensated", "compensated"):
+        pe, fe = r[key]["position_error"], r[key]["force_error"]
+        print(f"replay {key:14s}: tangential error max {pe['max'] * 1e3:.2f} mm, rms "
+              f"{pe['rms'] * 1e3:.2f} mm, steady {pe['steady'] * 1e3:.2f} mm; normal force "
+              f"error rms {fe['rms']:.2f} N, steady {fe['steady']:.2f} N, "
+              f"{r[key]['contact_losses']} contact losses")
+    fig = Figure(figsize=(10, 4), layout="constrained")
+    a = fig.subplots()
+    t0, t1 = r["contact"]
+    for key, style in (("uncompensated", "-"), ("compensated", "-")):
+        e = r["tangential_error"][key]
+        a.plot(r["t"], 1e3 * np.linalg.norm(e, axis=1), style, lw=1,
+               label=f"{key} (steady RMS {r[key]['position_error']['steady'] * 1e3:.2f} mm)")
+    a.axvspan(t0, t1, color="0.93", label="constrained phase")
+    a.set(xlabel="t (s)", ylabel="|tangential error| (mm)", xlim=(t0 - 0.5, t1 + 0.5),
+          title=f"wipe-laboratory replay (mu = {task.environment.friction}): setpoint lead "
+                f"f_fric / k_p (identified mu = {r['mu']:.3f})")
+    a.legend(fontsize=8)
+    out2 = str(Path(args.out).with_name("friction_compensation.png"))
+    fig.savefig(out2, dpi=110)
+    print(f"wrote {out2}")
+
 
 if __name__ == "__main__":
     main()

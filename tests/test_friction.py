@@ -155,3 +155,56 @@ def test_project_simulator_wipe_task():
     n_true = np.asarray(task.environment.normal, dtype=float)
     ang = math.degrees(math.acos(min(1.0, abs(float(n_true @ q["normal"])))))
     assert ang <= NORMAL_TOL_DEG
+
+
+@functools.cache
+def _compensation():
+    from impedance_pbd.pipeline import demonstrate, load_task
+    from impedance_pbd.pipeline._friction import friction_compensation_effect
+
+    task = load_task("wipe-laboratory")
+    log = demonstrate(task).log
+    return task, log, friction_compensation_effect(task, log)
+
+
+def test_friction_compensation_reduces_the_tangential_error():
+    """Leading the setpoint by f_fric / k_p: the drag no longer shows as a tangential lag.
+
+    Expected from the design: uncompensated, the tangential spring k_p lags by
+    about mu f_n / k_p (0.2 x 8 N / 2000 N/m = 0.8 mm); compensated, that part goes.
+    """
+    task, log, r = _compensation()
+    unc, comp = r["uncompensated"], r["compensated"]
+    lag = task.environment.friction * 8.0 / task.design.k_p
+    assert unc["position_error"]["steady"] > 0.5 * lag  # the drag is visible without it
+    assert comp["position_error"]["steady"] < 0.6 * unc["position_error"]["steady"]
+    assert comp["position_error"]["rms"] < unc["position_error"]["rms"]
+    assert comp["force_error"]["steady"] <= 1.1 * unc["force_error"]["steady"]
+    assert comp["contact_losses"] == 0
+
+
+def test_plan_without_compensation_is_the_default_plan():
+    from impedance_pbd.pipeline import plan_from_log
+    from impedance_pbd.pipeline._friction import identify_with_friction, plan_with_friction
+
+    task, log, _ = _compensation()
+    _, default = plan_from_log(task, log)
+    ident = identify_with_friction(task, log)
+    plain = plan_with_friction(task, log, ident, False)
+    comp = plan_with_friction(task, log, ident, True)
+    np.testing.assert_array_equal(plain.setpoint, default.setpoint)
+    np.testing.assert_array_equal(plain.stiffness, default.stiffness)
+    # the compensation moves the setpoint along the surface only
+    n = np.asarray(default.contacts[0]["normal"])
+    d = comp.setpoint - plain.setpoint
+    assert np.max(np.abs(d @ n)) < 1e-12
+    # ... by at most mu max(f_n) / k_p (plus the small viscous part), and nearly that
+    from impedance_pbd.pipeline import smooth_demonstration
+
+    q = max(ident.contact_segments, key=lambda s: s.n_samples).quality["friction"]
+    pos, frc = smooth_demonstration(log, task.design.position_filter_hz,
+                                    task.design.force_filter_hz)
+    v_max = float(np.max(np.linalg.norm(np.gradient(pos, log.sample_time, axis=0), axis=1)))
+    bound = q["mu"] * float(np.max(-(frc @ n))) / task.design.k_p
+    big = float(np.max(np.linalg.norm(d, axis=1)))
+    assert 0.8 * bound <= big <= bound + abs(q["b_t"]) * v_max / task.design.k_p + 1e-9

@@ -46,6 +46,7 @@ __all__ = [
     "friction_recursive",
     "friction_aware_fit",
     "FrictionAwareFit",
+    "friction_setpoint_offset",
 ]
 
 #: regularisation velocity of the project's simulator (contact.CoulombFriction), m/s
@@ -580,3 +581,47 @@ def friction_aware_fit(
                         min_speed=min_speed, velocity=vel)
     return FrictionAwareFit(theta_I=theta_I, normal=n_d, friction=fr, mu_joint=mu_j,
                             b_t_joint=b_j, n_rows=int(keep.sum()), residual_rms=rms)
+
+
+def friction_setpoint_offset(segment: Any, position: np.ndarray, force: np.ndarray,
+                             normal: np.ndarray, sample_time: float, k_p: float,
+                             source: str = "<log>") -> np.ndarray:
+    """Setpoint lead along the surface that makes the tangential spring supply the drag.
+
+    ``f_fric(t) / k_p`` with ``f_fric`` the identified friction force
+    (:func:`friction_force`: ``mu f_n v_t / sqrt(|v_t|^2 + v_eps^2) + b_t v_t``)
+    evaluated on the demonstrated (smoothed) motion and normal force: with
+    ``K_x = k_f n n^T + k_p (I - n n^T)`` (F.3) a tangential offset ``e``
+    pushes with ``k_p e`` along the surface, which is what the friction takes.
+
+    Parameters
+    ----------
+    segment : Segment
+        The contact segment whose ``quality["friction"]`` is used.
+    position, force : array, shape (m, 3)
+        Demonstrated (smoothed) position (m) and force on the environment (N)
+        of the constrained span, base frame.
+    normal : array, shape (3,)
+        Outward normal of the span.
+    sample_time : float
+        s.
+    k_p : float
+        Controller stiffness across the normal, N/m.
+    source : str
+        For the error message.
+
+    Returns
+    -------
+    ndarray, shape (m, 3)
+        m, along the surface (no normal component).
+    """
+    from impedance_pbd.errors import InputError
+
+    q = (segment.quality or {}).get("friction") if segment is not None else None
+    if not q or q.get("mu") is None:
+        raise InputError(f"{source}: friction compensation needs the identified friction "
+                         "(identify with friction=True; the segment must slide)")
+    vel = np.gradient(np.asarray(position, dtype=float), sample_time, axis=0)
+    f_fr = friction_force(force, vel, normal, float(q["mu"]), float(q["b_t"]),
+                          float(q["v_eps"]))
+    return f_fr / float(k_p)

@@ -92,6 +92,7 @@ def design_plan(
     min_contact: float = D.MIN_CONTACT,
     ramp: float = D.SETPOINT_RAMP,
     ramp_out: float = D.SETPOINT_RAMP_OUT,
+    friction_compensation: bool = False,
 ) -> ReplayPlan:
     """Build the replay plan.
 
@@ -139,6 +140,13 @@ def design_plan(
         gains return, and any offset left inside the surface then pushes with
         k_free instead of k_f (4000 vs 150 N/m for C8: f_low k_free / k_f =
         13 N > f_high), which re-enters contact and chatters.
+    friction_compensation : bool
+        Beyond the thesis (issue 14), off by default: lead the setpoint along
+        the surface by the identified friction drag over the tangential
+        stiffness, ``f_fric / k_p`` (faded like the (F.4) offset), so that the
+        tangential spring supplies the drag instead of lagging behind by it.
+        Needs the identification's ``quality["friction"]``
+        (``identify(..., friction=True)``).
 
     Returns
     -------
@@ -183,6 +191,11 @@ def design_plan(
             last = strong[-1]
             w[:last + 1] = _ramp(t[sl][:last + 1], ramp, ramp_out)
         setpoint[sl] = pos[sl] + w[:, None] * (frc[sl] @ P.T) / k_f  # (F.4), ramped
+        if friction_compensation:
+            from impedance_pbd.perception._friction import friction_setpoint_offset
+
+            setpoint[sl] += w[:, None] * friction_setpoint_offset(
+                best, pos[sl], frc[sl], nrm, log.sample_time, k_p, log.source)
         phase[sl] = 1
         K[sl] = directional_matrix(nrm, k_f, k_p)  # (F.3)
         D[sl] = directional_matrix(nrm, damping_normal, damping_tangent)
