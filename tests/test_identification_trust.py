@@ -123,38 +123,40 @@ def _coverage_set(n_logs: int = 24):
         k = float(10 ** rng.uniform(2.0, 4.3))  # 100 - 20 000 N/m
         noise = float(rng.uniform(0.01, 0.2))
         tilt = math.radians(rng.uniform(0.0, 30.0))
-        n = (math.sin(tilt), 0.0, math.cos(tilt))
+        n = np.array((math.sin(tilt), 0.0, math.cos(tilt)))
         sc = PlaneContactScenario(
-            normal=n, tangent=(math.cos(tilt), 0.0, -math.sin(tilt)),
+            normal=tuple(n), tangent=(math.cos(tilt), 0.0, -math.sin(tilt)),
             surface_point=(0.4, 0.1, -0.45), stiffness=k, damping=0.04 * math.sqrt(k),
             mean_penetration=min(0.03, 6.0 / k), penetration_amplitude=min(0.015, 3.0 / k),
             force_noise=noise, position_noise=float(rng.choice([0.0, 1e-5, 5e-5])),
             duration=8.0, contact_start=2.0, contact_end=6.0, seed=i)
         ident = identify(prefilter(_log(sc), 50.0), EstimatorParams())
         (s,) = ident.contact_segments
-        out.append((s, k * K_V / (k + K_V), float(np.dot(n, (0.4, 0.1, -0.45)))))
+        # the identified surface point's distance from the true plane, along its normal
+        dist = float((s.surface_point - np.array((0.4, 0.1, -0.45))) @ n)
+        out.append((s, k * K_V / (k + K_V), dist))
     return out
 
 
 def test_intervals_hold_the_truth_at_their_rate():
-    # claim: the 95 % interval of k_app covers the truth at >= 90 % of logs; an interval
-    # three times too narrow would not (the test fails for a 3x over-confident estimate)
+    # claim: the 95 % intervals of k_app and of the surface position along the normal
+    # cover the truth at >= 90 % of logs; intervals three times too narrow would not (the
+    # test fails for a 3x over-confident estimate)
     cases = _coverage_set()
-    hit = shrunk = hit_s = 0
-    for s, k_true, off_true in cases:
+    hit = shrunk = hit_s = shrunk_s = 0
+    for s, k_true, dist in cases:
         lo, hi = s.quality["apparent_stiffness_interval"]
         c, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
         hit += lo <= k_true <= hi
         shrunk += abs(k_true - c) <= h / 3
         slo, shi = s.quality["surface_offset_interval"]
-        hit_s += slo <= off_true <= shi
+        hs = 0.5 * (shi - slo)
+        hit_s += abs(dist) <= hs
+        shrunk_s += abs(dist) <= hs / 3
     n = len(cases)
-    assert hit / n >= 0.9
-    assert shrunk / n < 0.9
-    # the surface interval is less well calibrated (a model bias the bandwidth refit does
-    # not see; README): it holds the truth for most logs, and the error stays < 1 mm
-    assert hit_s / n >= 0.6
-    assert all(abs(s.surface_offset - o) < 1e-3 for s, _, o in cases)
+    assert hit / n >= 0.9 and hit_s / n >= 0.9
+    assert shrunk / n < 0.9 and shrunk_s / n < 0.9
+    assert all(abs(d) < 1e-3 for _, _, d in cases)
 
 
 def test_data_axes():
