@@ -232,3 +232,15 @@ def test_model_detector_one_segment_per_mujoco_contact(name):
     (s,) = ident.contact_segments
     assert abs(s.start_time - truth.contact_start) < 0.03
     assert abs(s.end_time - truth.contact_end) < 0.03
+
+
+def test_noise_free_interval_does_not_collapse():
+    # noise-free data: the residual is the Tustin model's own approximation error (< 1 mN);
+    # the interval stays wide enough to hold the truth and is never zero
+    log = _log(_press(noise=0.0, free_motion_amplitude=None))
+    (s,) = identify(log, EstimatorParams()).contact_segments
+    lo, hi = s.quality["apparent_stiffness_interval"]
+    assert hi > lo
+    assert lo <= 2000.0 * K_V / (2000.0 + K_V) <= hi
+    slo, shi = s.quality["surface_offset_interval"]
+    assert shi - slo > 1e-7 and slo <= -0.45 <= shi
