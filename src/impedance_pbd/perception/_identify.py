@@ -223,6 +223,23 @@ class Identification:
     def contact_segments(self) -> tuple[Segment, ...]:
         return tuple(s for s in self.segments if s.in_contact)
 
+    def _repr_html_(self) -> str:
+        from impedance_pbd._html import fmt, html_summary
+
+        facts = [("source", self.source), ("samples", f"{self.n_samples} at "
+                                                    f"{1.0 / self.sample_time:.4g} Hz"),
+                 ("axes", self.params.axis_names), ("detector", self.params.detector),
+                 ("discontinuities", str(len(self.discontinuities))),
+                 ("warnings", str(len(self.warnings)))]
+        rows = [(f"{s.start_time:.3f}-{s.end_time:.3f}", "contact" if s.in_contact else "free",
+                 fmt(s.apparent_stiffness), fmt(s.environment_stiffness),
+                 fmt(None if s.normal is None else [round(float(v), 3) for v in s.normal]),
+                 fmt(s.surface_offset, "m"))
+                for s in self.segments]
+        return html_summary("Identification", facts,
+                            ("segment [s]", "", "k_app [N/m]", "k_E [N/m]", "normal", "surface"),
+                            rows)
+
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dictionary (``identification.json``).
 

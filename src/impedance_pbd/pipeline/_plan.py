@@ -218,6 +218,18 @@ class ReplayPlan:
         return float(self.t[1] - self.t[0])
 
     # -- CSV ---------------------------------------------------------------
+    def _repr_html_(self) -> str:
+        from impedance_pbd._html import html_summary
+
+        facts = [("robot", str(self.robot)),
+                 ("samples", f"{self.t.size} at {1.0 / self.sample_time:.4g} Hz, "
+                             f"{self.t[-1] - self.t[0]:.3f} s"),
+                 ("hysteresis", f"{self.f_high:g} / {self.f_low:g} N")]
+        rows = [(f"{c['start']:.3f}-{c['end']:.3f} s",
+                 "[" + ", ".join(f"{float(v) + 0.0:.3f}" for v in c["normal"]) + "]")
+                for c in self.contacts]
+        return html_summary("Replay plan", facts, ("constrained phase", "normal"), rows)
+
     def to_csv_text(self) -> str:
         """The plan as CSV text (columns ``PLAN_COLUMNS``, then ``qx..qw`` with an orientation)."""
         n = len(self.t)

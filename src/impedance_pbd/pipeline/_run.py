@@ -78,6 +78,29 @@ class TaskResult:
     warnings: list[str] = field(default_factory=list)
     timings: dict[str, float] = field(default_factory=dict)
 
+    def _repr_html_(self) -> str:
+        from impedance_pbd._html import fmt, html_summary
+
+        main = max(self.identification.contact_segments, default=None,
+                   key=lambda s: s.end_time - s.start_time)
+        facts = [("task", self.task.name), ("robot", self.task.task.robot),
+                 ("contact (identified)", "-" if main is None else
+                  f"{main.start_time:.3f}-{main.end_time:.3f} s, k_app "
+                  f"{fmt(main.apparent_stiffness, 'N/m')}"),
+                 ("plan", f"{self.plan.t.size} samples, {len(self.plan.contacts)} constrained "
+                          "phase(s)"),
+                 ("warnings", str(len(self.warnings)))]
+        rows = []
+        for r in self.replays:
+            ev = r.evaluation.to_dict()
+            rows.append((r.perturbation.name, fmt(ev.get("mean_force_replay"), "N"),
+                         fmt(ev["force_error"]["steady"], "N"),
+                         fmt(1e3 * ev["position_error"]["max"], "mm"),
+                         fmt(ev["impact"]["peak"], "N"), str(ev["contact_losses"])))
+        return html_summary("Task result", facts, ("surface", "mean force", "steady force error",
+                                                    "max tangential error", "impact peak",
+                                                    "contact losses"), rows)
+
 
 def estimator_params(task: TaskScenario, sample_time: float | None = None,
                      axes: tuple[int, ...] | None = None) -> EstimatorParams:

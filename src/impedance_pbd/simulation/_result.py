@@ -101,6 +101,19 @@ class SimResult:
         """Number of samples."""
         return int(self.t.shape[0])
 
+    def _repr_html_(self) -> str:
+        from impedance_pbd._html import fmt, html_summary
+
+        iv = self.contact_intervals()
+        facts = [("samples", f"{self.n_samples}, step {fmt(self.time_step, 's')}"),
+                 ("duration", fmt(float(self.t[-1] - self.t[0]) if self.n_samples else 0.0,
+                                  "s")),
+                 ("contact intervals", "; ".join(f"{a:.3f}-{b:.3f} s" for a, b in iv) or "none"),
+                 ("max normal force", fmt(float(self.normal_force.max()) if self.n_samples
+                                          else None, "N")),
+                 ("metadata", ", ".join(f"{k}={v}" for k, v in self.metadata.items()) or "-")]
+        return html_summary("Simulation result", facts)
+
     @property
     def time_step(self) -> float:
         """Sample time, s."""
