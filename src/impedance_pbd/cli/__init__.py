@@ -28,6 +28,7 @@ _COMMAND_MODULES = (
     "identify",
     "plan",
     "replay",
+    "sweep",
     "reproduce",
     "simulate",
     "scenarios",

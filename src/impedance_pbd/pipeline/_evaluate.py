@@ -72,6 +72,22 @@ class ReplayEvaluation:
         return asdict(self)
 
 
+def _rows_dot(a: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``a @ v`` for ``a`` of shape (n, 3), summed in a fixed order.
+
+    Element-wise products and sums give the same bits whatever the memory
+    alignment of ``a`` (a BLAS matrix-vector product need not: its vector
+    kernels peel unaligned rows), so a replay evaluated in another process --
+    a sweep's worker -- gives the same figures bit for bit.
+    """
+    return a[:, 0] * v[0] + a[:, 1] * v[1] + a[:, 2] * v[2]
+
+
+def _rows_times(a: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """``a @ m`` for ``a`` (n, 3) and ``m`` (3, 3), as :func:`_rows_dot` per column."""
+    return np.column_stack([_rows_dot(a, m[:, j]) for j in range(3)])
+
+
 def error_stats(err: np.ndarray, steady: np.ndarray) -> ErrorStats:
     """Statistics of an error signal.
 
@@ -216,10 +232,10 @@ def evaluate_replay(
     steady = (t >= t0 + settle) & (t <= t1 - settle)
     P_t = np.eye(3) - np.outer(n, n)
     dx = (np.asarray(position_replay) - np.asarray(position_demo)) * sel
-    dx = np.where(contact[:, None], dx @ P_t.T, dx)
+    dx = np.where(contact[:, None], _rows_times(dx, P_t.T), dx)
     # normal force pushed into the surface: the force on the environment along -n
-    fn_demo = -np.asarray(force_demo) @ n
-    fn_rep = -np.asarray(force_replay) @ n
+    fn_demo = -_rows_dot(np.asarray(force_demo, float), n)
+    fn_rep = -_rows_dot(np.asarray(force_replay, float), n)
     ferr = np.where(contact, fn_rep - fn_demo, 0.0)
     pos = error_stats(dx, steady)
     frc = error_stats(ferr[contact], steady[contact])
