@@ -75,7 +75,10 @@ def handler(args: argparse.Namespace) -> int:
             all_ok &= bool(rep.summary["passed"])
             for key, q in rep.summary["quantities"].items():
                 if "thesis" in q or "ok" in q:
-                    verdict = "" if "ok" not in q else ("  ok" if q["ok"] else "  FAILED")
+                    verdict = (f"  {q['verdict']}" if "verdict" in q
+                               else "" if "ok" not in q else ("  ok" if q["ok"] else "  FAILED"))
+                    if verdict == "  fails":
+                        verdict = "  FAILS"
                     unit = _unit(q["unit"])
                     th = q.get("thesis")
                     thesis = ("" if th is None else f" (thesis {_fmt(th)})" if isinstance(th, str)

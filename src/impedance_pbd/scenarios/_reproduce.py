@@ -60,9 +60,44 @@ class Reproduction:
     runs: dict[str, SimResult] = field(default_factory=dict)
 
 
+#: two numbers "match" when they agree to the thesis's printed precision (three
+#: significant digits, or 1 % in all)
+MATCH_TOLERANCE = 0.01
+
+
+def verdict(obtained, thesis, ok: bool | None) -> str | None:
+    """``"matches"``, ``"in range"``, ``"meets criterion"``, ``"fails"`` or None.
+
+    ``matches``: a scalar within :data:`MATCH_TOLERANCE` (relative) of the thesis's
+    number; ``in range``: the criterion holds (e.g. within a factor of 2) but the
+    numbers do not match; ``meets criterion``: the criterion holds and there is no
+    thesis number to match; ``fails``: the criterion does not hold.
+
+    Parameters
+    ----------
+    obtained : object
+    thesis : object
+    ok : bool or None
+
+    Returns
+    -------
+    str or None
+    """
+    if ok is False:
+        return "fails"
+    num = (int, float)
+    if (isinstance(obtained, num) and isinstance(thesis, num) and not isinstance(thesis, bool)
+            and not isinstance(obtained, bool)):
+        scale = max(abs(float(thesis)), 1e-300)
+        if abs(float(obtained) - float(thesis)) <= MATCH_TOLERANCE * scale:
+            return "matches"
+        return None if ok is None else "in range"
+    return None if ok is None else "meets criterion"
+
+
 def quantity(obtained, unit: str, thesis=None, criterion: str = "", ok: bool | None = None,
              note: str = "") -> dict[str, Any]:
-    """One reported quantity (JSON-able)."""
+    """One reported quantity (JSON-able), with its :func:`verdict`."""
     q: dict[str, Any] = {"obtained": obtained, "unit": unit}
     if thesis is not None:
         q["thesis"] = thesis
@@ -70,6 +105,9 @@ def quantity(obtained, unit: str, thesis=None, criterion: str = "", ok: bool | N
         q["criterion"] = criterion
     if ok is not None:
         q["ok"] = bool(ok)
+    v = verdict(obtained, thesis, ok)
+    if v is not None:
+        q["verdict"] = v
     if note:
         q["note"] = note
     return q
