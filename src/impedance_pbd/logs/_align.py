@@ -46,17 +46,21 @@ class Stream:
             raise InputError(f"{self.name}: expected at least 2 messages, got {t.size}")
         if not np.all(np.isfinite(t)):
             raise InputError(f"{self.name}: a stamp is not finite")
-        order = np.argsort(t, kind="stable")
-        t = t[order]
-        keep = np.concatenate([[True], np.diff(t) > 0])
+        if np.all(np.diff(t) > 0):  # the usual case: no copies
+            order, keep = None, slice(None)
+        else:
+            order = np.argsort(t, kind="stable")
+            t = t[order]
+            keep = np.concatenate([[True], np.diff(t) > 0])
         vals = {}
         for k, v in self.values.items():
-            a = np.asarray(v, dtype=float)
-            a = a.reshape(t.size, -1)[order][keep]
+            a = np.asarray(v, dtype=float).reshape(t.size, -1)
+            if order is not None:
+                a = a[order][keep]
             bad = np.nonzero(~np.all(np.isfinite(a), axis=1))[0]
             if len(bad):
-                raise InputError(f"{self.name}: message {int(order[keep][bad[0]])} ('{k}') "
-                                 f"holds NaN or Inf")
+                i = int(bad[0]) if order is None else int(order[keep][bad[0]])
+                raise InputError(f"{self.name}: message {i} ('{k}') holds NaN or Inf")
             vals[k] = a
         object.__setattr__(self, "t", t[keep])
         object.__setattr__(self, "values", vals)
@@ -190,9 +194,17 @@ def align_streams(streams: list[Stream], rate_hz: float | None = None, max_gap: 
         for k, v in s.values.items():
             if k in out:
                 raise InputError(f"{s.name}: signal '{k}' is given by two streams")
-            if k == "orientation":
-                out[k] = slerp(tg, s.t, v)
-            else:
-                out[k] = np.column_stack([np.interp(tg, s.t, v[:, j])
-                                          for j in range(v.shape[1])])
+            a = np.empty((n, v.shape[1]))
+            for c0 in range(0, n, CHUNK):  # bounded temporaries on long recordings
+                c = slice(c0, min(n, c0 + CHUNK))
+                if k == "orientation":
+                    a[c] = slerp(tg[c], s.t, v)
+                else:
+                    for j in range(v.shape[1]):
+                        a[c, j] = np.interp(tg[c], s.t, v[:, j])
+            out[k] = a
     return tg - off, out, stats
+
+
+#: Grid samples interpolated at a time (bounds the temporaries of long recordings).
+CHUNK = 1 << 16

@@ -28,6 +28,7 @@ from impedance_pbd.errors import InputError
 from impedance_pbd.logs._frames import quat_multiply, quat_normalize, quat_to_matrix, slerp
 
 __all__ = ["TopicInfo", "list_topics", "is_bag", "read_pose_stream", "read_wrench_stream",
+           "read_pose_and_wrench",
            "POSE_TYPES", "WRENCH_TYPES", "open_bag"]
 
 POSE_TYPES = ("geometry_msgs/msg/PoseStamped", "geometry_msgs/msg/TransformStamped",
@@ -186,51 +187,135 @@ def _stamps_ns(sec: np.ndarray, nsec: np.ndarray) -> np.ndarray:
     return sec.astype(np.int64) * 1_000_000_000 + nsec.astype(np.int64)
 
 
-def _bulk(reader, conns, msgtype: str, n_values: int):
-    """Decode fixed-layout stamped messages with numpy: (stamp_ns, recv_ns, values, frame_id).
+class _Fixed:
+    """Accumulates fixed-layout stamped messages and decodes them with numpy in blocks.
 
-    Returns ``None`` when the layout is not fixed (the slow path is then used).
+    ``add`` returns ``False`` once the layout is not fixed (different sizes, a
+    changing frame_id, big-endian CDR); the caller then uses the slow path.
     """
-    recv: list[int] = []
-    raws: list[bytes] = []
+
+    def __init__(self, is2: bool, n_values: int, block: int = 65536) -> None:
+        self.is2, self.n_values, self.block = is2, n_values, block
+        self.first: bytes | None = None
+        self.last: bytes | None = None
+        self.size = self.data_at = self.strlen = 0
+        self.frame = ""
+        self.parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self.buf = bytearray()
+        self.recv: list[int] = []
+        self.ok = True
+
+    def _layout(self, raw: bytes) -> bool:
+        self.first = bytes(raw)
+        self.size = size = len(raw)
+        if size < 16 or (self.is2 and self.first[:2] != b"\x00\x01"):  # little-endian CDR
+            return False
+        self.strlen = n = int(np.frombuffer(self.first, "<u4", 1, 12)[0])
+        text = self.first[16:16 + n]
+        if self.is2:
+            self.data_at = 4 + -(-(16 + n - 4) // 8) * 8
+            text = text.rstrip(b"\x00")
+        else:
+            self.data_at = 16 + n
+        self.frame = text.decode("utf-8", "replace")
+        return self.data_at + 8 * self.n_values == size
+
+    def add(self, ts: int, raw) -> bool:
+        if not self.ok:
+            return False
+        if self.first is None and not self._layout(raw):
+            self.ok = False
+        elif len(raw) != self.size:
+            self.ok = False
+        else:
+            self.buf += raw
+            self.recv.append(ts)
+            self.last = raw
+            if len(self.recv) >= self.block:
+                self.ok = self._flush()
+        return self.ok
+
+    def _flush(self) -> bool:
+        if not self.recv:
+            return True
+        a = np.frombuffer(bytes(self.buf), dtype=np.uint8).reshape(len(self.recv), self.size)
+        n = self.strlen
+        if np.any(a[:, 12:16 + n] != a[0, 12:16 + n]):
+            return False  # frame_id changes
+        sec = a[:, 4:8].copy().view("<i4")[:, 0]
+        nsec = a[:, 8:12].copy().view("<u4")[:, 0]
+        vals = a[:, self.data_at:self.data_at + 8 * self.n_values].copy().view("<f8")
+        self.parts.append((_stamps_ns(sec, nsec), np.asarray(self.recv, np.int64), vals))
+        self.buf.clear()
+        self.recv.clear()
+        return True
+
+    def finish(self, reader, msgtype: str):
+        """``(stamp_ns, recv_ns, values, frame_id)``, or ``None`` for the slow path."""
+        if not self.ok or not self._flush():
+            return None
+        if self.first is None:
+            e = np.zeros(0, np.int64)
+            return e, e, np.zeros((0, self.n_values)), ""
+        st = np.concatenate([p[0] for p in self.parts])
+        recv = np.concatenate([p[1] for p in self.parts])
+        vals = np.concatenate([p[2] for p in self.parts])
+        self.parts.clear()
+        # check against rosbags' deserializer
+        for k, raw in ((0, self.first), (st.size - 1, bytes(self.last))):
+            msg = reader.deserialize(raw, msgtype)
+            ref = _values(msg, msgtype)
+            if not np.array_equal(ref, vals[k]) or msg.header.frame_id != self.frame or (
+                    msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec != st[k]):
+                return None
+        return st, recv, vals, self.frame
+
+
+def _bulk(reader, conns, msgtype: str, n_values: int):
+    """Decode one topic's fixed-layout stamped messages (see :class:`_Fixed`), or ``None``."""
+    acc = _Fixed(reader.is2, n_values)
     for _c, ts, raw in reader.messages(connections=conns):
-        recv.append(ts)
-        raws.append(bytes(raw))
-    if not raws:
-        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, n_values)), ""
-    size = len(raws[0])
-    if any(len(r) != size for r in raws):
-        return None
-    is2 = reader.is2
-    first = raws[0]
-    if is2:
-        if first[:2] not in (b"\x00\x01",):  # little-endian plain CDR only
+        if not acc.add(ts, raw):
             return None
-        strlen = int(np.frombuffer(first, "<u4", 1, 12)[0])
-        data_at = 4 + -(-(16 + strlen - 4) // 8) * 8
-        frame = first[16:16 + strlen].rstrip(b"\x00").decode("utf-8", "replace")
-        sec_at, nsec_at = 4, 8
-    else:
-        strlen = int(np.frombuffer(first, "<u4", 1, 12)[0])
-        data_at = 16 + strlen
-        frame = first[16:16 + strlen].decode("utf-8", "replace")
-        sec_at, nsec_at = 4, 8
-    if data_at + 8 * n_values != size:
-        return None
-    buf = np.frombuffer(b"".join(raws), dtype=np.uint8).reshape(len(raws), size)
-    sec = buf[:, sec_at:sec_at + 4].copy().view("<i4")[:, 0]
-    nsec = buf[:, nsec_at:nsec_at + 4].copy().view("<u4")[:, 0]
-    vals = buf[:, data_at:data_at + 8 * n_values].copy().view("<f8")
-    if buf.shape[0] and np.any(buf[:, 12:16 + strlen] != buf[0, 12:16 + strlen]):
-        return None  # frame_id changes
-    # check against rosbags' deserializer
-    for k in {0, len(raws) - 1}:
-        msg = reader.deserialize(raws[k], msgtype)
-        ref = _values(msg, msgtype)
-        if not np.array_equal(ref, vals[k]) or msg.header.frame_id != frame or (
-                msg.header.stamp.sec != sec[k] or msg.header.stamp.nanosec != nsec[k]):
-            return None
-    return _stamps_ns(sec, nsec), np.asarray(recv, np.int64), vals, frame
+    return acc.finish(reader, msgtype)
+
+
+def read_pose_and_wrench(reader, path, pose_topic: str, wrench_topic: str,
+                         frames: tuple[str, str] | None = None, stamp: str = "header"):
+    """Both streams in one pass over the bag when both are fixed-layout stamped messages.
+
+    Parameters
+    ----------
+    reader : rosbags.highlevel.AnyReader
+    path : str or path-like
+    pose_topic, wrench_topic : str
+    frames : (str, str), optional
+    stamp : {"header", "bag"}
+
+    Returns
+    -------
+    pose : tuple
+        As :func:`read_pose_stream`.
+    wrench : tuple
+        As :func:`read_wrench_stream`.
+    """
+    pc, ptype = _topic(reader, pose_topic, path, POSE_TYPES, "a pose")
+    wc, wtype = _topic(reader, wrench_topic, path, WRENCH_TYPES, "a wrench")
+    if ptype == "geometry_msgs/msg/PoseStamped" and pose_topic != wrench_topic:
+        accs = {pose_topic: _Fixed(reader.is2, 7), wrench_topic: _Fixed(reader.is2, 6)}
+        ok = True
+        for c, ts, raw in reader.messages(connections=pc + wc):
+            if not accs[c.topic].add(ts, raw):
+                ok = False
+                break
+        if ok:
+            pg = accs[pose_topic].finish(reader, ptype)
+            wg = accs[wrench_topic].finish(reader, wtype)
+            if pg is not None and wg is not None:
+                return (_pose_result(pg, path, pose_topic, frames, stamp),
+                        _wrench_result(wg, path, wrench_topic, stamp))
+    return (read_pose_stream(reader, path, pose_topic, frames, stamp),
+            read_wrench_stream(reader, path, wrench_topic, stamp))
 
 
 def _values(msg, msgtype: str) -> np.ndarray:
@@ -289,9 +374,12 @@ def read_wrench_stream(reader, path, topic: str, stamp: str = "header"):
         if len(frames) > 1:
             raise InputError(f"{path}: topic {topic!r}: the wrench's frame_id changes "
                              f"({', '.join(sorted(frames))}); expected one sensor frame")
-        frame = next(iter(frames), "")
-    else:
-        st, rv, vals, frame = got
+        got = st, rv, vals, next(iter(frames), "")
+    return _wrench_result(got, path, topic, stamp)
+
+
+def _wrench_result(got, path, topic: str, stamp: str):
+    st, rv, vals, frame = got
     if st.size < 2:
         raise InputError(f"{path}: topic {topic!r} holds {st.size} message(s); expected a "
                          f"wrench stream")
@@ -358,6 +446,19 @@ def _chain(edges, parent: str, child: str, path, topics):
     return out[::-1]
 
 
+def _pose_result(got, path, topic: str, frames, stamp: str):
+    st, rv, vals, frame = got
+    if frames is not None and frames[0] and frames[0] != frame:
+        raise InputError(f"{path}: topic {topic!r} gives the pose in frame {frame!r}, not "
+                         f"in {frames[0]!r} (--frames); frame {frames[0]!r} does not exist "
+                         f"on that topic")
+    if st.size < 2:
+        raise InputError(f"{path}: topic {topic!r} holds {st.size} message(s); expected a "
+                         f"pose stream")
+    return (_pick(st, rv, stamp, topic, path), vals[:, :3],
+            quat_normalize(vals[:, 3:], f"{path}: topic {topic!r}"), frame)
+
+
 def read_pose_stream(reader, path, topic: str, frames: tuple[str, str] | None = None,
                      stamp: str = "header"):
     """The end-effector pose: ``(stamps_ns (n,), position (n, 3) m, quaternion (n, 4), frame)``.
@@ -388,18 +489,8 @@ def read_pose_stream(reader, path, topic: str, frames: tuple[str, str] | None = 
             if len(fr) > 1:
                 raise InputError(f"{path}: topic {topic!r}: the pose's frame_id changes "
                                  f"({', '.join(sorted(fr))}); expected one base frame")
-            frame = next(iter(fr), "")
-        else:
-            st, rv, vals, frame = got
-        if frames is not None and frames[0] and frames[0] != frame:
-            raise InputError(f"{path}: topic {topic!r} gives the pose in frame {frame!r}, not "
-                             f"in {frames[0]!r} (--frames); frame {frames[0]!r} does not exist "
-                             f"on that topic")
-        if st.size < 2:
-            raise InputError(f"{path}: topic {topic!r} holds {st.size} message(s); expected a "
-                             f"pose stream")
-        return (_pick(st, rv, stamp, topic, path), vals[:, :3],
-                quat_normalize(vals[:, 3:], f"{path}: topic {topic!r}"), frame)
+            got = st, rv, vals, next(iter(fr), "")
+        return _pose_result(got, path, topic, frames, stamp)
     if frames is None or not frames[0] or not frames[1]:
         raise InputError(f"{path}: topic {topic!r} holds {msgtype}: name the frame pair with "
                          f"--frames BASE:TOOL ('impedance-pbd topics {path}' lists them)")

@@ -387,7 +387,7 @@ def _read_hdf5(path, opts: SourceOptions) -> _Raw:
 
 
 def _read_bag(path, opts: SourceOptions) -> _Raw:
-    from impedance_pbd.logs._ros import list_topics, open_bag, read_pose_stream, read_wrench_stream
+    from impedance_pbd.logs._ros import list_topics, open_bag, read_pose_and_wrench
 
     if not opts.pose_topic or not opts.wrench_topic:
         have = ", ".join(f"{ti.topic} ({ti.msgtype})" for ti in list_topics(path, frames=False))
@@ -395,9 +395,8 @@ def _read_bag(path, opts: SourceOptions) -> _Raw:
                                               ("--wrench-topic", opts.wrench_topic)) if not v)
         raise InputError(f"{path}: a bag needs {missing} (it has {have or 'no topics'})")
     with open_bag(path) as reader:
-        st_p, pos, quat, base = read_pose_stream(reader, path, opts.pose_topic, opts.frames,
-                                                 opts.stamp)
-        st_w, frc, tq, wframe = read_wrench_stream(reader, path, opts.wrench_topic, opts.stamp)
+        (st_p, pos, quat, base), (st_w, frc, tq, wframe) = read_pose_and_wrench(
+            reader, path, opts.pose_topic, opts.wrench_topic, opts.frames, opts.stamp)
     scale_p = POSITION_UNITS[opts.position_unit]
     scale_f = FORCE_UNITS[opts.force_unit]
     origin = int(min(st_p[0], st_w[0]))
@@ -464,20 +463,23 @@ def read_source(path: str | os.PathLike, opts: SourceOptions | None = None
     raw = {"bag": _read_bag, "hdf5": _read_hdf5, "table": _read_table}[kind](path, opts)
     src = str(path)
     n = raw.t.size
-    R_ee = quat_to_matrix(raw.orientation) if raw.orientation is not None else None
     q_fs = np.asarray(opts.sensor_rotation)
     needs_q = raw.wrench_frame == "sensor" or any(opts.tool_point)
-    if needs_q and R_ee is None:
+    if needs_q and raw.orientation is None:
         what = ("the wrench is in the sensor frame" if raw.wrench_frame == "sensor"
                 else "--tool-point is set")
         raise InputError(f"{src}: {what} but the source has no end-effector orientation "
                          f"(qx,qy,qz,qw); give the orientation or --wrench-frame base")
-    if raw.wrench_frame == "sensor":
-        R_s = quat_to_matrix(quat_multiply(raw.orientation, q_fs))
-        R_fs = quat_to_matrix(q_fs)
-    else:
-        R_s = np.broadcast_to(np.eye(3), (n, 3, 3))
-        R_fs = np.eye(3)
+    sensor = raw.wrench_frame == "sensor"
+    R_fs = quat_to_matrix(q_fs) if sensor else np.eye(3)
+
+    def rot_s(sel) -> np.ndarray:
+        """The sensor frame in the base frame at the samples ``sel``, shape (m, 3, 3)."""
+        if sensor:
+            return quat_to_matrix(quat_multiply(raw.orientation[sel], q_fs))
+        m = raw.t[sel].shape[0]
+        return np.broadcast_to(np.eye(3), (m, 3, 3))
+
     g = np.asarray(opts.gravity)
     sign = int(opts.force_sign)
     lo, hi = opts.free_motion
@@ -485,12 +487,13 @@ def read_source(path: str | os.PathLike, opts: SourceOptions | None = None
     bias = np.zeros(3)
     mass = 0.0 if opts.tool_mass == "estimate" else float(opts.tool_mass)
     spread = None
+    com = np.asarray(opts.centre_of_mass)
     if opts.bias == "auto" or opts.tool_mass == "estimate":
         if win.sum() < 10:
             raise InputError(f"{src}: free_motion window {lo:g}-{hi:g} s holds {int(win.sum())} "
                              f"samples; expected at least 10 for the bias / tool mass")
         m_given = None if opts.tool_mass == "estimate" else mass
-        mass, b_fit, spread = estimate_tool(raw.force[win], R_s[win], g, sign, m_given)
+        mass, b_fit, spread = estimate_tool(raw.force[win], rot_s(win), g, sign, m_given)
         if opts.bias == "auto":
             bias = b_fit
         if opts.tool_mass == "estimate" and spread < 5.0:
@@ -504,19 +507,35 @@ def read_source(path: str | os.PathLike, opts: SourceOptions | None = None
     t_bias = None
     if raw.torque is not None and opts.bias == "auto":
         # the torque bias: the free-motion torque less the tool weight's moment
-        w_s = -sign * mass * np.einsum("nji,j->ni", R_s[win], g)
-        t_bias = (raw.torque[win] - np.cross(np.asarray(opts.centre_of_mass), w_s)).mean(axis=0)
-    force, torque = compensate_wrench(raw.force, R_s, sign, bias, mass, g, raw.torque, t_bias,
-                                      tool_s, np.asarray(opts.centre_of_mass))
-    pos = raw.position
-    if any(opts.tool_point):
-        pos = pos + np.einsum("nij,j->ni", R_ee, np.asarray(opts.tool_point))
+        w_s = -sign * mass * np.einsum("nji,j->ni", rot_s(win), g)
+        t_bias = (raw.torque[win] - np.cross(com, w_s)).mean(axis=0)
+    # corrections applied in chunks: bounded temporaries on hour-long recordings
+    force = np.empty((n, 3))
+    torque = None if raw.torque is None else np.empty((n, 3))
+    pos = raw.position if not any(opts.tool_point) else np.empty((n, 3))
+    from impedance_pbd.logs._align import CHUNK
+
+    for c0 in range(0, n, CHUNK):
+        c = slice(c0, min(n, c0 + CHUNK))
+        f_c, t_c = compensate_wrench(raw.force[c], rot_s(c), sign, bias, mass, g,
+                                     None if raw.torque is None else raw.torque[c], t_bias,
+                                     tool_s, com)
+        force[c] = f_c
+        if torque is not None:
+            torque[c] = t_c
+        if any(opts.tool_point):
+            pos[c] = raw.position[c] + quat_to_matrix(raw.orientation[c]) @ np.asarray(
+                opts.tool_point)
+    raw.force = raw.torque = None
     extra = dict(raw.extra)
     if raw.orientation is not None:
-        q = quat_normalize(raw.orientation)
-        extra.update({c: q[:, j] for j, c in enumerate(ORIENTATION_COLUMNS)})
+        for j, col in enumerate(ORIENTATION_COLUMNS):
+            extra[col] = np.ascontiguousarray(raw.orientation[:, j])
+        raw.orientation = None
     if torque is not None:
-        extra.update({c: torque[:, j] for j, c in enumerate(TORQUE_COLUMNS)})
+        for j, col in enumerate(TORQUE_COLUMNS):
+            extra[col] = np.ascontiguousarray(torque[:, j])
+        del torque
     notes = list(raw.notes)
     if win.sum() >= 2 and (opts.bias == "auto" or mass):
         resid = float(np.max(np.linalg.norm(force[win], axis=1)))
@@ -539,7 +558,7 @@ def read_source(path: str | os.PathLike, opts: SourceOptions | None = None
         "frames": {"base": raw.frame_id, "wrench": raw.wrench_frame,
                    "sensor_rotation": list(opts.sensor_rotation),
                    "tool_point": list(opts.tool_point),
-                   "orientation": raw.orientation is not None},
+                   "orientation": log.orientation is not None},
         "force_sign": sign,
         "bias": {"mode": opts.bias if isinstance(opts.bias, str) else "given",
                  "force": bias.tolist(), "torque": None if t_bias is None else t_bias.tolist()},

@@ -1,0 +1,125 @@
+"""Reading and aligning a long bag: time and memory, extrapolated to one hour.
+
+Writes ROS 2 MCAP bags (pose 500 Hz with jitter, wrench 1 kHz in a rotated
+sensor frame, :func:`impedance_pbd.logs.write_recording`) of a few durations,
+then reads each in a fresh process with ``read_source`` (topics decoded, both
+streams aligned onto a 1 kHz grid, sensor frame, bias and tool weight
+applied) and records the wall time and the peak resident memory of that
+process (one core: the reader is single-threaded).  The one-hour figure
+(3.6 M wrench + 1.8 M pose messages) is a linear fit over the durations
+measured, stated as an extrapolation.
+
+    python benchmarks/bench_bag.py [--durations 30,60,120] [--json PATH] [--figure PNG]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+_READ = r"""
+import json, resource, sys, time, warnings
+t0 = time.perf_counter()
+from impedance_pbd.logs import SourceOptions, read_source
+from impedance_pbd.logs._synthetic import RecordingSpec
+s = RecordingSpec()
+opts = SourceOptions(pose_topic=s.pose_topic, wrench_topic=s.wrench_topic, force_sign=-1,
+                     sensor_rotation=s.sensor_rotation, tool_mass=s.tool_mass, bias="auto")
+t1 = time.perf_counter()
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore")
+    log, rep = read_source(sys.argv[1], opts)
+t2 = time.perf_counter()
+print(json.dumps({"read_s": t2 - t1, "import_s": t1 - t0, "samples": log.n_samples,
+                  "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+                  "messages": sum(x["messages"] for x in rep["streams"])}))
+"""
+
+
+def synthetic_log(duration: float):
+    """A 1 kHz press-and-wipe-like log of ``duration`` s (periodic, bounded)."""
+    from impedance_pbd.logs import DemonstrationLog
+
+    t = np.arange(int(duration * 1000) + 1) * 1e-3
+    x = 0.3 + 0.05 * np.sin(2 * np.pi * 0.2 * t)
+    z = -0.4 + 0.01 * np.sin(2 * np.pi * 0.1 * t)
+    fz = -np.maximum(0.0, 8.0 * np.sin(2 * np.pi * 0.1 * t))
+    pos = np.column_stack([x, np.zeros_like(t), z])
+    frc = np.column_stack([0.1 * fz, np.zeros_like(t), fz])
+    return DemonstrationLog(t=t, position=pos, force=frc, source="bench")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--durations", default="30,60,120",
+                    help="bag durations to measure, s (default %(default)s)")
+    ap.add_argument("--json", metavar="PATH", default=None, help="write the figures as JSON")
+    ap.add_argument("--figure", metavar="PNG", default=None, help="plot time and memory")
+    args = ap.parse_args(argv)
+    from impedance_pbd.logs import write_recording
+
+    durations = [float(v) for v in args.durations.split(",")]
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for d in durations:
+            path = Path(tmp) / f"bag_{int(d)}"
+            t0 = time.perf_counter()
+            write_recording(synthetic_log(d), path, "mcap")
+            w = time.perf_counter() - t0
+            env = dict(os.environ, OMP_NUM_THREADS="1", NUMBA_NUM_THREADS="1")
+            out = subprocess.run([sys.executable, "-c", _READ, str(path)], capture_output=True,
+                                 text=True, check=True, env=env)
+            r = json.loads(out.stdout.strip().splitlines()[-1])
+            r.update(duration_s=d, write_s=w,
+                     bag_mb=sum(f.stat().st_size for f in path.rglob("*")) / 1e6)
+            rows.append(r)
+            print(f"{d:7.0f} s bag: {r['messages']:8d} messages, {r['bag_mb']:.1f} MB; read and "
+                  f"aligned in {r['read_s']:.2f} s, peak RSS {r['peak_rss_mb']:.0f} MB "
+                  f"(written in {w:.1f} s)", flush=True)
+    d = np.array([r["duration_s"] for r in rows])
+    ts = np.array([r["read_s"] for r in rows])
+    mem = np.array([r["peak_rss_mb"] for r in rows])
+    ct = np.polyfit(d, ts, 1)
+    cm = np.polyfit(d, mem, 1)
+    hour = {"read_s": float(np.polyval(ct, 3600.0)), "peak_rss_mb": float(np.polyval(cm, 3600)),
+            "per_message_us": float(ct[0] / 1500.0 * 1e6)}
+    print(f"one hour (3.6 M wrench + 1.8 M pose messages), extrapolated linearly from "
+          f"{', '.join(f'{v:g}' for v in d)} s: {hour['read_s']:.0f} s, "
+          f"{hour['peak_rss_mb']:.0f} MB peak ({hour['per_message_us']:.2f} us per message)")
+    result = {"rows": rows, "one_hour_extrapolated": hour, "targets": {"read_s": 60,
+                                                                       "peak_rss_mb": 1000}}
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
+    if args.figure:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, (a1, a2) = plt.subplots(1, 2, figsize=(9, 3.4))
+        xs = np.linspace(0, 3600, 50)
+        a1.plot(d / 60, ts, "o", label="measured")
+        a1.plot(xs / 60, np.polyval(ct, xs), "--", label="linear extrapolation")
+        a1.axhline(60, color="r", lw=0.8, label="target 60 s")
+        a1.set(xlabel="bag duration (min)", ylabel="read + align (s)")
+        a1.legend(fontsize=8)
+        a2.plot(d / 60, mem, "o")
+        a2.plot(xs / 60, np.polyval(cm, xs), "--")
+        a2.axhline(1000, color="r", lw=0.8)
+        a2.set(xlabel="bag duration (min)", ylabel="peak RSS (MB)")
+        fig.suptitle("MCAP bag, 1 kHz wrench + 500 Hz pose, one core", fontsize=10)
+        fig.tight_layout()
+        fig.savefig(args.figure, dpi=110)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
