@@ -103,7 +103,7 @@ def register(subparsers) -> None:
             "Defaults are the thesis's experiments."
         ),
     )
-    p.add_argument("log", metavar="SOURCE",
+    p.add_argument("log", metavar="SOURCE", nargs="+",
                    help="demonstration log (.csv, .csv.gz, .parquet) or recording (.bag, "
                         ".mcap, ROS 2 bag directory, .h5; see the source options)")
     p.add_argument("--out", metavar="DIR", required=True, help="output directory")
@@ -162,11 +162,18 @@ def register(subparsers) -> None:
                         "segment, into identification.json (beyond the thesis; off by default)")
     p.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
     add_source_options(p)
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="several logs or a directory of logs (a fleet): worker processes "
+                        "(default: every core); one folder DIR/<log>/ each and DIR/fleet.csv")
     p.set_defaults(func=handler)
 
 
 def handler(args: argparse.Namespace) -> int:
     """Run the identification and write the outputs (atomically)."""
+    from impedance_pbd.pipeline._fleet import fleet_dispatch
+
+    if (rc := fleet_dispatch(args, handler)) is not None:  # several logs: one folder each
+        return rc
     from impedance_pbd._io import check_out_dir, staged_dir, write_json
     from impedance_pbd.cli._source import read_source
     from impedance_pbd.errors import InputError

@@ -19,7 +19,7 @@ def register(subparsers) -> None:
                     "Cartesian impedance controller.  Identification, design and gain "
                     "settings come from a task scenario (its [identification], [design] and "
                     "[replay] tables).")
-    p.add_argument("log", metavar="SOURCE",
+    p.add_argument("log", metavar="SOURCE", nargs="+",
                    help="CSV, CSV.gz or Parquet demonstration log, or a recording (.bag, .mcap, "
                         "ROS 2 bag directory, .h5; see the source options)")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
@@ -34,10 +34,17 @@ def register(subparsers) -> None:
     p.add_argument("--rotational-damping", type=float, default=None, metavar="NMS_PER_RAD",
                    help="rotational damping written with the per-phase gains (default none)")
     add_source_options(p)
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="several logs or a directory of logs (a fleet): worker processes "
+                        "(default: every core); one folder DIR/<log>/ each and DIR/fleet.csv")
     p.set_defaults(func=run_plan)
 
 
 def run_plan(args: argparse.Namespace) -> int:
+    from impedance_pbd.pipeline._fleet import fleet_dispatch
+
+    if (rc := fleet_dispatch(args, run_plan)) is not None:  # several logs: one folder each
+        return rc
     from impedance_pbd._io import check_out_dir, staged_dir, write_json
     from impedance_pbd.cli._source import read_source
     from impedance_pbd.pipeline import load_task, plan_from_log
