@@ -55,10 +55,14 @@ def run_plan(args: argparse.Namespace) -> int:
     task = load_task(args.scenario)
     log, report = read_source(args)  # any source, the force sign and sensor options applied
     print(f"read {log.n_samples} samples ({log.duration:.3g} s) from {args.log}", flush=True)
-    ident, plan = plan_from_log(task, log)
+    # the task's arm must reach the plan when the plan is for that arm (a table log with no
+    # --robot, as 'replay' checks); a bag from another arm is planned for that arm
+    for_task_arm = args.robot is None and report.get("kind") == "table"
+    ident, plan = plan_from_log(task, log, check_reach=False)
     for w in ident.warnings:
         print(f"impedance-pbd: warning: {w}", file=sys.stderr, flush=True)
-    check_plan_reach(plan, task_robot(task), args.log)  # the same check as 'replay'
+    if for_task_arm:
+        check_plan_reach(plan, task_robot(task), args.log)  # the same check as 'replay'
     plan = _for_source(plan, log, report, args)
     with staged_dir(Path(args.out), [args.log, args.scenario]) as stage:
         plan.write(stage)

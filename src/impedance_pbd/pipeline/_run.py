@@ -227,9 +227,22 @@ def plan_downsample(task: TaskScenario, sample_time: float) -> int:
     return max(1, int(round(1.0 / (defaults.PLAN_RATE_HZ * sample_time))))
 
 
-def plan_from_log(task: TaskScenario, log: DemonstrationLog
+def plan_from_log(task: TaskScenario, log: DemonstrationLog, check_reach: bool = True
                   ) -> tuple[Identification, ReplayPlan]:
-    """Identify ``log`` and design its replay plan with the task's settings."""
+    """Identify ``log`` and design its replay plan with the task's settings.
+
+    Parameters
+    ----------
+    task : TaskScenario
+    log : DemonstrationLog
+    check_reach : bool
+        Refuse a plan whose setpoints the task's arm cannot reach (as
+        ``replay`` does); off for a plan meant for another arm than the task's.
+
+    Returns
+    -------
+    (Identification, ReplayPlan)
+    """
     ident = identify_log(task, log)
     ds = task.design
     plan = design_plan(
@@ -243,7 +256,8 @@ def plan_from_log(task: TaskScenario, log: DemonstrationLog
         ramp_out=ds.setpoint_ramp_out)
     from impedance_pbd.pipeline._replay import check_plan_reach
 
-    check_plan_reach(plan, task_robot(task), log.source)  # plan and replay alike
+    if check_reach:
+        check_plan_reach(plan, task_robot(task), log.source)  # plan and replay alike
     return ident, plan
 
 
