@@ -160,6 +160,10 @@ def register(subparsers) -> None:
                    help="also fit Coulomb + viscous friction along the surface (mu, b_t with "
                         "95 %% intervals) and the normal impedance with it removed, per contact "
                         "segment, into identification.json (beyond the thesis; off by default)")
+    p.add_argument("--contact-models", action="store_true",
+                   help="also fit Kelvin-Voigt and Hunt-Crossley (f_n = k d^n + lam d^n d') along "
+                        "the normal by nonlinear least squares, with a BIC choice, per contact "
+                        "segment, into identification.json (beyond the thesis; off by default)")
     p.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
     add_source_options(p)
     p.add_argument("--workers", type=int, default=None, metavar="N",
@@ -204,12 +208,13 @@ def handler(args: argparse.Namespace) -> int:
             axes = parse_axes("".join(task.task.axes), "--scenario axes")
         say(f"identifying axes {''.join('xyz'[a] for a in axes)} with the settings of task "
             f"{task.name} ...")
-        if args.friction:  # identify_log's settings, with the friction fit
+        if args.friction or args.contact_models:  # identify_log's settings, with the extras
             from impedance_pbd.pipeline._run import estimator_params
 
             ident = identify(prefilter(log, task.identification.prefilter_hz),
                              estimator_params(task, log.sample_time, axes), k_f=task.design.k_f,
-                             k_p=task.design.k_p, friction=True)
+                             k_p=task.design.k_p, friction=args.friction,
+                             contact_models=args.contact_models)
         else:
             ident = identify_log(task, log, axes)
         if args.decimate != 1:
@@ -243,7 +248,8 @@ def handler(args: argparse.Namespace) -> int:
             raise InputError(msg) from None
         say(f"identifying axes {params.axis_names} with the {params.detector} detector ...")
         ident = identify(prefilter(log, args.prefilter_hz), params, k_f=args.kf, k_p=args.kp,
-                         decimation=args.decimate, friction=args.friction)
+                         decimation=args.decimate, friction=args.friction,
+                         contact_models=args.contact_models)
     for w in ident.warnings:
         print(f"impedance-pbd: warning: {w}", file=sys.stderr, flush=True)
     n_c = len(ident.contact_segments)
@@ -258,6 +264,12 @@ def handler(args: argparse.Namespace) -> int:
         if fr and fr.get("mu") is not None:
             say(f"    friction: mu = {fr['mu']:.4f} +- {1.96 * fr['mu_stderr']:.4f}, b_t = "
                 f"{fr['b_t']:.3g} N s/m; without it k_app = {fr['apparent_stiffness']:.4g} N/m")
+        cm = (s.quality or {}).get("contact_model")
+        if cm and cm.get("preferred") is not None:
+            hc = cm["hunt_crossley"]
+            say(f"    contact model: {cm['preferred']} preferred (BIC difference "
+                f"{cm['delta_bic']:.1f}); Hunt-Crossley k = {hc['k']:.4g} N/m^n, n = "
+                f"{hc['exponent']:.3f} +- {1.96 * hc['exponent_stderr']:.3f}")
     with staged_dir(args.out, [args.log]) as stage:
         write_json(stage / "identification.json", ident.to_dict())
         write_table(ident.recursive.columns(), stage / "recursive.csv", missing_as_empty=True)

@@ -42,7 +42,9 @@ theta_I_from_theta, split_theta_I, PlaneContactScenario (synthetic data).
 Beyond the thesis (its section 7.2, issue 14; opt-in): friction_batch,
 friction_recursive, friction_aware_fit (Coulomb + viscous friction along the
 surface and the normal impedance with it removed; ``identify(...,
-friction=True)``).
+friction=True)``); fit_contact_models, fit_kelvin_voigt, fit_hunt_crossley
+(nonlinear least squares along the normal with a BIC model choice;
+``identify(..., contact_models=True)``).
 """
 
 from impedance_pbd.perception._batch import BatchEstimate, batch_estimate, batch_from_vsf
@@ -66,6 +68,7 @@ from impedance_pbd.perception._friction import (
     friction_force,
     friction_recursive,
     friction_regressors,
+    friction_setpoint_offset,
     tip_velocity,
 )
 from impedance_pbd.perception._identify import (
@@ -76,6 +79,12 @@ from impedance_pbd.perception._identify import (
     force_boundaries,
     identify,
     no_contact_level,
+)
+from impedance_pbd.perception._nonlinear import (
+    ContactModelFit,
+    fit_contact_models,
+    fit_hunt_crossley,
+    fit_kelvin_voigt,
 )
 from impedance_pbd.perception._params import EstimatorParams, parse_axes
 from impedance_pbd.perception._recursive import (
@@ -150,4 +159,9 @@ __all__ = [
     "friction_force",
     "friction_regressors",
     "tip_velocity",
+    "friction_setpoint_offset",
+    "ContactModelFit",
+    "fit_contact_models",
+    "fit_kelvin_voigt",
+    "fit_hunt_crossley",
 ]

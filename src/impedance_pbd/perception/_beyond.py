@@ -16,9 +16,10 @@ import numpy as np
 from impedance_pbd import defaults as D
 from impedance_pbd.perception._design import embed_axes, environment_stiffness, surface_point
 from impedance_pbd.perception._friction import friction_aware_fit, friction_recursive
+from impedance_pbd.perception._nonlinear import fit_contact_models
 from impedance_pbd.perception._params import EstimatorParams
 
-__all__ = ["segment_extras", "friction_quality"]
+__all__ = ["segment_extras", "friction_quality", "contact_model_quality"]
 
 
 def friction_quality(seg: Any, pos: np.ndarray, force: np.ndarray,
@@ -81,8 +82,34 @@ def friction_quality(seg: Any, pos: np.ndarray, force: np.ndarray,
     return out
 
 
+def contact_model_quality(seg: Any, pos: np.ndarray, force: np.ndarray,
+                          prm: EstimatorParams) -> dict[str, Any]:
+    """``quality["contact_model"]``: Kelvin-Voigt vs Hunt-Crossley along the normal.
+
+    Fitted on the real tip position and the force over the identified axes
+    (the normal's tilt is fitted only where the data move), started from the
+    linear fit's normal and surface.  Keys ``kelvin_voigt`` and
+    ``hunt_crossley`` (:meth:`ContactModelFit.to_dict`: ``k``, ``exponent``,
+    ``damping``, ``surface_offset``, their ``_stderr``, ``rss``, ``aic``,
+    ``bic``, ``normal``), ``preferred`` and ``delta_bic``.
+    """
+    if seg.end_time - seg.start_time < D.MIN_CONTACT or seg.surface_offset is None:
+        return {"preferred": None,
+                "note": f"a contact shorter than {D.MIN_CONTACT:g} s or without a surface"}
+    ax = list(prm.axes)
+    r = fit_contact_models(pos[:, ax], force[:, ax], np.asarray(seg.normal, float)[ax],
+                           float(seg.surface_offset), prm.sample_time, seg.start_index,
+                           seg.end_index + 1)
+    out: dict[str, Any] = {"preferred": r["preferred"], "delta_bic": r["delta_bic"]}
+    for key in ("kelvin_voigt", "hunt_crossley"):
+        d = r[key].to_dict()
+        d["normal"] = embed_axes(d["normal"], prm.axes, 0.0)
+        out[key] = d
+    return out
+
+
 def segment_extras(seg: Any, pos: np.ndarray, force: np.ndarray, prm: EstimatorParams, *,
-                   friction: bool = False) -> dict[str, Any]:
+                   friction: bool = False, contact_models: bool = False) -> dict[str, Any]:
     """The opt-in results of one contact segment, keyed for its ``quality`` dict.
 
     ``pos``, ``force``: shape (n, 3), m and N, base frame, the whole log.
@@ -90,4 +117,6 @@ def segment_extras(seg: Any, pos: np.ndarray, force: np.ndarray, prm: EstimatorP
     out: dict[str, Any] = {}
     if friction:
         out["friction"] = friction_quality(seg, pos, force, prm)
+    if contact_models:
+        out["contact_model"] = contact_model_quality(seg, pos, force, prm)
     return out

@@ -331,6 +331,7 @@ def identify(
     k_p: float = D.K_P,
     decimation: int = 1,
     friction: bool = False,
+    contact_models: bool = False,
 ) -> Identification:
     """Identify the contact impedance of a demonstration.
 
@@ -352,6 +353,10 @@ def identify(
         impedance with it removed, per contact segment, into
         ``quality["friction"]`` (:func:`impedance_pbd.perception.friction_aware_fit`;
         opt-in beyond the thesis, the linear estimates are unchanged).
+    contact_models : bool
+        Also fit Kelvin-Voigt and Hunt-Crossley along the normal by nonlinear
+        least squares, per contact segment, with the BIC choice, into
+        ``quality["contact_model"]`` (:func:`impedance_pbd.perception.fit_contact_models`).
 
     Returns
     -------
@@ -413,12 +418,13 @@ def identify(
     warnings: list[str] = []
     for s0, s1 in spans:
         seg, warn = _segment(len(segments), s0, s1, t, pos, p_vsf, f_ax, fnorm, prm, k_f, k_p)
-        if friction and seg.in_contact and seg.quality is not None:
+        if (friction or contact_models) and seg.in_contact and seg.quality is not None:
             from dataclasses import replace
 
             from impedance_pbd.perception._beyond import segment_extras
 
-            extra = segment_extras(seg, pos, frc, prm, friction=friction)
+            extra = segment_extras(seg, pos, frc, prm, friction=friction,
+                                   contact_models=contact_models)
             seg = replace(seg, quality={**seg.quality, **extra})
         segments.append(seg)
         warnings += warn
