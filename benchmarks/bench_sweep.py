@@ -6,6 +6,9 @@ once on a local pool of 2 worker processes.  The pool's start-up (spawning the
 workers, importing the package and loading the compiled kernels) is timed
 separately from the replays: ``points_per_s`` counts the sweep after start-up,
 ``points_per_s_wall`` includes it.  Efficiency = (rate on 2) / (2 x rate on 1).
+The CPU time of each run (this process and its workers) shows what the
+scheduling costs beyond the replays: on a machine whose cores are busy with
+other work the rates measure the cores left, the CPU seconds per point do not.
 
 Usage: ``python benchmarks/bench_sweep.py [--points 500] [--json PATH]``.
 """
@@ -62,21 +65,32 @@ def main() -> None:
     out: dict = {"task": "wipe-laboratory", "grid": _grid(args.points),
                  "cpu_count": os.cpu_count(), "pool_startup_s": startup}
     rows = None
+    import resource
+
+    def cpu() -> float:
+        a = resource.getrusage(resource.RUSAGE_SELF)
+        b = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return a.ru_utime + a.ru_stime + b.ru_utime + b.ru_stime
+
     for w in (1, 2):
         t = time.perf_counter()
+        c = cpu()
         res = run_sweep(task, "log", log, spec, workers=w)
         wall = time.perf_counter() - t
+        cpu_s = cpu() - c
         n = len(res.rows)
         sweep_s = wall - (startup if w > 1 else 0.0)
         out[f"workers_{w}"] = {"points": n, "wall_s": wall, "points_per_s_wall": n / wall,
                                "points_per_s": n / sweep_s,
-                               "failed": sum(1 for r in res.rows if r["error"])}
+                               "failed": sum(1 for r in res.rows if r["error"]),
+                               "cpu_s": cpu_s, "cpu_s_per_point": cpu_s / n}
         if rows is None:
             rows = json.dumps(res.rows, sort_keys=True)
         else:
             out["identical_rows"] = rows == json.dumps(res.rows, sort_keys=True)
         print(f"{w} worker(s): {n} points in {wall:.1f} s = {n / wall:.2f} points/s "
-              f"({n / sweep_s:.2f} after start-up)", flush=True)
+              f"({n / sweep_s:.2f} after start-up); CPU {cpu_s:.1f} s "
+              f"({cpu_s / n * 1e3:.0f} ms per point, start-up included)", flush=True)
     r1, r2 = out["workers_1"]["points_per_s"], out["workers_2"]["points_per_s"]
     out["parallel_efficiency"] = r2 / (2 * r1)
     out["parallel_efficiency_wall"] = (out["workers_2"]["points_per_s_wall"]
