@@ -272,7 +272,17 @@ def _toml_value(v: Any) -> str:
 
 
 def profile_text(opts: SourceOptions) -> str:
-    """The options as a log profile (TOML), only the fields that differ from the defaults."""
+    """The options as a log profile (TOML), only the fields that differ from the defaults.
+
+    Parameters
+    ----------
+    opts : SourceOptions
+
+    Returns
+    -------
+    str
+        TOML text with a ``[log]`` table.
+    """
     default = SourceOptions()
     lines = ["# impedance-pbd log profile (impedance-pbd convert/identify/plan --profile FILE)",
              "[log]"]
@@ -285,7 +295,16 @@ def profile_text(opts: SourceOptions) -> str:
 
 
 def source_kind(path: str | os.PathLike) -> str:
-    """``"bag"``, ``"hdf5"`` or ``"table"`` (CSV / CSV.gz / Parquet) from the name or bytes."""
+    """``"bag"``, ``"hdf5"`` or ``"table"`` (CSV / CSV.gz / Parquet) from the name or bytes.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    str
+    """
     from impedance_pbd.logs._hdf5 import is_hdf5
     from impedance_pbd.logs._ros import is_bag
 
