@@ -164,6 +164,11 @@ def register(subparsers) -> None:
                    help="also fit Kelvin-Voigt and Hunt-Crossley (f_n = k d^n + lam d^n d') along "
                         "the normal by nonlinear least squares, with a BIC choice, per contact "
                         "segment, into identification.json (beyond the thesis; off by default)")
+    p.add_argument("--velocity", choices=("tustin", "kalman"), default="tustin",
+                   help="also fit every contact on Kalman-smoothed velocity and acceleration "
+                        "(constant-jerk model, noise from the data) into identification.json "
+                        "(kalman; beyond the thesis) -- the thesis's Tustin differences stay the "
+                        "result (default %(default)s)")
     p.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
     add_source_options(p)
     p.add_argument("--workers", type=int, default=None, metavar="N",
@@ -208,13 +213,14 @@ def handler(args: argparse.Namespace) -> int:
             axes = parse_axes("".join(task.task.axes), "--scenario axes")
         say(f"identifying axes {''.join('xyz'[a] for a in axes)} with the settings of task "
             f"{task.name} ...")
-        if args.friction or args.contact_models:  # identify_log's settings, with the extras
+        if args.friction or args.contact_models or args.velocity != "tustin":
+            # identify_log's settings, with the extras
             from impedance_pbd.pipeline._run import estimator_params
 
             ident = identify(prefilter(log, task.identification.prefilter_hz),
                              estimator_params(task, log.sample_time, axes), k_f=task.design.k_f,
                              k_p=task.design.k_p, friction=args.friction,
-                             contact_models=args.contact_models)
+                             contact_models=args.contact_models, velocity=args.velocity)
         else:
             ident = identify_log(task, log, axes)
         if args.decimate != 1:
@@ -249,7 +255,7 @@ def handler(args: argparse.Namespace) -> int:
         say(f"identifying axes {params.axis_names} with the {params.detector} detector ...")
         ident = identify(prefilter(log, args.prefilter_hz), params, k_f=args.kf, k_p=args.kp,
                          decimation=args.decimate, friction=args.friction,
-                         contact_models=args.contact_models)
+                         contact_models=args.contact_models, velocity=args.velocity)
     for w in ident.warnings:
         print(f"impedance-pbd: warning: {w}", file=sys.stderr, flush=True)
     n_c = len(ident.contact_segments)

@@ -44,7 +44,9 @@ friction_recursive, friction_aware_fit (Coulomb + viscous friction along the
 surface and the normal impedance with it removed; ``identify(...,
 friction=True)``); fit_contact_models, fit_kelvin_voigt, fit_hunt_crossley
 (nonlinear least squares along the normal with a BIC model choice;
-``identify(..., contact_models=True)``).
+``identify(..., contact_models=True)``); kalman_states, kalman_smooth,
+kalman_batch (Kalman/RTS velocity and acceleration, noise from the data;
+``identify(..., velocity="kalman")``).
 """
 
 from impedance_pbd.perception._batch import BatchEstimate, batch_estimate, batch_from_vsf
@@ -79,6 +81,14 @@ from impedance_pbd.perception._identify import (
     force_boundaries,
     identify,
     no_contact_level,
+)
+from impedance_pbd.perception._kalman import (
+    KalmanBatch,
+    KalmanStates,
+    kalman_batch,
+    kalman_smooth,
+    kalman_states,
+    measurement_noise,
 )
 from impedance_pbd.perception._nonlinear import (
     ContactModelFit,
@@ -164,4 +174,10 @@ __all__ = [
     "fit_contact_models",
     "fit_kelvin_voigt",
     "fit_hunt_crossley",
+    "KalmanStates",
+    "KalmanBatch",
+    "kalman_states",
+    "kalman_smooth",
+    "kalman_batch",
+    "measurement_noise",
 ]

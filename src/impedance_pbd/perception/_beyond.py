@@ -16,10 +16,11 @@ import numpy as np
 from impedance_pbd import defaults as D
 from impedance_pbd.perception._design import embed_axes, environment_stiffness, surface_point
 from impedance_pbd.perception._friction import friction_aware_fit, friction_recursive
+from impedance_pbd.perception._kalman import kalman_batch, kalman_states
 from impedance_pbd.perception._nonlinear import fit_contact_models
 from impedance_pbd.perception._params import EstimatorParams
 
-__all__ = ["segment_extras", "friction_quality", "contact_model_quality"]
+__all__ = ["segment_extras", "friction_quality", "contact_model_quality", "kalman_quality"]
 
 
 def friction_quality(seg: Any, pos: np.ndarray, force: np.ndarray,
@@ -108,15 +109,44 @@ def contact_model_quality(seg: Any, pos: np.ndarray, force: np.ndarray,
     return out
 
 
+def kalman_quality(seg: Any, pos: np.ndarray, force: np.ndarray, prm: EstimatorParams,
+                   cache: dict | None = None) -> dict[str, Any]:
+    """``quality["kalman"]``: the local model on Kalman-smoothed velocity and acceleration.
+
+    Keys ``c``, ``K``, ``B``, ``M`` (``Theta_I`` layout over the identified
+    axes) and ``sigma_K``, ``sigma_B``, ``sigma_M`` (white-residual standard
+    errors), ``apparent_stiffness``, ``damping_normal``, ``inertia_normal``
+    (``n^T K n``, ``n^T B n``, ``n^T M n`` along the segment's normal),
+    ``ratio`` (``q / r``), ``order`` and ``measurement_noise`` (m, per axis).
+    """
+    ax = list(prm.axes)
+    cache = {} if cache is None else cache
+    if "kalman_states" not in cache:
+        cache["kalman_states"] = kalman_states(pos[:, ax], prm.sample_time, 4)
+    ks = cache["kalman_states"]
+    kb = kalman_batch(pos[:, ax], force[:, ax], prm.K_v, prm.B_v, prm.sample_time,
+                      seg.start_index, seg.end_index + 1, states=ks)
+    n = np.asarray(seg.normal, dtype=float)[ax]
+    return {"c": kb.c, "K": kb.K, "B": kb.B, "M": kb.M, "sigma_K": kb.sigma_K,
+            "sigma_B": kb.sigma_B, "sigma_M": kb.sigma_M,
+            "apparent_stiffness": float(n @ kb.K @ n), "damping_normal": float(n @ kb.B @ n),
+            "inertia_normal": float(n @ kb.M @ n), "ratio": kb.ratio, "order": kb.order,
+            "measurement_noise": np.sqrt(ks.r), "residual_rms": kb.residual_rms}
+
+
 def segment_extras(seg: Any, pos: np.ndarray, force: np.ndarray, prm: EstimatorParams, *,
-                   friction: bool = False, contact_models: bool = False) -> dict[str, Any]:
+                   friction: bool = False, contact_models: bool = False,
+                   kalman: bool = False, cache: dict | None = None) -> dict[str, Any]:
     """The opt-in results of one contact segment, keyed for its ``quality`` dict.
 
-    ``pos``, ``force``: shape (n, 3), m and N, base frame, the whole log.
+    ``pos``, ``force``: shape (n, 3), m and N, base frame, the whole log;
+    ``cache``: shared by the segments of one log (the smoothed states).
     """
     out: dict[str, Any] = {}
     if friction:
         out["friction"] = friction_quality(seg, pos, force, prm)
     if contact_models:
         out["contact_model"] = contact_model_quality(seg, pos, force, prm)
+    if kalman:
+        out["kalman"] = kalman_quality(seg, pos, force, prm, cache)
     return out

@@ -332,6 +332,7 @@ def identify(
     decimation: int = 1,
     friction: bool = False,
     contact_models: bool = False,
+    velocity: str = "tustin",
 ) -> Identification:
     """Identify the contact impedance of a demonstration.
 
@@ -357,6 +358,11 @@ def identify(
         Also fit Kelvin-Voigt and Hunt-Crossley along the normal by nonlinear
         least squares, per contact segment, with the BIC choice, into
         ``quality["contact_model"]`` (:func:`impedance_pbd.perception.fit_contact_models`).
+    velocity : {"tustin", "kalman"}
+        ``"kalman"`` also fits every contact segment on Kalman-smoothed
+        velocity and acceleration (constant-jerk model, noise from the data)
+        into ``quality["kalman"]`` (:func:`impedance_pbd.perception.kalman_batch`);
+        the thesis's Tustin estimates stay the segment's result.
 
     Returns
     -------
@@ -416,15 +422,20 @@ def identify(
         key=lambda d: d.onset_index))
     segments: list[Segment] = []
     warnings: list[str] = []
+    if velocity not in ("tustin", "kalman"):
+        raise InputError(f"velocity: expected 'tustin' or 'kalman', got {velocity!r}")
+    cache: dict = {}  # what the opt-in extras share across segments
     for s0, s1 in spans:
         seg, warn = _segment(len(segments), s0, s1, t, pos, p_vsf, f_ax, fnorm, prm, k_f, k_p)
-        if (friction or contact_models) and seg.in_contact and seg.quality is not None:
+        if ((friction or contact_models or velocity == "kalman") and seg.in_contact
+                and seg.quality is not None):
             from dataclasses import replace
 
             from impedance_pbd.perception._beyond import segment_extras
 
             extra = segment_extras(seg, pos, frc, prm, friction=friction,
-                                   contact_models=contact_models)
+                                   contact_models=contact_models,
+                                   kalman=velocity == "kalman", cache=cache)
             seg = replace(seg, quality={**seg.quality, **extra})
         segments.append(seg)
         warnings += warn
