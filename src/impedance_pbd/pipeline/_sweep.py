@@ -82,10 +82,12 @@ class SweepAxis:
 
     @property
     def lo(self) -> float:
+        """Smallest value, in the variable's unit."""
         return float(min(self.values))
 
     @property
     def hi(self) -> float:
+        """Largest value, in the variable's unit."""
         return float(max(self.values))
 
 
@@ -206,6 +208,7 @@ class Criteria:
                     and row["position_error_steady"] <= self.max_position_error)
 
     def describe(self) -> str:
+        """The criteria as one sentence (units shown)."""
         return (f"steady force error <= {self.max_force_error * 100:g} % of the demonstrated "
                 f"force, impact peak <= {self.max_impact:g} N, contact losses <= "
                 f"{self.max_contact_losses}, steady tangential error <= "
@@ -882,14 +885,35 @@ def _source_digest(kind: str, source) -> tuple:
 
 # --------------------------------------------------------------------------- outputs
 def sweep_columns(result: SweepResult) -> list[str]:
-    """Column order of ``sweep.parquet``."""
+    """Column order of ``sweep.parquet``.
+
+    Parameters
+    ----------
+    result : SweepResult
+
+    Returns
+    -------
+    list of str
+    """
     return (["point", "seed", "gain_setting"] + list(GAIN_VARIABLES)
             + ["offset", "stiffness", "stiffness_scale", "tilt", "friction"]
             + list(METRIC_COLUMNS) + ["holds", "error"])
 
 
 def table(result: SweepResult, criteria: Criteria) -> dict[str, list]:
-    """The sweep as columns (``holds`` by ``criteria``)."""
+    """The sweep as columns (``holds`` by ``criteria``).
+
+    Parameters
+    ----------
+    result : SweepResult
+    criteria : Criteria
+
+    Returns
+    -------
+    dict of str to list
+        One list of length ``n_points`` per column of :func:`sweep_columns`
+        (SI units: m, N/m, deg, N, s).
+    """
     cols = sweep_columns(result)
     out: dict[str, list] = {c: [] for c in cols}
     for r in result.rows:
@@ -899,7 +923,22 @@ def table(result: SweepResult, criteria: Criteria) -> dict[str, list]:
 
 
 def write_parquet(result: SweepResult, criteria: Criteria, path: str | os.PathLike) -> Path:
-    """Write ``sweep.parquet`` (one row per replay), atomically."""
+    """Write ``sweep.parquet`` (one row per replay), atomically.
+
+    Parameters
+    ----------
+    result : SweepResult
+    criteria : Criteria
+        Decides the ``holds`` column.
+    path : str or path-like
+
+    Returns
+    -------
+    Path
+        Columns of :func:`sweep_columns`: int64 ``point``, ``seed`` (-1 = the
+        input), ``gain_setting``; bool ``holds``; string ``error`` (null when
+        the point succeeded); float64 otherwise.
+    """
     import io
 
     import pyarrow as pa
