@@ -37,6 +37,11 @@ def register(subparsers) -> None:
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="several logs or a directory of logs (a fleet): worker processes "
                         "(default: every core); one folder DIR/<log>/ each and DIR/fleet.csv")
+    p.add_argument("--primitives", action="store_true",
+                   help="also write primitives.json: the plan as movement primitives (an approach "
+                        "and a task DMP, the stiffness schedule and force offset along the phase "
+                        "variable), which 'replay --start/--shift' uses to replay from another "
+                        "start or on a moved surface (beyond the thesis)")
     p.set_defaults(func=run_plan)
 
 
@@ -64,7 +69,18 @@ def run_plan(args: argparse.Namespace) -> int:
     if for_task_arm:
         check_plan_reach(plan, task_robot(task), args.log)  # the same check as 'replay'
     plan = _for_source(plan, log, report, args)
+    prims = None
+    if args.primitives:
+        from impedance_pbd.pipeline._primitives import encode_plan, plan_motion
+
+        prims = encode_plan(plan, plan_motion(task, log, plan))
+        print(f"movement primitives: nominal rollout within "
+              f"{prims.reproduction_error() * 1e3:.3g} mm of the plan", flush=True)
     with staged_dir(Path(args.out), [args.log, args.scenario]) as stage:
+        if prims is not None:
+            from impedance_pbd.pipeline._primitives import write_primitives
+
+            write_primitives(prims, stage / "primitives.json")
         plan.write(stage)
         _write_robot_formats(plan, stage)
         write_json(stage / "identification.json", ident.to_dict())

@@ -23,8 +23,32 @@ def register(subparsers) -> None:
     p.add_argument("--scenario", required=True, metavar="NAME|FILE",
                    help="task scenario: arm, surface, perturbations and settings")
     p.add_argument("--out", required=True, metavar="DIR", help="output directory")
+    p.add_argument("--start", type=_vector("--start"), default=None, metavar="X,Y,Z",
+                   help="replay from this start point (m, base frame) through the plan's movement "
+                        "primitives, without a new demonstration (beyond the thesis)")
+    p.add_argument("--shift", type=_vector("--shift"), default=None, metavar="DX,DY,DZ",
+                   help="replay on the task's surface moved by this offset (m), the plan moved "
+                        "with it through its movement primitives; the replay is compared with "
+                        "the demonstration moved likewise")
     add_source_options(p)
     p.set_defaults(func=run_replay)
+
+
+def _vector(option: str):
+    def conv(text: str):
+        import math
+
+        parts = text.split(",")
+        try:
+            v = [float(x) for x in parts]
+        except ValueError:
+            v = []
+        if len(v) != 3 or not all(math.isfinite(x) for x in v):
+            raise argparse.ArgumentTypeError(
+                f"{option}: expected three numbers X,Y,Z in m, got {text!r}")
+        return v
+
+    return conv
 
 
 def run_replay(args: argparse.Namespace) -> int:
@@ -46,12 +70,27 @@ def run_replay(args: argparse.Namespace) -> int:
     task = load_task(args.scenario)
     log, _report = read_source(args)  # any source, the force sign and sensor options applied
     say(f"read {log.n_samples} samples from {args.log}; identifying")
-    ident, plan = plan_from_log(task, log)
-    robot = task_robot(task)
-    check_plan_reach(plan, robot, args.log)  # before simulating (the same check as 'plan')
-    env = task_environment(task)
-    checks = surface_cross_check(plan.contacts, env.plane.point, env.plane.normal)
-    replays, warnings = replay_task(task, plan, log, say)
+    if args.start is not None or args.shift is not None:
+        import numpy as np
+
+        from impedance_pbd.pipeline._primitives import generalised_replay
+
+        say("generalising the plan through its movement primitives"
+            + (f"; start {args.start} m" if args.start is not None else "")
+            + (f"; surface moved by {args.shift} m" if args.shift is not None else ""))
+        g = generalised_replay(task, log, None if args.start is None else np.array(args.start),
+                               None if args.shift is None else np.array(args.shift), say)
+        ident, plan, task, log = g["identification"], g["generalised_plan"], g["task"], g["log"]
+        env = task_environment(task)
+        checks = surface_cross_check(plan.contacts, env.plane.point, env.plane.normal)
+        replays, warnings = g["replays"], g["warnings"]
+    else:
+        ident, plan = plan_from_log(task, log)
+        robot = task_robot(task)
+        check_plan_reach(plan, robot, args.log)  # before simulating (the same check as 'plan')
+        env = task_environment(task)
+        checks = surface_cross_check(plan.contacts, env.plane.point, env.plane.normal)
+        replays, warnings = replay_task(task, plan, log, say)
     replays, more = replay_cross_checks(plan, replays)
     warnings = list(log.notes) + list(ident.warnings) + checks + more + list(warnings)
     result = TaskResult(task=task, demonstration=None, log=log, identification=ident,
