@@ -293,9 +293,27 @@ def friction_batch(
 
 def friction_force(force: np.ndarray, velocity: np.ndarray, normal: np.ndarray, mu: float,
                    b_t: float, v_eps: float = V_EPS) -> np.ndarray:
-    """Model friction force along the surface (applied to the environment), N, shape (n, d).
+    """Model friction force along the surface (applied to the environment).
 
     ``mu f_n v_t / sqrt(|v_t|^2 + v_eps^2) + b_t v_t`` with ``f_n = max(-n . f, 0)``.
+
+    Parameters
+    ----------
+    force : array, shape (n, d)
+        Force applied to the environment (for ``f_n``), N.
+    velocity : array, shape (n, d)
+        Tip velocity, m/s.
+    normal : array, shape (d,)
+        Outward unit normal.
+    mu, b_t : float
+        Coulomb coefficient, viscous friction (N s/m).
+    v_eps : float
+        Regularisation velocity, m/s.
+
+    Returns
+    -------
+    ndarray, shape (n, d)
+        N.
     """
     f_n, _, v_t, speed = friction_regressors(force, velocity, normal, v_eps)
     x_mu, x_b = _design(np.maximum(f_n, 0.0), v_t, speed, max(v_eps, 1e-12))

@@ -268,7 +268,27 @@ def fit_hunt_crossley(position: np.ndarray, velocity: np.ndarray, force: np.ndar
     Parametrised as ``(ln k, e, lam / k, s, normal tilt)`` (well scaled
     whatever the exponent), started at each of ``exponents0`` with ``k``
     matching the force; standard errors of ``k`` and ``lam`` by the delta
-    method.  Arguments as :func:`fit_kelvin_voigt`.
+    method.
+
+    Parameters
+    ----------
+    position, velocity, force : array, shape (m, D)
+        Real tip position (m), its velocity (m/s), force applied to the
+        environment (N) over the samples of one contact.
+    normal0 : array, shape (D,)
+        Starting outward unit normal.
+    offset0 : float
+        Start of the surface offset, m.
+    resolution : float
+        Force resolution for the criteria's RSS floor, N.
+    free_normal : bool
+        Fit the normal's tilt too.
+    exponents0 : tuple of float
+        Starting exponents.
+
+    Returns
+    -------
+    ContactModelFit
     """
     n0 = np.asarray(normal0, dtype=float) / np.linalg.norm(normal0)
     d0 = np.maximum(offset0 - np.asarray(position) @ n0, 0.0)
