@@ -108,7 +108,7 @@ def test_replay_from_another_start_on_a_moved_surface(start_offset, shift_x):
 
 
 @pytest.mark.xfail(strict=True, reason="measured: +3 cm (arm further extended) raises the normal "
-                                        "force error by 22-24 % (posture, not the primitives: "
+                                        "force error by 22-28 % (posture, not the primitives: "
                                         "monotonic in the shift, README)")
 def test_replay_on_a_surface_moved_plus_3cm():
     task, log, plan, nominal = _task()
