@@ -20,6 +20,14 @@ storage_function(setup, result)                  passivity storage (4.21)/(A.1)-
 """
 
 from impedance_pbd.simulation._energy import storage_function
+from impedance_pbd.simulation._nlink import (
+    NLinkReferences,
+    NLinkResult,
+    NLinkSetup,
+    rest_state_nlink,
+    simulate_nlink,
+    storage_function_nlink,
+)
 from impedance_pbd.simulation._plant import (
     FlexibleJointPlant,
     HandGuide,
@@ -30,14 +38,6 @@ from impedance_pbd.simulation._references import (
     LinkReference,
     motor_side_reference,
     track_cartesian,
-)
-from impedance_pbd.simulation._nlink import (
-    NLinkReferences,
-    NLinkResult,
-    NLinkSetup,
-    rest_state_nlink,
-    simulate_nlink,
-    storage_function_nlink,
 )
 from impedance_pbd.simulation._result import SimResult
 from impedance_pbd.simulation._runner import (
