@@ -51,8 +51,9 @@ def _time_unit_hint(dt: float) -> str:
     """``" (is t in milliseconds? ...)"`` when ``dt`` makes sense in a smaller unit."""
     for factor, unit in ((1e3, "milliseconds"), (1e6, "microseconds"), (1e9, "nanoseconds")):
         if 1e-4 <= dt / factor < WARN_SAMPLE_TIME:
-            return (f"; is t in {unit}? convert it to seconds (divide by {factor:.0f}): the log's "
-                    f"time is in s")
+            opt = {"milliseconds": "ms", "microseconds": "us", "nanoseconds": "ns"}[unit]
+            return (f"; is t in {unit}? say so with --time-unit {opt} (or divide it by "
+                    f"{factor:.0f}): the log's time is in s")
     return ""
 
 
@@ -118,9 +119,9 @@ def validate_samples(
             i = int(bad[0])
             v = float(col[i])
             if lim == MAX_POSITION:
-                hint = ("; if the positions are in millimetres, divide x, y, z by 1000: the "
-                        "log's positions are in m" if np.abs(position).max() / 1e3 <= WARN_POSITION
-                        else "")
+                hint = ("; if the positions are in millimetres, say so with --position-unit mm "
+                        "(the log's positions are in m)"
+                        if np.abs(position).max() / 1e3 <= WARN_POSITION else "")
                 raise InputError(f"{source}: {label(i)}, column '{name}': |{name}| = {abs(v):.4g}"
                                  f" m is beyond {MAX_POSITION:g} m, more than any arm "
                                  f"reaches{hint}")
@@ -284,13 +285,13 @@ def unit_warnings(t: np.ndarray, position: np.ndarray, source: str) -> list[str]
     r = float(np.max(np.linalg.norm(np.asarray(position, dtype=float), axis=1)))
     if r > WARN_POSITION:
         out.append(f"{source}: positions reach {r:.4g} m from the origin, beyond any arm's "
-                   f"reach: if they are in millimetres, divide x, y, z by 1000 (the log's "
-                   f"positions are in m)")
+                   f"reach: if they are in millimetres, say so with --position-unit mm (the "
+                   f"log's positions are in m)")
     med = float(np.median(np.diff(np.asarray(t, dtype=float))))
     if med >= WARN_SAMPLE_TIME:
         out.append(f"{source}: the sample interval is {med:.4g} s ({1 / med:.3g} Hz), too slow "
-                   f"for contact dynamics: if t is in milliseconds, divide it by 1000 (the "
-                   f"log's time is in s)")
+                   f"for contact dynamics: if t is in milliseconds, say so with --time-unit ms "
+                   f"(the log's time is in s)")
     return out
 
 
