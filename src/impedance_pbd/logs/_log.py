@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.errors import InputError
 
 __all__ = ["DemonstrationLog", "validate_samples", "check_time", "resample_uniform",
@@ -99,7 +100,7 @@ def validate_samples(
     if n < 2:
         raise InputError(f"{source}: expected at least 2 samples, got {n}")
     columns = [("t", t, None)] + [
-        (c, arr[:, j], lim) for arr, cols, lim in ((position, "xyz", MAX_POSITION),
+        (c, arr[:, j], lim) for arr, cols, lim in ((position, AXIS_NAMES, MAX_POSITION),
                                                    (force, ("fx", "fy", "fz"), MAX_FORCE))
         for j, c in enumerate(cols)
     ]
@@ -387,7 +388,7 @@ class DemonstrationLog:
     def columns(self) -> dict[str, np.ndarray]:
         """All columns by name: the required ones in order, then the extra ones."""
         cols = {"t": self.t}
-        for j, c in enumerate("xyz"):
+        for j, c in enumerate(AXIS_NAMES):
             cols[c] = self.position[:, j]
         for j, c in enumerate(("fx", "fy", "fz")):
             cols[c] = self.force[:, j]

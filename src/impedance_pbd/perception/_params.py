@@ -6,11 +6,11 @@ import math
 from dataclasses import dataclass, fields, replace
 
 from impedance_pbd import defaults as D
+from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.errors import InputError
 
 __all__ = ["EstimatorParams", "parse_axes", "AXIS_NAMES"]
 
-AXIS_NAMES = "xyz"
 
 DETECTORS = ("model", "threshold")
 

@@ -22,6 +22,7 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.errors import InputError, InputWarning
 
 __all__ = ["LOG_SUFFIXES", "expand_logs", "folder_names", "run_fleet", "fleet_dispatch",
@@ -140,7 +141,7 @@ def _row(res: dict[str, Any], folder: str) -> dict[str, Any]:
             for key, pre in (("normal", "normal_"), ("surface_point", "surface_")):
                 v = s.get(key)
                 if v is not None:
-                    for a, x in zip("xyz", v, strict=False):
+                    for a, x in zip(AXIS_NAMES, v, strict=False):
                         row[pre + a] = x
     row["n_warnings"] = len(warn)
     row["warnings"] = " | ".join(warn)

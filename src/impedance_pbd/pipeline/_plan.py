@@ -57,6 +57,7 @@ from typing import Any
 import numpy as np
 
 from impedance_pbd import defaults as D
+from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd._io import atomic_write_text, to_jsonable
 from impedance_pbd.errors import InputError
 from impedance_pbd.logs._log import ORIENTATION_COLUMNS
@@ -64,7 +65,7 @@ from impedance_pbd.logs._log import ORIENTATION_COLUMNS
 __all__ = ["GainSet", "ReplayPlan", "read_plan_csv", "read_plan_json", "read_plan_mcap",
            "for_robot", "PLAN_TOPICS", "principal_frame"]
 
-_MAT = [a + b for a in "xyz" for b in "xyz"]
+_MAT = [a + b for a in AXIS_NAMES for b in AXIS_NAMES]
 PLAN_COLUMNS = (
     ["t", "x", "y", "z", "vx", "vy", "vz", "phase"]
     + [f"K{m}" for m in _MAT]

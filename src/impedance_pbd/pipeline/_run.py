@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.contact import Environment, KelvinVoigt
 from impedance_pbd.control import apparent_stiffness
 from impedance_pbd.errors import InputError
@@ -356,7 +357,7 @@ def replay_task(task: TaskScenario, plan: ReplayPlan, log: DemonstrationLog,
     if np.any(np.isfinite(plant.torque_limit)):
         from impedance_pbd.simulation import track_cartesian
 
-        names = tuple("xyz"[i] for i in plan.controlled_axes)
+        names = tuple(AXIS_NAMES[i] for i in plan.controlled_axes)
         zeros = np.zeros_like(plan.setpoint)
         lr = track_cartesian(robot, plan.setpoint, zeros, zeros, names, out[0].sim.q[0])
         idx = np.clip(np.searchsorted(log.t, plan.t), 0, log.t.size - 1)

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.control import (
     ControlReference,
     apparent_stiffness,
@@ -172,7 +173,7 @@ def _tracking(sc, joint: bool) -> Reproduction:
     rest = np.abs(r.x - r.x_ref)[_rest_mask(r, 0.5)].max(0)
     thesis_x = [0.00058, 0.000414, 0.00116] if joint else [0.000584, 0.000413, 0.00116]
     quantities: dict[str, Any] = {}
-    for i, ax in enumerate("xyz"):
+    for i, ax in enumerate(AXIS_NAMES):
         quantities[f"max_abs_error_{ax}"] = quantity(
             float(emax[i]), "m", thesis=thesis_x[i], criterion="within a factor of 2",
             ok=_factor_two(float(emax[i]), thesis_x[i]))
