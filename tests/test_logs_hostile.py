@@ -37,10 +37,12 @@ CASES = [
      r"line 2, column 't': expected a number"),
     ("huge.csv", H + _rows(pos="1e300,0.1,-0.4"), r"line 2, column 'x': \|x\| = 1e\+300 m is "
                                                   r"beyond 100 m"),
-    ("mm.csv", H + _rows(pos="400,100,-400"), r"beyond 100 m.*millimetres, say so with --position-unit mm"),
+    ("mm.csv", H + _rows(pos="400,100,-400"),
+     r"beyond 100 m.*millimetres, say so with --position-unit mm"),
     ("force.csv", H + _rows(f="0,0,-1e12"), r"line 2, column 'fz': .* beyond 100000 N"),
     ("slow.csv", H + _rows(t=2.0), r"sample interval is 2 s, beyond 1 s.*milliseconds\?"),
-    ("ns.csv", H + _rows(t=1e6), r"nanoseconds\? say so with --time-unit ns \(or divide it by 1000000000\)"),
+    ("ns.csv", H + _rows(t=1e6),
+     r"nanoseconds\? say so with --time-unit ns \(or divide it by 1000000000\)"),
     ("fast.csv", H + _rows(t=1e-9), r"below 1e-06 s"),
     ("gap.csv", H + ROWS + "0.2,0.4,0.1,-0.4,0,0,-1\n", r"line 52, column 't': a gap of 0.151 s"),
     ("quote.csv", H + ROWS + '0.05,"0.4,0.1,-0.4,0,0,-1\n', r"line 52: not valid CSV"),
@@ -95,7 +97,8 @@ def test_whitespace_in_header_and_cells_is_accepted(tmp_path):
 
 @pytest.mark.parametrize("body,match", [
     (H + _rows(pos="40,10,-40"), r"positions reach 57.45 m .* millimetres"),
-    (H + _rows(t=1.0), r"sample interval is 1 s \(1 Hz\).* milliseconds, say so with --time-unit ms"),
+    (H + _rows(t=1.0),
+     r"sample interval is 1 s \(1 Hz\).* milliseconds, say so with --time-unit ms"),
 ])
 def test_unit_mistakes_warn_naming_the_likely_unit(tmp_path, body, match):
     p = tmp_path / "u.csv"

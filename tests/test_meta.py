@@ -8,7 +8,7 @@ import sys
 import pytest
 
 PACKAGES = ["robots", "contact", "control", "trajectory", "simulation", "perception",
-            "pipeline", "logs", "scenarios", "report", "signals"]
+            "pipeline", "logs", "scenarios", "report", "signals", "config", "thesis"]
 
 
 @pytest.mark.parametrize("package", PACKAGES)

@@ -2,7 +2,7 @@
 
 import pytest
 
-from impedance_pbd.scenarios._reproduce import THESIS_SCENARIOS, reproduce
+from impedance_pbd.thesis._reproduce import THESIS_SCENARIOS, reproduce
 
 
 @pytest.fixture(scope="module")

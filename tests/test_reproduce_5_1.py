@@ -6,7 +6,7 @@ import pytest
 
 from impedance_pbd.control import apparent_stiffness
 from impedance_pbd.perception import EstimatorParams, identify
-from impedance_pbd.scenarios._reproduce import RELATIVE_FLOOR_5_1, _LogView, reproduce
+from impedance_pbd.thesis._reproduce import RELATIVE_FLOOR_5_1, _LogView, reproduce
 
 
 @pytest.fixture(scope="module")

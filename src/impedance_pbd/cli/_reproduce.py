@@ -43,7 +43,7 @@ def handler(args: argparse.Namespace) -> int:
     """Run the scenarios and write the outputs."""
     from impedance_pbd._io import check_out_dir, staged_dir, write_json
     from impedance_pbd.errors import InputError
-    from impedance_pbd.scenarios._reproduce import THESIS_SCENARIOS, reproduce
+    from impedance_pbd.thesis._reproduce import THESIS_SCENARIOS, reproduce
 
     check_out_dir(args.out)
     configure(args)

@@ -55,6 +55,7 @@ from importlib import resources
 from pathlib import Path
 
 from impedance_pbd import defaults as D
+from impedance_pbd.config._validate import check_run_size, parse_table, spec
 from impedance_pbd.errors import InputError
 from impedance_pbd.scenarios._schema import (
     SIM_BYTES_PER_STEP,
@@ -64,7 +65,6 @@ from impedance_pbd.scenarios._schema import (
     PlantSpec,
     TransitionSpec,
 )
-from impedance_pbd.scenarios._validate import check_run_size, parse_table, spec
 
 __all__ = ["TaskScenario", "load_task", "parse_task", "builtin_tasks", "builtin_task_text",
            "check_reach"]

@@ -3,7 +3,7 @@
 A scenario describes one simulation: robot, plant options, environment,
 controller, references and optionally a virtual hand; the schema is in
 :mod:`impedance_pbd.scenarios._schema` (every key, unit and default) and the
-reusable validator in :mod:`impedance_pbd.scenarios._validate`.
+reusable validator in :mod:`impedance_pbd.config._validate`.
 
 Functions
 ---------
@@ -19,6 +19,7 @@ parse_table, spec           the validator, for other file sections
 
 from __future__ import annotations
 
+from impedance_pbd.config._validate import parse_table, spec
 from impedance_pbd.scenarios._build import build_simulation, simulate_scenario, time_grid
 from impedance_pbd.scenarios._load import (
     builtin_names,
@@ -27,7 +28,6 @@ from impedance_pbd.scenarios._load import (
     parse_scenario,
 )
 from impedance_pbd.scenarios._schema import Scenario
-from impedance_pbd.scenarios._validate import parse_table, spec
 
 __all__ = [
     "Scenario",

@@ -6,9 +6,9 @@ import tomllib
 from importlib import resources
 from pathlib import Path
 
+from impedance_pbd.config._validate import parse_table
 from impedance_pbd.errors import InputError
 from impedance_pbd.scenarios._schema import Scenario
-from impedance_pbd.scenarios._validate import parse_table
 
 __all__ = ["builtin_names", "builtin_text", "parse_scenario", "load_scenario"]
 

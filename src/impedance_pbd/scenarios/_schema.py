@@ -1,5 +1,5 @@
 """The scenario file schema (TOML).  Every table is a frozen dataclass below;
-:func:`~impedance_pbd.scenarios._validate.parse_table` fills it and rejects
+:func:`~impedance_pbd.config._validate.parse_table` fills it and rejects
 unknown keys, wrong types and non-physical values with one line.
 
 Tables and keys (units in brackets; defaults in parentheses)::
@@ -43,8 +43,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from impedance_pbd.config._validate import check_run_size, spec
 from impedance_pbd.errors import InputError
-from impedance_pbd.scenarios._validate import check_run_size, spec
 
 __all__ = [
     "ScenarioInfo",

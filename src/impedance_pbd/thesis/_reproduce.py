@@ -28,9 +28,9 @@ from impedance_pbd.scenarios._build import build_simulation
 from impedance_pbd.scenarios._load import load_scenario
 from impedance_pbd.simulation import SimResult, simulate
 
-__all__ = ["THESIS_SCENARIOS", "Reproduction", "reproduce", "quantity"]
+__all__ = ["THESIS_SCENARIOS", "Reproduction", "reproduce", "quantity", "verdict"]
 
-_log = logging.getLogger("impedance_pbd.scenarios")
+_log = logging.getLogger("impedance_pbd.thesis")
 
 THESIS_SCENARIOS = (
     "thesis-5.1",
@@ -98,7 +98,27 @@ def verdict(obtained, thesis, ok: bool | None) -> str | None:
 
 def quantity(obtained, unit: str, thesis=None, criterion: str = "", ok: bool | None = None,
              note: str = "") -> dict[str, Any]:
-    """One reported quantity (JSON-able), with its :func:`verdict`."""
+    """One reported quantity (JSON-able), with its :func:`verdict`.
+
+    Parameters
+    ----------
+    obtained : object
+        The value obtained (number, list or text).
+    unit : str
+        Its unit (``"-"`` for none).
+    thesis : object, optional
+        The thesis's figure.
+    criterion : str
+        How the obtained value is judged.
+    ok : bool, optional
+        Whether the criterion holds.
+    note : str
+        A remark.
+
+    Returns
+    -------
+    dict
+    """
     q: dict[str, Any] = {"obtained": obtained, "unit": unit}
     if thesis is not None:
         q["thesis"] = thesis

@@ -1,0 +1,13 @@
+"""Configuration files: the reusable TOML validator of every dialect.
+
+Both dialects -- simulation scenarios (:mod:`impedance_pbd.scenarios`) and
+task files (:mod:`impedance_pbd.pipeline`) -- declare frozen dataclasses
+whose fields carry a :func:`spec`, and parse their tables with
+:func:`parse_table`: unknown keys, wrong types and out-of-range values are one
+line naming the file, the table and the key.  :func:`check_run_size` refuses a
+run whose memory or time would exceed this machine's limits.
+"""
+
+from impedance_pbd.config._validate import check_run_size, parse_table, run_limits, spec
+
+__all__ = ["spec", "parse_table", "check_run_size", "run_limits"]
