@@ -166,27 +166,27 @@ class SimResult:
 
     def to_csv(self, path) -> None:
         """Write a CSV file (header + 17-significant-digit rows; bit-exact round trip)."""
-        from impedance_pbd.simulation._result_io import write_csv
+        from impedance_pbd.logs._results import write_csv
 
         write_csv(self, path)
 
     def to_parquet(self, path) -> None:
         """Write a Parquet file (metadata as JSON in the schema metadata)."""
-        from impedance_pbd.simulation._result_io import write_parquet
+        from impedance_pbd.logs._results import write_parquet
 
         write_parquet(self, path)
 
     @classmethod
     def from_csv(cls, path) -> SimResult:
         """Read a file written by :meth:`to_csv`."""
-        from impedance_pbd.simulation._result_io import read_csv
+        from impedance_pbd.logs._results import read_csv
 
         return read_csv(path)
 
     @classmethod
     def from_parquet(cls, path) -> SimResult:
         """Read a file written by :meth:`to_parquet`."""
-        from impedance_pbd.simulation._result_io import read_parquet
+        from impedance_pbd.logs._results import read_parquet
 
         return read_parquet(path)
 
