@@ -28,7 +28,8 @@ def _losses(name: str) -> list[tuple[int, str, int]]:
 
 
 @pytest.mark.xfail(strict=True, reason="touch-down rebound open: 13 of 80 replays lose "
-                                       "contact once (README, Programming by demonstration)")
+                                       "contact (re-measured for issue 13: 12 once, 1 twice; "
+                                       "README, Programming by demonstration)")
 def test_no_contact_loss_in_80_replays():
     rows = _losses("wipe-laboratory") + _losses("wipe-simulation")
     assert len(rows) == 80
