@@ -181,3 +181,19 @@ def test_cli_handler_levels(capsys):
     log.debug("details")
     assert capsys.readouterr().out == "details\n"
     configure(None)
+
+
+def test_envelope_keeps_peaks_and_thins():
+    """The pixel envelope keeps each column's extremes (an impact survives) and thins."""
+    import numpy as np
+
+    from impedance_pbd.report._html import envelope_indices
+
+    t = np.linspace(0.0, 10.0, 20001)
+    y = np.sin(t)
+    y[12345] = 31.0  # a one-sample impact
+    y[777] = -5.0
+    keep = envelope_indices(t, y, 0.0, 10.0, 900)
+    assert keep is not None and keep.size < 4 * 900 + 8
+    assert 12345 in keep and 777 in keep and 0 in keep and 20000 in keep
+    assert np.all(np.diff(keep) > 0)

@@ -12,11 +12,15 @@ report is also printed.  Nothing is written on bad input.
 from __future__ import annotations
 
 import argparse
+import logging
 from pathlib import Path
 
+from impedance_pbd.cli._output import add_output_options, configure
 from impedance_pbd.cli._source import add_source_options
 
 __all__ = ["register", "report_path"]
+
+_log = logging.getLogger("impedance_pbd.cli")
 
 
 def register(subparsers) -> None:
@@ -32,6 +36,7 @@ def register(subparsers) -> None:
     p.add_argument("--save-profile", metavar="FILE", default=None,
                    help="also write the source options as a TOML log profile")
     add_source_options(p)
+    add_output_options(p)
     p.set_defaults(func=run_convert)
 
 
@@ -54,6 +59,7 @@ def run_convert(args: argparse.Namespace) -> int:
     from impedance_pbd.errors import InputError
     from impedance_pbd.logs import log_format, profile_text, report_lines, write_log
 
+    configure(args)
     out = Path(args.out)
     log_format(out)  # the suffix names a format
     src = Path(args.log)
@@ -70,11 +76,11 @@ def run_convert(args: argparse.Namespace) -> int:
     opts = source_options(args)
     log, report = read_source(args, args.log)
     for line in report_lines(report):
-        print(line)
+        _log.info(line)
     write_log(log, out)
     write_json(report_path(out), report)
     if args.save_profile:
         atomic_write_text(args.save_profile, profile_text(opts))
-    print(f"wrote {out} ({log.n_samples} samples) and {report_path(out)}"
-          + (f" and the profile {args.save_profile}" if args.save_profile else ""))
+    _log.info(f"wrote {out} ({log.n_samples} samples) and {report_path(out)}"
+             + (f" and the profile {args.save_profile}" if args.save_profile else ""))
     return 0

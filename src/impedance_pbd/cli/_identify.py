@@ -18,13 +18,16 @@ force-threshold detection at 0.5 N (App. F.3), k_f = 200 N/m, k_p = 2000 N/m, a
 from __future__ import annotations
 
 import argparse
+import logging
 import math
-import sys
 
 from impedance_pbd import defaults as D
+from impedance_pbd.cli._output import add_output_options, configure
 from impedance_pbd.cli._source import add_source_options
 
 __all__ = ["register", "handler"]
+
+_log = logging.getLogger("impedance_pbd.cli")
 
 _OPTION_OF_FIELD = {
     "axes": "--axes", "K_v": "--kv", "B_v": "--bv", "X_H": "--xh", "T_H": "--th", "A": "--a",
@@ -174,6 +177,7 @@ def register(subparsers) -> None:
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="several logs or a directory of logs (a fleet): worker processes "
                         "(default: every core); one folder DIR/<log>/ each and DIR/fleet.csv")
+    add_output_options(p)
     p.set_defaults(func=handler)
 
 
@@ -190,8 +194,10 @@ def handler(args: argparse.Namespace) -> int:
     from impedance_pbd.perception import EstimatorParams, data_axes, identify, parse_axes
     from impedance_pbd.pipeline._run import prefilter
 
+    configure(args)
+
     def say(msg: str) -> None:
-        print(msg, file=sys.stdout, flush=True)
+        _log.info(msg)
 
     inputs = [args.log] + ([args.scenario] if args.scenario else []) + (
         [args.profile] if args.profile else [])
@@ -257,7 +263,7 @@ def handler(args: argparse.Namespace) -> int:
                          decimation=args.decimate, friction=args.friction,
                          contact_models=args.contact_models, velocity=args.velocity)
     for w in ident.warnings:
-        print(f"impedance-pbd: warning: {w}", file=sys.stderr, flush=True)
+        _log.warning("%s", w)
     n_c = len(ident.contact_segments)
     say(f"found {len(ident.discontinuities)} discontinuities, {len(ident.segments)} segments "
         f"({n_c} in contact)")

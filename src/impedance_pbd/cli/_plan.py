@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import argparse
-import sys
+import logging
 from pathlib import Path
 
+from impedance_pbd.cli._output import add_output_options, configure
 from impedance_pbd.cli._source import add_source_options
 
 __all__ = ["register"]
+
+_log = logging.getLogger("impedance_pbd.cli")
 
 
 def register(subparsers) -> None:
@@ -42,6 +45,7 @@ def register(subparsers) -> None:
                         "and a task DMP, the stiffness schedule and force offset along the phase "
                         "variable), which 'replay --start/--shift' uses to replay from another "
                         "start or on a moved surface (beyond the thesis)")
+    add_output_options(p)
     p.set_defaults(func=run_plan)
 
 
@@ -57,15 +61,16 @@ def run_plan(args: argparse.Namespace) -> int:
     from impedance_pbd.pipeline._replay import check_plan_reach
 
     check_out_dir(args.out, [args.log, args.scenario])
+    configure(args)
     task = load_task(args.scenario)
     log, report = read_source(args)  # any source, the force sign and sensor options applied
-    print(f"read {log.n_samples} samples ({log.duration:.3g} s) from {args.log}", flush=True)
+    _log.info(f"read {log.n_samples} samples ({log.duration:.3g} s) from {args.log}")
     # the task's arm must reach the plan when the plan is for that arm (a table log with no
     # --robot, as 'replay' checks); a bag from another arm is planned for that arm
     for_task_arm = args.robot is None and report.get("kind") == "table"
     ident, plan = plan_from_log(task, log, check_reach=False)
     for w in ident.warnings:
-        print(f"impedance-pbd: warning: {w}", file=sys.stderr, flush=True)
+        _log.warning("%s", w)
     if for_task_arm:
         check_plan_reach(plan, task_robot(task), args.log)  # the same check as 'replay'
     plan = _for_source(plan, log, report, args)
@@ -74,8 +79,8 @@ def run_plan(args: argparse.Namespace) -> int:
         from impedance_pbd.pipeline._primitives import encode_plan, plan_motion
 
         prims = encode_plan(plan, plan_motion(task, log, plan))
-        print(f"movement primitives: nominal rollout within "
-              f"{prims.reproduction_error() * 1e3:.3g} mm of the plan", flush=True)
+        _log.info(f"movement primitives: nominal rollout within "
+                 f"{prims.reproduction_error() * 1e3:.3g} mm of the plan")
     with staged_dir(Path(args.out), [args.log, args.scenario]) as stage:
         if prims is not None:
             from impedance_pbd.pipeline._primitives import write_primitives
@@ -85,10 +90,10 @@ def run_plan(args: argparse.Namespace) -> int:
         _write_robot_formats(plan, stage)
         write_json(stage / "identification.json", ident.to_dict())
     for c in plan.contacts:
-        print(f"constrained phase {c['start']:.3f}-{c['end']:.3f} s, normal "
-              f"{[round(float(v), 4) for v in c['normal']]}")
-    print(f"wrote {Path(args.out) / 'plan.csv'} ({plan.t.size} samples at "
-          f"{1.0 / plan.sample_time:.0f} Hz)")
+        _log.info(f"constrained phase {c['start']:.3f}-{c['end']:.3f} s, normal "
+                 f"{[round(float(v), 4) for v in c['normal']]}")
+    _log.info(f"wrote {Path(args.out) / 'plan.csv'} ({plan.t.size} samples at "
+             f"{1.0 / plan.sample_time:.0f} Hz)")
     return 0
 
 
@@ -116,5 +121,4 @@ def _write_robot_formats(plan, stage) -> None:
     mcap = importlib.util.find_spec("rosbags") is not None
     plan.write_robot_formats(stage, mcap=mcap)
     if not mcap:
-        print("note: no MCAP export (pip install 'impedance-pbd[robot]' for rosbags)",
-              flush=True)
+        _log.info("note: no MCAP export (pip install 'impedance-pbd[robot]' for rosbags)")

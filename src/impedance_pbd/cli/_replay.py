@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import time
 from pathlib import Path
 
+from impedance_pbd.cli._output import add_output_options, configure
 from impedance_pbd.cli._source import add_source_options
 
 __all__ = ["register"]
+
+_log = logging.getLogger("impedance_pbd.cli")
 
 
 def register(subparsers) -> None:
@@ -31,6 +35,7 @@ def register(subparsers) -> None:
                         "with it through its movement primitives; the replay is compared with "
                         "the demonstration moved likewise")
     add_source_options(p)
+    add_output_options(p)
     p.set_defaults(func=run_replay)
 
 
@@ -66,6 +71,7 @@ def run_replay(args: argparse.Namespace) -> int:
     from impedance_pbd.pipeline._replay import check_plan_reach
 
     check_out_dir(args.out, [args.log, args.scenario])
+    configure(args)
     say = _progress(time.perf_counter())
     task = load_task(args.scenario)
     log, _report = read_source(args)  # any source, the force sign and sensor options applied

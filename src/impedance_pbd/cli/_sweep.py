@@ -11,10 +11,14 @@ outputs are written.
 from __future__ import annotations
 
 import argparse
-import sys
+import logging
 from pathlib import Path
 
+from impedance_pbd.cli._output import add_output_options, configure
+
 __all__ = ["register", "run_sweep_command"]
+
+_log = logging.getLogger("impedance_pbd.cli")
 
 
 def _positive_int(text: str) -> int:
@@ -96,6 +100,7 @@ def register(subparsers) -> None:
     p.add_argument("--max-position-error", type=_non_negative, default=0.005, metavar="M",
                    help="criterion: steady tangential position error, m (default 0.005)")
     p.add_argument("--no-figures", action="store_true", help="no PNG figures or HTML page")
+    add_output_options(p)
     p.set_defaults(func=run_sweep_command)
 
 
@@ -124,6 +129,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
     )
 
     check_out_dir(args.out, [args.source, args.scenario])
+    configure(args)
     grid = tuple(parse_axes(args.grid, "--grid", PERTURBATION_VARIABLES))
     gains = tuple(parse_axes(args.gains, "--gains", GAIN_VARIABLES))
     if not grid and not gains and not args.seeds:
@@ -142,7 +148,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
                     args.max_position_error)
     ck = checkpoint_path(args.out)
     if ck.exists() and not args.resume:
-        print(f"note: starting afresh over the checkpoint {ck} (--resume continues it)")
+        _log.info(f"note: starting afresh over the checkpoint {ck} (--resume continues it)")
     t0 = time.perf_counter()
     last = [0.0]
 
@@ -150,7 +156,7 @@ def run_sweep_command(args: argparse.Namespace) -> int:
         now = time.perf_counter()
         if now - last[0] > 2.0 or done == total:
             last[0] = now
-            print(f"  {done}/{total} points ({now - t0:.0f} s)", flush=True)
+            _log.info(f"  {done}/{total} points ({now - t0:.0f} s)")
 
     result = run_sweep(task, kind, source, spec, workers=args.workers,
                        scheduler=args.scheduler, checkpoint=ck, resume=args.resume,
@@ -166,13 +172,13 @@ def run_sweep_command(args: argparse.Namespace) -> int:
             write_sweep_report(result, summary, crit, stage)
     ck.unlink(missing_ok=True)
     n = summary["points"]
-    print(f"{n} points ({result.computed} computed, {n - result.computed} from the checkpoint) "
-          f"in {result.seconds:.1f} s on {result.workers} worker(s); "
-          f"{summary['failed_points']} failed")
-    print(f"the task holds on {summary['region']['holds_fraction'] * 100:.0f} % of the swept "
-          f"surfaces at the nominal gains ({crit.describe()})")
+    _log.info(f"{n} points ({result.computed} computed, {n - result.computed} from the checkpoint) "
+             f"in {result.seconds:.1f} s on {result.workers} worker(s); "
+             f"{summary['failed_points']} failed")
+    _log.info(f"the task holds on {summary['region']['holds_fraction'] * 100:.0f} % of the swept "
+             f"surfaces at the nominal gains ({crit.describe()})")
     if summary["what_to_change"]:
-        print(f"what to change: {summary['what_to_change']}")
-    print(f"wrote {out / 'sweep.parquet'}, sweep.json"
-          + ("" if args.no_figures else ", figures/ and sweep.html"), file=sys.stdout)
+        _log.info(f"what to change: {summary['what_to_change']}")
+    _log.info(f"wrote {out / 'sweep.parquet'}, sweep.json"
+             + ("" if args.no_figures else ", figures/ and sweep.html"))
     return 0

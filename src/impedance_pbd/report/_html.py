@@ -11,12 +11,16 @@ from __future__ import annotations
 
 import base64
 import html
+import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-__all__ = ["HtmlReport", "figure_to_png", "new_figure", "subplots_in", "axes_in", "styled"]
+import numpy as np
+
+__all__ = ["HtmlReport", "figure_to_png", "envelope_indices", "new_figure",
+           "finish_layout", "subplots_in", "axes_in", "styled"]
 
 
 _STYLE = {"figure.dpi": 100, "savefig.dpi": 100, "font.size": 9, "axes.grid": True,
@@ -42,7 +46,11 @@ def styled(func):
 
 
 def new_figure(figsize: tuple[float, float]):
-    """A :class:`matplotlib.figure.Figure` not registered with pyplot.
+    """A :class:`matplotlib.figure.Figure` not registered with pyplot, constrained layout.
+
+    The constrained layout engine places the axes, labels and legends when the
+    figure is drawn, so saving needs no ``bbox_inches="tight"`` (which draws a
+    figure twice).
 
     Parameters
     ----------
@@ -51,7 +59,18 @@ def new_figure(figsize: tuple[float, float]):
     """
     from matplotlib.figure import Figure
 
-    return Figure(figsize=figsize)
+    return Figure(figsize=figsize, layout="constrained")
+
+
+def finish_layout(fig) -> None:
+    """Lay a figure out: nothing for one with a layout engine, ``tight_layout`` otherwise.
+
+    Parameters
+    ----------
+    fig : matplotlib Figure
+    """
+    if fig.get_layout_engine() is None:
+        fig.tight_layout()
 
 
 def subplots_in(fig, figsize: tuple[float, float], nrows: int = 1, ncols: int = 1,
@@ -90,31 +109,121 @@ def axes_in(ax, figsize: tuple[float, float]):
     return ax.figure, ax
 
 
-def figure_to_png(fig, path: str | os.PathLike) -> Path:
+def envelope_indices(x: np.ndarray, y: np.ndarray, x0: float, x1: float,
+                     n_columns: int) -> np.ndarray | None:
+    """Indices of the points that draw a line at ``n_columns`` pixel columns.
+
+    Per pixel column of ``[x0, x1]`` the first, lowest, highest and last point
+    are kept (in their order), so the rasterised line is the same to the pixel:
+    peaks (impacts) and steps survive.  Points outside ``[x0, x1]`` are dropped
+    except the neighbours that carry the line to the edge.
+
+    Parameters
+    ----------
+    x, y : ndarray, shape (m,)
+        Line data; ``x`` non-decreasing, both finite.
+    x0, x1 : float
+        The axes' x-limits.
+    n_columns : int
+        Pixel columns across ``[x0, x1]``.
+
+    Returns
+    -------
+    ndarray of int or None
+        Sorted indices into the data, or None when thinning would not halve it.
+    """
+    m = x.size
+    if m <= 8 * n_columns or not x1 > x0:
+        return None
+    col = np.floor((x - x0) * (n_columns / (x1 - x0))).astype(np.int64)
+    col = np.clip(col, -1, n_columns)  # -1 / n_columns: everything left / right of the axes
+    starts = np.flatnonzero(np.r_[True, col[1:] != col[:-1]])
+    ends = np.r_[starts[1:], m] - 1
+    lo = np.minimum.reduceat(y, starts)
+    hi = np.maximum.reduceat(y, starts)
+    # the first index of each run that attains its minimum / maximum
+    run = np.repeat(np.arange(starts.size), ends - starts + 1)
+    i_lo = np.full(starts.size, m)
+    i_hi = np.full(starts.size, m)
+    idx = np.arange(m)
+    np.minimum.at(i_lo, run[y == lo[run]], idx[y == lo[run]])
+    np.minimum.at(i_hi, run[y == hi[run]], idx[y == hi[run]])
+    keep = np.unique(np.concatenate([starts, ends, i_lo, i_hi]))
+    if 2 * keep.size > m:
+        return None
+    return keep
+
+
+def _thin_lines(fig) -> list:
+    """Replace long lines' data by their pixel envelope; returns what to restore."""
+    from matplotlib.lines import Line2D
+
+    width_px = max(int(math.ceil(fig.get_figwidth() * fig.dpi)), 1)
+    saved = []
+    for ax in fig.axes:
+        for line in ax.get_children():
+            if not isinstance(line, Line2D) or line.get_marker() not in (None, "", "None",
+                                                                          " ", "none"):
+                continue
+            xd, yd = line.get_xdata(orig=True), line.get_ydata(orig=True)
+            try:
+                x = np.asarray(xd, dtype=float)
+                y = np.asarray(yd, dtype=float)
+            except (TypeError, ValueError):
+                continue
+            if x.ndim != 1 or x.shape != y.shape or x.size <= 8 * width_px:
+                continue
+            if not (np.isfinite(x).all() and np.isfinite(y).all()) or np.any(np.diff(x) < 0):
+                continue
+            if ax.get_xscale() != "linear":
+                continue
+            x0, x1 = sorted(ax.get_xlim())
+            keep = envelope_indices(x, y, x0, x1, width_px)
+            if keep is None:
+                continue
+            saved.append((line, xd, yd))
+            line.set_data(x[keep], y[keep])
+    return saved
+
+
+def figure_to_png(fig, path: str | os.PathLike | None = None) -> Path | bytes:
     """Save a matplotlib figure as PNG atomically (deterministic metadata).
 
     Works on a plain :class:`matplotlib.figure.Figure` (no pyplot, no backend
     switch); a figure made with pyplot stays open (closing it is the caller's).
+    A figure with a layout engine (the report's figures: constrained layout) is
+    drawn once; one without is saved with ``bbox_inches="tight"`` (drawn twice).
+    Long lines are drawn from their envelope at the figure's pixel resolution
+    (first, lowest, highest and last point of each pixel column: the same
+    pixels, peaks kept); the figure's own data are restored afterwards.
 
     Parameters
     ----------
     fig : matplotlib Figure
-    path : str or path-like
-        Output PNG file.
+    path : str or path-like, optional
+        Output PNG file; None returns the PNG's bytes instead.
 
     Returns
     -------
-    Path
+    Path or bytes
     """
     import io
 
     import matplotlib
 
+    buf = io.BytesIO()
+    tight = {} if fig.get_layout_engine() is not None else {"bbox_inches": "tight"}
+    with matplotlib.rc_context(_STYLE):
+        saved = _thin_lines(fig)
+        try:
+            fig.savefig(buf, format="png", metadata={"Software": None}, **tight)
+        finally:
+            for line, xd, yd in saved:
+                line.set_data(xd, yd)
+    if path is None:
+        return buf.getvalue()
     from impedance_pbd._io import atomic_write_bytes
 
-    buf = io.BytesIO()
-    with matplotlib.rc_context(_STYLE):
-        fig.savefig(buf, format="png", metadata={"Software": None}, bbox_inches="tight")
     return atomic_write_bytes(path, buf.getvalue())
 
 
@@ -175,21 +284,16 @@ class HtmlReport:
 
         Parameters
         ----------
-        png : str, path-like or matplotlib Figure
+        png : str, path-like, bytes or matplotlib Figure
+            A PNG file, a PNG's bytes, or a figure rendered with :func:`figure_to_png`.
         caption : str
         name : str
-            Alt text when ``png`` is a Figure.
+            Alt text when ``png`` is a Figure or bytes.
         """
         if hasattr(png, "savefig"):
-            import io
-
-            import matplotlib
-
-            buf = io.BytesIO()
-            with matplotlib.rc_context(_STYLE):
-                png.savefig(buf, format="png", metadata={"Software": None},
-                            bbox_inches="tight")
-            raw, alt = buf.getvalue(), name
+            raw, alt = figure_to_png(png), name
+        elif isinstance(png, bytes):
+            raw, alt = png, name
         else:
             raw, alt = Path(png).read_bytes(), Path(png).name
         data = base64.b64encode(raw).decode("ascii")

@@ -20,7 +20,7 @@ from impedance_pbd.report._html import HtmlReport, figure_to_png, styled, subplo
 
 __all__ = ["plot_demonstration", "plot_replay", "plot_stiffness_schedule", "plot_errors",
            "interactive_demonstration", "interactive_identification", "interactive_replay",
-           "write_pipeline_report"]
+           "render_figures", "write_pipeline_report"]
 
 _log = logging.getLogger("impedance_pbd.report")
 
@@ -447,8 +447,110 @@ def _c8_replay(summary: dict) -> str | None:
     return "nominal" if "nominal" in reps else next(iter(reps), None)
 
 
+# The figures of the report, by file stem, in the report's order, drawn (when
+# parallel) in forked worker processes that inherit the result from here.
+_JOB: dict = {}
+
+
+def _figure_makers(result) -> dict:
+    """File stem -> a function drawing that PNG figure of the report (None: no figure)."""
+    from impedance_pbd.report._perception_figures import (
+        _BLOCKS,
+        plot_contact_directions,
+        plot_force,
+        plot_output,
+        plot_parameter_block,
+        plot_speed,
+    )
+
+    ident = result.identification
+    makers = {"demonstration": lambda: plot_demonstration(result),
+              "force": lambda: plot_force(ident), "speed": lambda: plot_speed(ident)}
+    for blk in ("c", "K", "B", "M"):
+        makers[_BLOCKS[blk][0]] = lambda blk=blk: plot_parameter_block(ident, blk)
+    makers["output"] = lambda: plot_output(ident)
+    makers["contact_directions"] = lambda: plot_contact_directions(ident)
+    makers["stiffness_schedule"] = lambda: plot_stiffness_schedule(result)
+    makers["errors"] = lambda: plot_errors(result)
+    for o in result.replays:
+        makers[f"replay_{o.perturbation.name}"] = lambda o=o: plot_replay(result, o)
+    return makers
+
+
+def _render(stem: str) -> bytes | None:
+    """PNG bytes of one figure of ``_JOB["result"]`` (None when it has no such figure)."""
+    fig = _figure_makers(_JOB["result"])[stem]()
+    return None if fig is None else figure_to_png(fig)
+
+
+def _start_figures(result, workers: int):
+    """Start drawing the report's PNGs; returns ``(stems, collect)``.
+
+    With ``workers > 1`` (where the platform forks) the figures are drawn in
+    worker processes forked now, from this thread, which inherit ``result``;
+    ``collect()`` waits for their PNG bytes.  Otherwise ``collect()`` draws them.
+    """
+    import multiprocessing as mp
+
+    stems = list(_figure_makers(result))
+    if workers <= 1 or "fork" not in mp.get_all_start_methods():
+        def draw_here() -> list:
+            _JOB["result"] = result
+            try:
+                return [_render(s) for s in stems]
+            finally:
+                _JOB.clear()
+
+        return stems, draw_here
+
+    from concurrent.futures import ProcessPoolExecutor
+
+    # imported before the fork, so the workers need not import them each
+    import matplotlib.backends.backend_agg  # noqa: F401
+    import matplotlib.figure  # noqa: F401
+
+    _JOB["result"] = result
+    pool = ProcessPoolExecutor(min(workers, len(stems)), mp_context=mp.get_context("fork"))
+    try:
+        futures = [pool.submit(_render, s) for s in stems]
+    except BaseException:
+        pool.shutdown(cancel_futures=True)
+        _JOB.clear()
+        raise
+
+    def collect() -> list:
+        try:
+            return [f.result() for f in futures]
+        finally:
+            pool.shutdown(cancel_futures=True)
+            _JOB.clear()
+
+    return stems, collect
+
+
+def render_figures(result, workers: int = 2) -> dict:
+    """Every PNG figure of the report as bytes, by file stem, in the report's order.
+
+    Parameters
+    ----------
+    result : TaskResult
+    workers : int
+        Processes drawing the figures: 1 draws them here; more fork workers
+        (where the platform forks; otherwise they are drawn here).  The bytes
+        are the same either way.
+
+    Returns
+    -------
+    dict of str to bytes
+        Figures absent from this result (no contact: no ``contact_directions``)
+        are left out.
+    """
+    stems, collect = _start_figures(result, workers)
+    return {s: b for s, b in zip(stems, collect(), strict=True) if b is not None}
+
+
 def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
-                          interactive: bool = True) -> Path:
+                          interactive: bool = True, workers: int = 2) -> Path:
     """Write every figure into ``out_dir/figures`` and ``out_dir/report.html``.
 
     Parameters
@@ -460,22 +562,36 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
     interactive : bool
         Add the interactive (plotly) time series; plotly.js is inlined, so the
         page stays self-contained and works offline.
+    workers : int
+        Processes drawing the PNG figures (:func:`render_figures`); the
+        interactive figures are built here meanwhile.
 
     Returns
     -------
     Path
         ``out_dir/report.html``.
     """
-    from impedance_pbd.report._perception_figures import perception_figures
+    from impedance_pbd._io import atomic_write_bytes
 
     out = Path(out_dir)
     figdir = out / "figures"
     figdir.mkdir(parents=True, exist_ok=True)
+    # the PNGs are drawn in worker processes while this one builds the plotly figures
+    stems, collect = _start_figures(result, workers)
+    try:
+        plots = {}
+        if interactive:
+            plots["demonstration"] = interactive_demonstration(result)
+            plots["identification"] = interactive_identification(result)
+            for o in result.replays:
+                plots[o.perturbation.name] = interactive_replay(result, o)
+    finally:
+        pngs = {s: b for s, b in zip(stems, collect(), strict=True) if b is not None}
 
-    def png(fig, name: str) -> Path:
-        path = figure_to_png(fig, figdir / name)
-        _log.debug("wrote figures/%s", name)
-        return path
+    def png(stem: str) -> bytes:
+        atomic_write_bytes(figdir / f"{stem}.png", pngs[stem])
+        _log.debug("wrote figures/%s.png", stem)
+        return pngs[stem]
 
     task = result.task
     rep = HtmlReport(f"impedance-pbd demo: {task.name}")
@@ -513,10 +629,10 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
                   "and retreat. The log holds what the sensors measure: Lambda(theta) from "
                   "quantised encoders and the F/T force with noise.")
     if interactive:
-        rep.interactive(interactive_demonstration(result),
+        rep.interactive(plots["demonstration"],
                         "Demonstrated positions and normal force (interactive).")
-    rep.figure(png(plot_demonstration(result), "demonstration.png"),
-               "Demonstrated positions and force.")
+    rep.figure(png("demonstration"), "Demonstrated positions and force.",
+               "demonstration.png")
 
     rep.section("Identification")
     seg_rows = [[s["start"], s["end"], _fmt(s.get("apparent_stiffness")),
@@ -527,7 +643,7 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
     rep.table(seg_rows, ["start [s]", "end [s]", "k_app [N/m]", "+- [N/m]", "k_E [N/m]",
                          "normal err [deg]", "surface err [mm]"])
     if interactive:
-        rep.interactive(interactive_identification(result),
+        rep.interactive(plots["identification"],
                         "Recursive stiffness estimates with their uncertainty bands, batch "
                         "estimates and discontinuities (interactive).")
     captions = {
@@ -540,8 +656,9 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
         "output": "Measured vs model output (Fig. 5.8).",
         "contact_directions": "Contact directions by SVD (Figs. F.25-F.27).",
     }
-    for stem, f in perception_figures(result.identification).items():
-        rep.figure(png(f, f"{stem}.png"), captions.get(stem, stem))
+    for stem in captions:
+        if stem in pngs:
+            rep.figure(png(stem), captions[stem], f"{stem}.png")
 
     rep.section("Plan")
     rep.paragraph("Constrained phases get K_x = k_f n n^T + k_p (I - n n^T) (F.3) and the "
@@ -549,8 +666,8 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
                   "phases keep the demonstrated path with the free-motion gains. Positions "
                   "are smoothed (2nd-order 20 Hz), forces (1st-order 5 Hz), both zero-phase, "
                   "then downsampled by 10 (plan.csv).")
-    rep.figure(png(plot_stiffness_schedule(result), "stiffness_schedule.png"),
-               "Stiffness schedule and gain blend.")
+    rep.figure(png("stiffness_schedule"), "Stiffness schedule and gain blend.",
+               "stiffness_schedule.png")
 
     rep.section("Replays")
     ev_rows = []
@@ -565,15 +682,15 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
                         "force rms [N]", "force steady [N]", "mean force [N]",
                         "predicted (6.7) [N]", "impact [N]", "impact width [s]",
                         "contact losses"])
-    rep.figure(png(plot_errors(result), "errors.png"),
-               "Tangential position and normal force errors.")
+    rep.figure(png("errors"), "Tangential position and normal force errors.",
+               "errors.png")
     for o in result.replays:
         name = o.perturbation.name
         if interactive:
-            rep.interactive(interactive_replay(result, o),
+            rep.interactive(plots[name],
                             f"Replay on the {name} surface (interactive).")
-        rep.figure(png(plot_replay(result, o), f"replay_{name}.png"),
-                   f"Replay on the {name} surface.")
+        rep.figure(png(f"replay_{name}"), f"Replay on the {name} surface.",
+                   f"replay_{name}.png")
 
     rep.section("Simulation and the thesis's experiment")
     rep.paragraph(

@@ -14,7 +14,13 @@ from pathlib import Path
 
 import numpy as np
 
-from impedance_pbd.report._html import axes_in, figure_to_png, styled, subplots_in
+from impedance_pbd.report._html import (
+    axes_in,
+    figure_to_png,
+    finish_layout,
+    styled,
+    subplots_in,
+)
 
 __all__ = [
     "plot_joint_tracking",
@@ -94,7 +100,7 @@ def plot_joint_tracking(result, title: str = "", variants: dict | None = None, f
     for ax in axs[1]:
         ax.set_xlabel("t [s]")
     fig.suptitle(title or "Link positions, references and errors")
-    fig.tight_layout()
+    finish_layout(fig)
     return fig
 
 
@@ -127,7 +133,7 @@ def plot_cartesian_tracking(result, title: str = "", axes=_AX, fig=None):
         ax.legend(loc="best", fontsize=7)
     axs[-1].set_xlabel("t [s]")
     fig.suptitle(title or "End-effector positions and references")
-    fig.tight_layout()
+    finish_layout(fig)
     return fig
 
 
@@ -160,7 +166,7 @@ def plot_cartesian_errors(result, title: str = "", axes=_AX, fig=None):
         ax.set_title(f"max |e_{a}| = {np.abs(e[:, i]).max() * 1e3:.3f} mm", fontsize=8)
     axs[-1].set_xlabel("t [s]")
     fig.suptitle(title or "End-effector tracking errors")
-    fig.tight_layout()
+    finish_layout(fig)
     return fig
 
 
@@ -192,7 +198,7 @@ def plot_reference_profile(result, axis: str = "x", fig=None):
         ax.set_ylabel(lbl)
     axs[-1].set_xlabel("t [s]")
     fig.suptitle("Point-to-point reference, 4th-order filter (5.4)")
-    fig.tight_layout()
+    finish_layout(fig)
     return fig
 
 
@@ -229,7 +235,7 @@ def plot_contact_positions(result, surface: float | None = None, normal_axis: st
         ax.legend(loc="best", fontsize=7)
     axs[-1].set_xlabel("t [s]")
     fig.suptitle(title or "End-effector positions and references")
-    fig.tight_layout()
+    finish_layout(fig)
     return fig
 
 
@@ -295,7 +301,7 @@ def plot_contact_errors(result, desired_force: float, tangential_axis: str = "x"
     axs[1].set_ylim(np.percentile(result.force[:, i_n] - desired_force, [1, 99]) * 1.2
                     + np.array([-0.1, 0.1]))
     fig.suptitle(title or "Position error (unconstrained) and force error (constrained)")
-    fig.tight_layout()
+    finish_layout(fig)
     return fig
 
 
@@ -330,7 +336,7 @@ def plot_force_and_phase(result, title: str = "", fig=None):
     axs[1].set_xlabel("t [s]")
     axs[1].legend(loc="best", fontsize=7)
     fig.suptitle(title or "End-effector force and contact phase")
-    fig.tight_layout()
+    finish_layout(fig)
     return fig
 
 
