@@ -333,3 +333,55 @@ def test_plan_from_a_bag_and_mcap_round_trip(tmp_path, bag):
     y = YAML(typ="safe").load(yaml_text)
     assert y["robot"] == "franka" and len(y["phases"]) == len(meta["phases"])
     assert y["phases"][1]["translational_stiffness"] == con[0]["translational_stiffness"]
+
+
+@pytest.mark.parametrize("fmt", ["ros1", "mcap"])
+@pytest.mark.parametrize("capacity", [0, 1000, 10**6])
+def test_bulk_decoding_into_preallocated_arrays(tmp_path, demo, fmt, capacity):
+    """Blocks decoded into arrays sized from the bag's count (too small: grown; too large:
+    trimmed) give exactly what rosbags' deserializer gives message by message."""
+    from impedance_pbd.logs._ros import _Fixed, _slow, _topic, open_bag
+
+    path = tmp_path / ("d.bag" if fmt == "ros1" else "d")
+    write_recording(demo[0], path, fmt, SPEC)
+    with open_bag(path) as reader:
+        for topic, nv in ((SPEC.pose_topic, 7), (SPEC.wrench_topic, 6)):
+            conns, msgtype = _topic(reader, topic, path, (
+                "geometry_msgs/msg/PoseStamped", "geometry_msgs/msg/WrenchStamped"), "x")
+            acc = _Fixed(reader.is2, nv, capacity, keep_recv=True, block=777)
+            for _c, ts, raw in reader.messages(connections=conns):
+                assert acc.add(ts, raw)
+            st, rv, vals, frame = acc.finish(reader, msgtype)
+            st0, rv0, vals0, frames0 = _slow(reader, conns, msgtype)
+            assert st.size == st0.size > 1000
+            assert np.array_equal(st, st0) and np.array_equal(rv, rv0)
+            assert np.array_equal(vals, vals0) and {frame} == frames0
+            assert vals.shape == (st.size, nv) and vals.flags.c_contiguous
+
+
+def test_seconds_in_place_and_column_major_alignment():
+    """Stamps become seconds over their own buffer, bit for bit; column-major signals hold
+    the same values as row-major ones and give contiguous columns."""
+    from impedance_pbd.logs._align import Stream, align_streams
+    from impedance_pbd.logs._source import _seconds
+
+    rng = np.random.default_rng(3)
+    st = np.cumsum(rng.integers(900_000, 1_100_000, 200_000)) + 1_700_000_000_000_000_000
+    origin = int(st[0]) - 12_345
+    ref = (st - origin) * 1e-9
+    ro = st.copy()
+    ro.setflags(write=False)
+    assert np.array_equal(_seconds(ro, origin), ref) and np.array_equal(ro, st)  # not written
+    buf = st.copy()
+    sec = _seconds(buf, origin)
+    assert np.array_equal(sec, ref) and np.shares_memory(sec, buf)
+    q = rng.normal(size=(sec.size, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    s = Stream("s", sec, {"orientation": q, "torque": rng.normal(size=(sec.size, 3))})
+    t1, v1, _ = align_streams([s])
+    t2, v2, _ = align_streams([s], columns=("orientation", "torque"))
+    assert np.array_equal(t1, t2)
+    for k in ("orientation", "torque"):
+        assert np.array_equal(v1[k], v2[k])
+        assert v1[k].flags.c_contiguous and v2[k].flags.f_contiguous
+        assert all(v2[k][:, j].flags.c_contiguous for j in range(v2[k].shape[1]))

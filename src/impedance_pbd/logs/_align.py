@@ -123,7 +123,7 @@ def stream_stats(s: Stream) -> StreamStats:
 
 
 def align_streams(streams: list[Stream], rate_hz: float | None = None, max_gap: float = 3.5,
-                  t0: float | None = None):
+                  t0: float | None = None, columns: tuple[str, ...] = ()):
     """Interpolate streams onto one uniform grid over their common span.
 
     Parameters
@@ -137,6 +137,10 @@ def align_streams(streams: list[Stream], rate_hz: float | None = None, max_gap: 
         interpolated across; a longer one inside the common span is an error.
     t0 : float, optional
         Subtracted from the grid's times (e.g. the recording's start), s.
+    columns : tuple of str
+        Signals stored column by column (Fortran order: each column
+        contiguous, so that it can become a log's extra column without a
+        copy); the values are the same either way.
 
     Returns
     -------
@@ -194,7 +198,7 @@ def align_streams(streams: list[Stream], rate_hz: float | None = None, max_gap: 
         for k, v in s.values.items():
             if k in out:
                 raise InputError(f"{s.name}: signal '{k}' is given by two streams")
-            a = np.empty((n, v.shape[1]))
+            a = np.empty((n, v.shape[1]), order="F" if k in columns else "C")
             for c0 in range(0, n, CHUNK):  # bounded temporaries on long recordings
                 c = slice(c0, min(n, c0 + CHUNK))
                 if k == "orientation":
@@ -203,7 +207,7 @@ def align_streams(streams: list[Stream], rate_hz: float | None = None, max_gap: 
                     for j in range(v.shape[1]):
                         a[c, j] = np.interp(tg[c], s.t, v[:, j])
             out[k] = a
-    return tg - off, out, stats
+    return (tg if t0 is None else tg - off), out, stats
 
 
 #: Grid samples interpolated at a time (bounds the temporaries of long recordings).

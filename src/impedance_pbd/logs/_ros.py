@@ -190,19 +190,42 @@ def _stamps_ns(sec: np.ndarray, nsec: np.ndarray) -> np.ndarray:
 class _Fixed:
     """Accumulates fixed-layout stamped messages and decodes them with numpy in blocks.
 
-    ``add`` returns ``False`` once the layout is not fixed (different sizes, a
+    The decoded stamps and values go straight into arrays preallocated for
+    ``capacity`` messages (the bag's count for the topic; grown by half when
+    it is exceeded, trimmed at the end), so a long recording holds its
+    messages once, as numbers, and at most one block of raw bytes.  ``add``
+    returns ``False`` once the layout is not fixed (different sizes, a
     changing frame_id, big-endian CDR); the caller then uses the slow path.
+
+    Parameters
+    ----------
+    is2 : bool
+        ROS 2 CDR (else ROS 1 serialization).
+    n_values : int
+        Float64 values after the header (7 for a pose, 6 for a wrench).
+    capacity : int
+        Messages expected.
+    keep_recv : bool
+        Also keep the bag's receive times (``--stamp bag``).
+    block : int
+        Messages decoded at a time.
     """
 
-    def __init__(self, is2: bool, n_values: int, block: int = 65536) -> None:
+    def __init__(self, is2: bool, n_values: int, capacity: int = 0, keep_recv: bool = True,
+                 block: int = 65536) -> None:
         self.is2, self.n_values, self.block = is2, n_values, block
         self.first: bytes | None = None
         self.last: bytes | None = None
         self.size = self.data_at = self.strlen = 0
         self.frame = ""
-        self.parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        cap = max(int(capacity), 16)
+        self.stamps = np.empty(cap, np.int64)
+        self.recv = np.empty(cap if keep_recv else 0, np.int64)
+        self.vals = np.empty((cap, n_values))
+        self.keep_recv = keep_recv
+        self.n = 0  # messages decoded into the arrays
         self.buf = bytearray()
-        self.recv: list[int] = []
+        self.pending: list[int] = []  # receive times of the messages in buf
         self.ok = True
 
     def _layout(self, raw: bytes) -> bool:
@@ -229,38 +252,57 @@ class _Fixed:
             self.ok = False
         else:
             self.buf += raw
-            self.recv.append(ts)
+            self.pending.append(ts)
             self.last = raw
-            if len(self.recv) >= self.block:
+            if len(self.pending) >= self.block:
                 self.ok = self._flush()
         return self.ok
 
+    def _grow(self, need: int) -> None:
+        cap = max(need, self.stamps.size + self.stamps.size // 2)
+        self.stamps = np.resize(self.stamps, cap)
+        self.vals = np.resize(self.vals, (cap, self.n_values))
+        if self.keep_recv:
+            self.recv = np.resize(self.recv, cap)
+
     def _flush(self) -> bool:
-        if not self.recv:
+        m = len(self.pending)
+        if not m:
             return True
-        a = np.frombuffer(bytes(self.buf), dtype=np.uint8).reshape(len(self.recv), self.size)
+        a = np.frombuffer(self.buf, dtype=np.uint8).reshape(m, self.size)
         n = self.strlen
         if np.any(a[:, 12:16 + n] != a[0, 12:16 + n]):
             return False  # frame_id changes
+        i0, i1 = self.n, self.n + m
+        if i1 > self.stamps.size:
+            self._grow(i1)
         sec = a[:, 4:8].copy().view("<i4")[:, 0]
         nsec = a[:, 8:12].copy().view("<u4")[:, 0]
-        vals = a[:, self.data_at:self.data_at + 8 * self.n_values].copy().view("<f8")
-        self.parts.append((_stamps_ns(sec, nsec), np.asarray(self.recv, np.int64), vals))
+        self.stamps[i0:i1] = _stamps_ns(sec, nsec)
+        self.vals[i0:i1] = a[:, self.data_at:self.data_at + 8 * self.n_values].copy().view("<f8")
+        if self.keep_recv:
+            self.recv[i0:i1] = self.pending
+        self.n = i1
+        del a  # releases the export of buf, which can then be cleared
         self.buf.clear()
-        self.recv.clear()
+        self.pending.clear()
         return True
 
     def finish(self, reader, msgtype: str):
-        """``(stamp_ns, recv_ns, values, frame_id)``, or ``None`` for the slow path."""
+        """``(stamp_ns, recv_ns, values, frame_id)``, or ``None`` for the slow path.
+
+        ``recv_ns`` is empty unless ``keep_recv``.
+        """
         if not self.ok or not self._flush():
             return None
         if self.first is None:
             e = np.zeros(0, np.int64)
             return e, e, np.zeros((0, self.n_values)), ""
-        st = np.concatenate([p[0] for p in self.parts])
-        recv = np.concatenate([p[1] for p in self.parts])
-        vals = np.concatenate([p[2] for p in self.parts])
-        self.parts.clear()
+        n = self.n
+        st = self.stamps[:n] if n == self.stamps.size else self.stamps[:n].copy()
+        vals = self.vals[:n] if n == self.vals.shape[0] else self.vals[:n].copy()
+        recv = self.recv[:n] if self.keep_recv else self.recv
+        self.stamps = self.vals = self.recv = None
         # check against rosbags' deserializer
         for k, raw in ((0, self.first), (st.size - 1, bytes(self.last))):
             msg = reader.deserialize(raw, msgtype)
@@ -271,9 +313,17 @@ class _Fixed:
         return st, recv, vals, self.frame
 
 
+def _count(conns) -> int:
+    """Messages the bag's index gives for these connections (0 when unknown)."""
+    try:
+        return int(sum(int(getattr(c, "msgcount", 0) or 0) for c in conns))
+    except (TypeError, ValueError):
+        return 0
+
+
 def _bulk(reader, conns, msgtype: str, n_values: int):
     """Decode one topic's fixed-layout stamped messages (see :class:`_Fixed`), or ``None``."""
-    acc = _Fixed(reader.is2, n_values)
+    acc = _Fixed(reader.is2, n_values, _count(conns))
     for _c, ts, raw in reader.messages(connections=conns):
         if not acc.add(ts, raw):
             return None
@@ -302,7 +352,9 @@ def read_pose_and_wrench(reader, path, pose_topic: str, wrench_topic: str,
     pc, ptype = _topic(reader, pose_topic, path, POSE_TYPES, "a pose")
     wc, wtype = _topic(reader, wrench_topic, path, WRENCH_TYPES, "a wrench")
     if ptype == "geometry_msgs/msg/PoseStamped" and pose_topic != wrench_topic:
-        accs = {pose_topic: _Fixed(reader.is2, 7), wrench_topic: _Fixed(reader.is2, 6)}
+        keep = stamp == "bag"
+        accs = {pose_topic: _Fixed(reader.is2, 7, _count(pc), keep),
+                wrench_topic: _Fixed(reader.is2, 6, _count(wc), keep)}
         ok = True
         for c, ts, raw in reader.messages(connections=pc + wc):
             if not accs[c.topic].add(ts, raw):

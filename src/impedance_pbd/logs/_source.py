@@ -405,6 +405,38 @@ def _read_hdf5(path, opts: SourceOptions) -> _Raw:
     return _Raw(t, pos, frc, q, tq, {}, frame, None, rep, notes)
 
 
+def _seconds(stamps_ns: np.ndarray, origin: int) -> np.ndarray:
+    """``(stamps_ns - origin) * 1e-9`` as float64, computed in chunks over the same memory.
+
+    Parameters
+    ----------
+    stamps_ns : array of int64, shape (n,)
+        Stamps, ns; overwritten (the result is a float64 view of the same buffer).
+    origin : int
+        ns.
+
+    Returns
+    -------
+    array of float64, shape (n,)
+        s from ``origin``, bit for bit as ``(stamps_ns - origin) * 1e-9``.
+    """
+    st = np.ascontiguousarray(stamps_ns, dtype=np.int64)
+    if not st.flags.writeable or st.base is not None and not st.flags.owndata:
+        st = st.copy()
+    out = st.view(np.float64)
+    from impedance_pbd.logs._align import CHUNK
+
+    for c0 in range(0, st.size, CHUNK):
+        c = slice(c0, min(st.size, c0 + CHUNK))
+        out[c] = (st[c] - origin) * 1e-9  # the right side is computed before it is written
+    return out
+
+
+def _scaled(a: np.ndarray, scale: float) -> np.ndarray:
+    """``a * scale`` (a new array), or ``a`` itself when ``scale`` is 1 (the same values)."""
+    return a if scale == 1.0 else a * scale
+
+
 def _read_bag(path, opts: SourceOptions) -> _Raw:
     from impedance_pbd.logs._ros import list_topics, open_bag, read_pose_and_wrench
 
@@ -419,11 +451,18 @@ def _read_bag(path, opts: SourceOptions) -> _Raw:
     scale_p = POSITION_UNITS[opts.position_unit]
     scale_f = FORCE_UNITS[opts.force_unit]
     origin = int(min(st_p[0], st_w[0]))
-    sp = Stream(opts.pose_topic, (st_p - origin) * 1e-9, {"position": pos * scale_p,
-                                                          "orientation": quat})
-    sw = Stream(opts.wrench_topic, (st_w - origin) * 1e-9, {"force": frc * scale_f,
-                                                            "torque": tq * scale_f})
-    tg, v, stats = align_streams([sp, sw], opts.rate_hz, opts.max_gap)
+    # seconds from the origin, written over the integer stamps (no second copy of a stream)
+    sp = Stream(opts.pose_topic, _seconds(st_p, origin),
+                {"position": _scaled(pos, scale_p), "orientation": quat})
+    sw = Stream(opts.wrench_topic, _seconds(st_w, origin),
+                {"force": _scaled(frc, scale_f), "torque": _scaled(tq, scale_f)})
+    del st_p, pos, quat, st_w, frc, tq
+    streams = [sp, sw]
+    del sp, sw
+    # orientation and torque column by column: the log's extra columns without a copy
+    tg, v, stats = align_streams(streams, opts.rate_hz, opts.max_gap,
+                                 columns=("orientation", "torque"))
+    del streams
     frame = opts.wrench_frame
     if frame == "auto":
         frame = "base" if wframe.lstrip("/") == base.lstrip("/") else "sensor"
@@ -438,6 +477,12 @@ def _read_bag(path, opts: SourceOptions) -> _Raw:
                          f" ms); aligned by interpolation")
     return _Raw(tg, v["position"], v["force"], v["orientation"], v["torque"], {}, frame,
                 base or None, rep, notes)
+
+
+def _own(a: np.ndarray, shape: tuple[int, int]) -> bool:
+    """Whether results may be written over ``a`` (writeable float64 of that shape)."""
+    return (isinstance(a, np.ndarray) and a.shape == shape and a.dtype == np.float64
+            and a.flags.writeable)
 
 
 def read_source(path: str | os.PathLike, opts: SourceOptions | None = None
@@ -529,8 +574,11 @@ def read_source(path: str | os.PathLike, opts: SourceOptions | None = None
         w_s = -sign * mass * np.einsum("nji,j->ni", rot_s(win), g)
         t_bias = (raw.torque[win] - np.cross(com, w_s)).mean(axis=0)
     # corrections applied in chunks: bounded temporaries on hour-long recordings
-    force = np.empty((n, 3))
-    torque = None if raw.torque is None else np.empty((n, 3))
+    # written over the readings when the source's arrays are its own (bags, HDF5): each chunk
+    # is read before it is written, and a second copy of the recording is never held
+    force = raw.force if _own(raw.force, (n, 3)) else np.empty((n, 3))
+    torque = None if raw.torque is None else (
+        raw.torque if _own(raw.torque, (n, 3)) else np.empty((n, 3)))
     pos = raw.position if not any(opts.tool_point) else np.empty((n, 3))
     from impedance_pbd.logs._align import CHUNK
 
