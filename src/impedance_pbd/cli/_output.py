@@ -27,7 +27,7 @@ LOGGER = "impedance_pbd"
 # an empty cache means a first run that compiles them.
 _KERNEL_MODULES = ("impedance_pbd.simulation._kernel", "impedance_pbd.perception._kernel")
 # Wall time of that compilation on the reference 2-core machine, s.
-FIRST_RUN_COMPILE_S = 45
+FIRST_RUN_COMPILE_S = 55  # measured: 53 s of the 64 s first demo (NUMBA_CACHE_DIR empty)
 
 
 def add_output_options(parser: argparse.ArgumentParser) -> None:
