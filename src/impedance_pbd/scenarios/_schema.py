@@ -44,6 +44,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from impedance_pbd.config._validate import check_run_size, spec
+from impedance_pbd.control._gains import Transition
 from impedance_pbd.errors import InputError
 
 __all__ = [
@@ -172,17 +173,23 @@ class GainSpec:
 class TransitionSpec:
     """``[controller.transition]`` (docs/theory.md §4.6)."""
 
-    force_high: float = field(default=2.5, metadata=spec("float", minimum=0.0, unit="N"))
-    force_low: float = field(default=0.0, metadata=spec("float", minimum=0.0, unit="N"))
-    omega_n: float = field(default=30.0, metadata=spec("float", minimum=0.0,
-                                                       exclusive_minimum=True))
-    zeta: float = field(default=1.0, metadata=spec("float", minimum=0.0,
-                                                   exclusive_minimum=True))
+    # defaults are the domain class's (control.Transition), written once there
+    force_high: float = field(default=Transition.force_high, metadata=spec(
+        "float", minimum=0.0, unit="N"))
+    force_low: float = field(default=Transition.force_low, metadata=spec(
+        "float", minimum=0.0, unit="N"))
+    omega_n: float = field(default=Transition.omega_n, metadata=spec(
+        "float", minimum=0.0, exclusive_minimum=True))
+    zeta: float = field(default=Transition.zeta, metadata=spec(
+        "float", minimum=0.0, exclusive_minimum=True))
 
     def __post_init__(self) -> None:
-        if self.force_low > self.force_high:
-            raise InputError(f"force_low: expected <= force_high ({self.force_high}), "
-                             f"got {self.force_low}")
+        # the domain class checks the pair (force_low <= force_high) once; the parser
+        # adds the file and table to its message
+        try:
+            Transition(self.force_high, self.force_low, self.omega_n, self.zeta)
+        except InputError as exc:
+            raise InputError(str(exc)) from None
 
 
 @dataclass(frozen=True)
