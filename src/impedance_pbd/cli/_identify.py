@@ -19,9 +19,9 @@ from __future__ import annotations
 
 import argparse
 import logging
-import math
 
 from impedance_pbd import defaults as D
+from impedance_pbd.cli._args import non_negative, positive, positive_int
 from impedance_pbd.cli._output import add_output_options, configure
 from impedance_pbd.cli._source import add_source_options
 
@@ -35,53 +35,6 @@ _OPTION_OF_FIELD = {
     "noise_floor": "--noise-floor", "damping": "--damping", "reset_margin": "--reset-margin",
     "max_kappa_window": "--kappa-window", "residual_floor_relative": "--relative-floor",
 }
-
-
-def _positive(option: str):
-    def conv(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"{option}: expected a positive number, got {text!r}"
-            ) from None
-        if not (math.isfinite(v) and v > 0):
-            raise argparse.ArgumentTypeError(f"{option}: expected a positive number, got {text!r}")
-        return v
-
-    return conv
-
-
-def _non_negative(option: str):
-    def conv(text: str) -> float:
-        try:
-            v = float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"{option}: expected a non-negative number, got {text!r}"
-            ) from None
-        if not (math.isfinite(v) and v >= 0):
-            raise argparse.ArgumentTypeError(
-                f"{option}: expected a non-negative number, got {text!r}"
-            )
-        return v
-
-    return conv
-
-
-def _positive_int(option: str):
-    def conv(text: str) -> int:
-        try:
-            v = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(
-                f"{option}: expected a positive integer, got {text!r}"
-            ) from None
-        if v < 1:
-            raise argparse.ArgumentTypeError(f"{option}: expected a positive integer, got {text!r}")
-        return v
-
-    return conv
 
 
 def _axes(text: str) -> str:
@@ -119,45 +72,45 @@ def register(subparsers) -> None:
                    help="identified components, e.g. xz or xyz (default: the axes the data "
                         "span, i.e. along which the tip moved > 1 mm or pushed more than the "
                         "force threshold)")
-    p.add_argument("--prefilter-hz", type=_non_negative("--prefilter-hz"),
+    p.add_argument("--prefilter-hz", type=non_negative,
                    default=D.PREFILTER_HZ, metavar="HZ",
                    help="zero-phase 4th-order low-pass of position and force before "
                         "identification, Hz (0 = none; default %(default)g)")
     p.add_argument("--detector", choices=("model", "threshold"), default="threshold",
                    help="discontinuity detector: force threshold (default) or model mismatch")
-    p.add_argument("--force-threshold", type=_positive("--force-threshold"),
+    p.add_argument("--force-threshold", type=positive,
                    default=D.FORCE_THRESHOLD, metavar="N",
                    help="contact threshold on the force norm, N (default %(default)g)")
-    p.add_argument("--noise-floor", type=_non_negative("--noise-floor"), default=None,
+    p.add_argument("--noise-floor", type=non_negative, default=None,
                    metavar="N", help="no-contact force level, N (default: estimated, at least "
                                      f"{D.NOISE_FLOOR_FRACTION:g} x the threshold)")
-    p.add_argument("--kv", type=_positive("--kv"), default=D.K_V,
+    p.add_argument("--kv", type=positive, default=D.K_V,
                    help="VSF stiffness K_v, N/m (default %(default)g)")
-    p.add_argument("--bv", type=_positive("--bv"), default=D.B_V,
+    p.add_argument("--bv", type=positive, default=D.B_V,
                    help="VSF damping B_v, N s/m (default %(default)g)")
-    p.add_argument("--xh", type=_positive("--xh"), default=D.X_H,
+    p.add_argument("--xh", type=positive, default=D.X_H,
                    help="half-life of forgetting in space X_H, m (default %(default)g)")
-    p.add_argument("--th", type=_positive("--th"), default=D.T_H,
+    p.add_argument("--th", type=positive, default=D.T_H,
                    help="half-life of forgetting in time T_H, s (default %(default)g)")
-    p.add_argument("--a", type=_positive("--a"), default=D.A_EXPERIMENT,
+    p.add_argument("--a", type=positive, default=D.A_EXPERIMENT,
                    help="confidence-ellipsoid size A (0.5 experiments, 0.1 simulation; "
                         "default %(default)g)")
-    p.add_argument("--u", type=_positive("--u"), default=D.U,
+    p.add_argument("--u", type=positive, default=D.U,
                    help="look-back distance U of the model-mismatch test (default %(default)g)")
-    p.add_argument("--kf", type=_positive("--kf"), default=D.K_F,
+    p.add_argument("--kf", type=positive, default=D.K_F,
                    help="controller stiffness along the normal k_f, N/m (default %(default)g)")
-    p.add_argument("--kp", type=_positive("--kp"), default=D.K_P,
+    p.add_argument("--kp", type=positive, default=D.K_P,
                    help="controller stiffness across the normal k_p, N/m (default %(default)g)")
-    p.add_argument("--damping", type=_non_negative("--damping"), default=0.0,
+    p.add_argument("--damping", type=non_negative, default=0.0,
                    help="Levenberg-Marquardt damping of the least-squares solve (default 0)")
-    p.add_argument("--reset-margin", type=_non_negative("--reset-margin"), default=0.5,
+    p.add_argument("--reset-margin", type=non_negative, default=0.5,
                    help="post-reset margin of the model-mismatch test (forgetting scale)")
-    p.add_argument("--relative-floor", type=_non_negative("--relative-floor"), default=0.0,
+    p.add_argument("--relative-floor", type=non_negative, default=0.0,
                    help="floor on the residual matrix S relative to the force power "
                         "(1e-9 for noise-free simulated data; default 0)")
-    p.add_argument("--kappa-window", type=_positive("--kappa-window"), default=10.0,
+    p.add_argument("--kappa-window", type=positive, default=10.0,
                    metavar="S", help="longest stored look-back for kappa, s")
-    p.add_argument("--decimate", type=_positive_int("--decimate"), default=1, metavar="N",
+    p.add_argument("--decimate", type=positive_int, default=1, metavar="N",
                    help="write every N-th sample to recursive.csv (default 1)")
     p.add_argument("--friction", action="store_true",
                    help="also fit Coulomb + viscous friction along the surface (mu, b_t with "

@@ -14,43 +14,12 @@ import argparse
 import logging
 from pathlib import Path
 
+from impedance_pbd.cli._args import count, non_negative, positive_int
 from impedance_pbd.cli._output import add_output_options, configure
 
 __all__ = ["register", "run_sweep_command"]
 
 _log = logging.getLogger("impedance_pbd.cli")
-
-
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return v
-
-
-def _count(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return v
-
-
-def _non_negative(text: str) -> float:
-    import math
-
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}") from None
-    if not (math.isfinite(v) and v >= 0):
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
-    return v
 
 
 def register(subparsers) -> None:
@@ -71,12 +40,12 @@ def register(subparsers) -> None:
                         "separated: offset (m, along the outward normal), stiffness (N/m) or "
                         "stiffness_scale, tilt (deg), friction; e.g. "
                         "offset=-0.03:0.01:9,stiffness=1e3:1e6:7:log,tilt=0:10:6")
-    p.add_argument("--lhs", type=_positive_int, default=None, metavar="N",
+    p.add_argument("--lhs", type=positive_int, default=None, metavar="N",
                    help="a Latin-hypercube sample of N surfaces over the --grid ranges "
                         "instead of the full grid")
-    p.add_argument("--lhs-seed", type=_count, default=0, metavar="SEED",
+    p.add_argument("--lhs-seed", type=count, default=0, metavar="SEED",
                    help="seed of the Latin-hypercube sample (default 0)")
-    p.add_argument("--seeds", type=_count, default=0, metavar="N",
+    p.add_argument("--seeds", type=count, default=0, metavar="N",
                    help="also sweep N simulated demonstrations of the scenario (hand-path "
                         "seeds seed+1..seed+N; default 0: the input only)")
     p.add_argument("--gains", action="append", metavar="SPEC",
@@ -84,20 +53,23 @@ def register(subparsers) -> None:
                         "along the normal) and damping_tangent (N s/m), f_high, f_low (N); "
                         "the scenario's value is always included.  k_f, k_p and damping "
                         "need a log")
-    p.add_argument("--workers", type=_positive_int, default=None, metavar="N",
+    p.add_argument("--workers", type=positive_int, default=None, metavar="N",
                    help="worker processes (default: every core; 1 = in this process)")
     p.add_argument("--scheduler", default=None, metavar="tcp://HOST:PORT|local",
                    help="run on a Dask cluster: a running scheduler's address, or 'local' "
                         "for a Dask LocalCluster of --workers processes")
     p.add_argument("--resume", action="store_true",
                    help="continue an interrupted sweep from its checkpoint")
-    p.add_argument("--max-force-error", type=_non_negative, default=0.2, metavar="FRACTION",
+    p.add_argument("--max-force-error", type=non_negative, default=0.2,
+                   metavar="FRACTION",
                    help="criterion: steady force error / demonstrated force (default 0.2)")
-    p.add_argument("--max-impact", type=_non_negative, default=50.0, metavar="N",
+    p.add_argument("--max-impact", type=non_negative, default=50.0, metavar="N",
                    help="criterion: impact peak, N (default 50)")
-    p.add_argument("--max-contact-losses", type=_count, default=0, metavar="K",
+    p.add_argument("--max-contact-losses", type=count, default=0,
+                   metavar="K",
                    help="criterion: contact losses in the constrained phase (default 0)")
-    p.add_argument("--max-position-error", type=_non_negative, default=0.005, metavar="M",
+    p.add_argument("--max-position-error", type=non_negative,
+                   default=0.005, metavar="M",
                    help="criterion: steady tangential position error, m (default 0.005)")
     p.add_argument("--no-figures", action="store_true", help="no PNG figures or HTML page")
     add_output_options(p)
