@@ -627,6 +627,13 @@ def _geometry(p_vsf, f_ax, prm, a, b) -> tuple[np.ndarray, float, float | None] 
     return n_d, off, float(proj @ fit.K @ n_d) / float(proj @ proj)
 
 
+def _force_direction(mean_f: np.ndarray) -> np.ndarray | None:
+    """Unit vector against the mean applied force (the outward normal of a frictionless
+    contact), or None for a zero mean force."""
+    nf = float(np.linalg.norm(mean_f))
+    return -mean_f / nf if nf > 0 else None
+
+
 def _choose_normal(K: np.ndarray, exc, mean_f: np.ndarray
                    ) -> tuple[np.ndarray, bool, bool, float]:
     """The contact normal a segment's data support (identified axes).
@@ -636,8 +643,7 @@ def _choose_normal(K: np.ndarray, exc, mean_f: np.ndarray
     friction; whether the motion excited the normal (at least half of it in
     the excited subspace); and that fraction.
     """
-    nf = float(np.linalg.norm(mean_f))
-    n_force = -mean_f / nf if nf > 0 else None
+    n_force = _force_direction(mean_f)
     _, _, U = contact_normal(K)
     E = exc.basis
     d = K.shape[0]
@@ -699,7 +705,7 @@ def _segment(
     warnings: list[str] = []
     exc = excitation(p_vsf[sl], prm.sample_time)
     mean_f = f_ax[sl].mean(axis=0)
-    n_force = -mean_f / np.linalg.norm(mean_f) if np.linalg.norm(mean_f) > 0 else None
+    n_force = _force_direction(mean_f)
     K = batch.K
     E = exc.basis
     d = prm.n_axes
@@ -771,7 +777,7 @@ def _segment(
                       "confidence": D.CONFIDENCE})
         warnings += _plausibility(where, k_app, k_iv, float(n_d @ batch.B @ n_d),
                                   float(z * np.sqrt(n_d**2 @ batch.sigma_B**2 @ n_d**2)),
-                                  prm.K_v, batch.residual_rms, se_k, k_app)
+                                  prm.K_v, batch.residual_rms, fnorm[sl])
     else:
         k_app = sig_app = k_E = sig_E = None
         interval = None
@@ -852,8 +858,8 @@ def _resolution(x: np.ndarray, f: np.ndarray) -> tuple[float, float]:
 
 
 def _plausibility(where: str, k_app: float, k_iv: tuple[float, float], b_n: float,
-                  sig_b: float, K_v: float, residual_rms: np.ndarray, se_k: float,
-                  k_ref: float) -> list[str]:
+                  sig_b: float, K_v: float, residual_rms: np.ndarray,
+                  force_norm: np.ndarray) -> list[str]:
     """Warnings for an apparent stiffness a passive surface cannot have."""
     out: list[str] = []
     fix = ("the force column may be the reaction on the robot (negate it: --force-sign -1), "
@@ -866,7 +872,8 @@ def _plausibility(where: str, k_app: float, k_iv: tuple[float, float], b_n: floa
         out.append(f"{where}: negative stiffness along the normal ({k_app:.4g} N/m): {fix}")
     if b_n + sig_b < 0:
         out.append(f"{where}: negative damping along the normal ({b_n:.4g} N s/m)")
-    if float(np.max(residual_rms)) <= 1e-9 * max(abs(k_ref), 1.0):
+    # residuals of the Tustin outputs (3.14), sums of four force samples, against the force
+    if float(np.max(residual_rms)) <= 1e-9 * 4.0 * float(np.sqrt(np.mean(force_norm**2))):
         out.append(f"{where}: the fit is exact to rounding (noise-free data); its interval "
                    "reflects only the numerical resolution of the log")
     return out
