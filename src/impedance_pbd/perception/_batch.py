@@ -22,7 +22,11 @@ import numpy as np
 
 from impedance_pbd.errors import InputError
 from impedance_pbd.perception._params import EstimatorParams
-from impedance_pbd.perception._regression import ParameterBlocks, theta_from_theta_I
+from impedance_pbd.perception._regression import (
+    ParameterBlocks,
+    theta_from_theta_I,
+    tustin_rows,
+)
 from impedance_pbd.perception._vsf import virtual_soft_finger
 
 __all__ = ["BatchEstimate", "batch_estimate", "batch_from_vsf"]
@@ -74,18 +78,8 @@ class BatchEstimate(ParameterBlocks):
 
 def _rows(p: np.ndarray, f: np.ndarray, k0: int, k1: int, ts: float) -> np.ndarray:
     """Augmented regression rows ``[psi_I,k^T phi_k^T]`` for ``k0 <= k < k1``."""
-    pk, p1, p2 = p[k0:k1], p[k0 - 1 : k1 - 1], p[k0 - 2 : k1 - 2]
-    fk, f1, f2 = f[k0:k1], f[k0 - 1 : k1 - 1], f[k0 - 2 : k1 - 2]
-    m = k1 - k0
-    return np.hstack(
-        [
-            np.full((m, 1), 4.0),
-            pk + 2.0 * p1 + p2,
-            (2.0 / ts) * (pk - p2),
-            (4.0 / ts**2) * (pk - 2.0 * p1 + p2),
-            fk + 2.0 * f1 + f2,
-        ]
-    )
+    psi, phi = tustin_rows(p, f, k0, k1, ts)
+    return np.hstack([psi, phi])
 
 
 def batch_from_vsf(

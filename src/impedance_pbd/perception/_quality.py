@@ -35,8 +35,9 @@ from scipy.ndimage import uniform_filter1d
 from scipy.stats import norm as _normal
 
 from impedance_pbd import defaults as D
+from impedance_pbd.perception._regression import tustin_rows
 
-__all__ = ["Excitation", "excitation", "linear_stderr", "z_value", "tustin_rows"]
+__all__ = ["Excitation", "excitation", "linear_stderr", "z_value"]
 
 _CHUNK = 65536
 
@@ -117,32 +118,6 @@ def excitation(p: np.ndarray, sample_time: float, window: float = 0.05,
 def z_value(confidence: float = D.CONFIDENCE) -> float:
     """Two-sided normal quantile for ``confidence`` (1.96 for 95 %)."""
     return float(_normal.ppf(0.5 + 0.5 * confidence))
-
-
-def tustin_rows(p: np.ndarray, f: np.ndarray, k0: int, k1: int, ts: float
-                ) -> tuple[np.ndarray, np.ndarray]:
-    """Regression rows ``psi_I,k`` (3.15) and outputs ``phi_k`` (3.14), ``k0 <= k < k1``.
-
-    Parameters
-    ----------
-    p, f : array, shape (n, d)
-        VSF positions (m) and forces (N).
-    k0, k1 : int
-        Row range (``k0 >= 2``).
-    ts : float
-        s.
-
-    Returns
-    -------
-    psi : ndarray, shape (k1 - k0, 1 + 3 d)
-    phi : ndarray, shape (k1 - k0, d)
-    """
-    pk, p1, p2 = p[k0:k1], p[k0 - 1 : k1 - 1], p[k0 - 2 : k1 - 2]
-    m = k1 - k0
-    psi = np.hstack([np.full((m, 1), 4.0), pk + 2.0 * p1 + p2, (2.0 / ts) * (pk - p2),
-                     (4.0 / ts**2) * (pk - 2.0 * p1 + p2)])
-    phi = f[k0:k1] + 2.0 * f[k0 - 1 : k1 - 1] + f[k0 - 2 : k1 - 2]
-    return psi, phi
 
 
 def linear_stderr(p: np.ndarray, f: np.ndarray, start: int, stop: int, ts: float,

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = [
+__all__ = ["tustin_rows",
     "tustin_block",
     "tustin_matrix",
     "tustin_matrix_inverse",
@@ -296,3 +296,29 @@ class ParameterBlocks:
     def sigma_M(self) -> np.ndarray:
         """Uncertainty of M, kg."""
         return split_theta_I(self.sigma_I)[3]
+
+
+def tustin_rows(p: np.ndarray, f: np.ndarray, k0: int, k1: int, ts: float
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Regression rows ``psi_I,k`` (3.15) and outputs ``phi_k`` (3.14), ``k0 <= k < k1``.
+
+    Parameters
+    ----------
+    p, f : array, shape (n, d)
+        VSF positions (m) and forces (N).
+    k0, k1 : int
+        Row range (``k0 >= 2``).
+    ts : float
+        s.
+
+    Returns
+    -------
+    psi : ndarray, shape (k1 - k0, 1 + 3 d)
+    phi : ndarray, shape (k1 - k0, d)
+    """
+    pk, p1, p2 = p[k0:k1], p[k0 - 1 : k1 - 1], p[k0 - 2 : k1 - 2]
+    m = k1 - k0
+    psi = np.hstack([np.full((m, 1), 4.0), pk + 2.0 * p1 + p2, (2.0 / ts) * (pk - p2),
+                     (4.0 / ts**2) * (pk - 2.0 * p1 + p2)])
+    phi = f[k0:k1] + 2.0 * f[k0 - 1 : k1 - 1] + f[k0 - 2 : k1 - 2]
+    return psi, phi
