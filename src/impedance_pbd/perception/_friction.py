@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 from scipy.signal import lfilter
 
+from impedance_pbd.perception._regression import tustin_rows
 from impedance_pbd.perception._vsf import virtual_soft_finger
 
 __all__ = [
@@ -530,12 +531,7 @@ def friction_aware_fit(
         out[ax] = n_d
         return out
 
-    psi = np.hstack([
-        np.full((k1 - k0, 1), 4.0), _tustin_sum(p, k0, k1),
-        (2.0 / ts) * (p[k0:k1] - p[k0 - 2 : k1 - 2]),
-        (4.0 / ts**2) * (p[k0:k1] - 2.0 * p[k0 - 1 : k1 - 1] + p[k0 - 2 : k1 - 2]),
-    ])
-    phi = _tustin_sum(f, k0, k1)
+    psi, phi = tustin_rows(p, f, k0, k1, ts)  # (3.14)-(3.15), as the linear fit
     n_par = psi.shape[1]
     mean_f = f[start:stop].mean(axis=0)
     n0 = np.asarray(normal, dtype=float) / np.linalg.norm(normal)
