@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 
-__all__ = ["add_source_options", "read_source", "source_options"]
+__all__ = ["add_source_options", "read_source", "source_options", "source_inputs"]
 
 _UNSET = None
 
@@ -51,6 +51,15 @@ def add_source_options(parser: argparse.ArgumentParser) -> None:
                         "or TFMessage)")
     g.add_argument("--wrench-topic", metavar="TOPIC", default=None,
                    help="bag topic of the F/T wrench (WrenchStamped)")
+    g.add_argument("--joint-topic", metavar="TOPIC", default=None,
+                   help="bag topic of sensor_msgs/JointState, instead of --pose-topic: the pose "
+                        "from the joint positions through --arm's kinematics (joints matched "
+                        "by name)")
+    g.add_argument("--arm", metavar="NAME|URDF", default=None,
+                   help="the arm of --joint-topic: laboratory or simulation (the thesis arms, "
+                        "joints joint1, joint2), panda, or a URDF file")
+    g.add_argument("--ee-frame", metavar="NAME", default=None,
+                   help="end-effector frame of a URDF arm (panda: default panda_hand_tcp)")
     g.add_argument("--frames", metavar="BASE:TOOL", default=None,
                    help="frame pair of a TF pose topic (chained through the tree and "
                         "/tf_static); for a PoseStamped topic, the frame its poses must be in")
@@ -137,6 +146,7 @@ def source_options(args: argparse.Namespace):
         columns=parse_column_map(args.columns) if args.columns is not None else None,
         position_unit=args.position_unit, time_unit=args.time_unit, force_unit=args.force_unit,
         force_sign=args.force_sign, pose_topic=args.pose_topic, wrench_topic=args.wrench_topic,
+        joint_topic=args.joint_topic, arm=args.arm, ee_frame=args.ee_frame,
         frames=frames, stamp=args.stamp, rate_hz=args.rate_hz, max_gap=args.max_gap,
         wrench_frame=args.wrench_frame,
         sensor_rotation=(tuple(parse_quaternion(args.sensor_rotation, "--sensor-rotation"))
@@ -174,3 +184,29 @@ def read_source(args: argparse.Namespace, path: str | None = None):
     from impedance_pbd.logs import read_source as _read
 
     return _read(args.log if path is None else path, source_options(args))
+
+
+def source_inputs(args: argparse.Namespace) -> list[str]:
+    """The files the source options read: SOURCE, the ``--profile`` and a URDF ``--arm``.
+
+    An output directory may not lie inside one of them nor overwrite one
+    (:func:`impedance_pbd._io.check_out_dir`, :func:`impedance_pbd._io.staged_dir`).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed with :func:`add_source_options`.
+
+    Returns
+    -------
+    list of str
+    """
+    import os
+
+    out = [args.log]
+    if getattr(args, "profile", None):
+        out.append(args.profile)
+    arm = getattr(args, "arm", None)
+    if arm and os.path.isfile(arm):
+        out.append(arm)
+    return out

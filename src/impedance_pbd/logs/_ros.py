@@ -2,7 +2,9 @@
 
 Read: the end-effector pose from ``geometry_msgs/msg/PoseStamped``,
 ``geometry_msgs/msg/TransformStamped`` or ``tf2_msgs/msg/TFMessage`` (a frame
-pair ``BASE:TOOL``, chained through the tree and ``/tf_static``), the F/T
+pair ``BASE:TOOL``, chained through the tree and ``/tf_static``), or joint
+positions from ``sensor_msgs/msg/JointState`` (matched to an arm's joints by
+name; the pose then comes from the arm's kinematics, :mod:`._joints`), the F/T
 wrench from ``geometry_msgs/msg/WrenchStamped``.  Each stream keeps its own
 stamps (``header.stamp`` by default, or the bag's receive time); alignment,
 frames and the sensor's corrections are applied by
@@ -28,12 +30,13 @@ from impedance_pbd.errors import InputError
 from impedance_pbd.logs._frames import quat_multiply, quat_normalize, quat_to_matrix, slerp
 
 __all__ = ["TopicInfo", "list_topics", "is_bag", "read_pose_stream", "read_wrench_stream",
-           "read_pose_and_wrench",
-           "POSE_TYPES", "WRENCH_TYPES", "open_bag"]
+           "read_pose_and_wrench", "read_joint_stream",
+           "POSE_TYPES", "WRENCH_TYPES", "JOINT_TYPES", "open_bag"]
 
 POSE_TYPES = ("geometry_msgs/msg/PoseStamped", "geometry_msgs/msg/TransformStamped",
               "tf2_msgs/msg/TFMessage")
 WRENCH_TYPES = ("geometry_msgs/msg/WrenchStamped",)
+JOINT_TYPES = ("sensor_msgs/msg/JointState",)
 
 
 def _require_rosbags():
@@ -581,3 +584,79 @@ def read_pose_stream(reader, path, topic: str, frames: tuple[str, str] | None = 
         quat = quat_normalize(quat_multiply(quat, qe))
     quat[quat[:, 3] < 0] *= -1.0
     return times, pos, quat, frames[0]
+
+
+def read_joint_stream(reader, path, topic: str, joint_names: tuple[str, ...],
+                      stamp: str = "header"):
+    """A JointState topic: ``(stamps_ns (n,), q (n, len(joint_names)), frame_id)``.
+
+    The positions of ``joint_names`` are picked from each message by name (any
+    order, other joints ignored).  Messages that hold none of them (another
+    publisher on the topic, e.g. a gripper's) are skipped.
+
+    Parameters
+    ----------
+    reader : rosbags.highlevel.AnyReader
+    path : str or path-like
+        The bag, for messages.
+    topic : str
+        A ``sensor_msgs/msg/JointState`` topic.
+    joint_names : tuple of str
+        The arm's joints, in the order of its ``q``.
+    stamp : {"header", "bag"}
+
+    Returns
+    -------
+    stamps_ns : array of int64, shape (n,)
+    q : array, shape (n, dof)
+        rad (m for prismatic joints).
+    frame_id : str
+        The messages' ``header.frame_id`` (often empty).
+
+    Raises
+    ------
+    InputError
+        A missing topic or another type; a joint of the arm in no message, or
+        in some messages only (naming it and the joints there are); a message
+        without positions; fewer than 2 messages.
+    """
+    conns, msgtype = _topic(reader, topic, path, JOINT_TYPES, "joint positions")
+    want = tuple(joint_names)
+    index: dict[tuple[str, ...], np.ndarray | None] = {}
+    stamps, recv, rows, frames = [], [], [], set()
+    seen: set[str] = set()
+    for k, (_c, ts, raw) in enumerate(reader.messages(connections=conns)):
+        msg = reader.deserialize(raw, msgtype)
+        names = tuple(msg.name)
+        if names not in index:
+            seen.update(names)
+            have = [j for j in want if j in names]
+            if not have:
+                index[names] = None
+            elif len(have) < len(want):
+                miss = next(j for j in want if j not in names)
+                raise InputError(f"{path}: topic {topic!r}: message {k} has no joint {miss!r} "
+                                 f"of the arm (it has {', '.join(names) or 'no names'})")
+            else:
+                index[names] = np.array([names.index(j) for j in want])
+        idx = index[names]
+        if idx is None:
+            continue
+        pos = np.asarray(msg.position, dtype=float)
+        if pos.size != len(names):
+            raise InputError(f"{path}: topic {topic!r}: message {k} has {len(names)} joint names "
+                             f"and {pos.size} positions; expected one position per joint")
+        rows.append(pos[idx])
+        recv.append(ts)
+        stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+        frames.add(msg.header.frame_id)
+    if not rows:
+        miss = next((j for j in want if j not in seen), want[0])
+        raise InputError(f"{path}: topic {topic!r} has no joint {miss!r} of the arm (its joints:"
+                         f" {', '.join(sorted(seen)) or 'none'}); expected "
+                         f"{', '.join(want)}")
+    if len(rows) < 2:
+        raise InputError(f"{path}: topic {topic!r} holds {len(rows)} message(s) with the arm's "
+                         f"joints; expected a joint stream")
+    st = _pick(np.asarray(stamps, np.int64), np.asarray(recv, np.int64), stamp, topic, path)
+    return st, np.asarray(rows, float).reshape(-1, len(want)), next(iter(sorted(frames)), "")

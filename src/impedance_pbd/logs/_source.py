@@ -67,6 +67,14 @@ class SourceOptions:
         reports (``--force-is-reaction``).
     pose_topic, wrench_topic : str, optional
         Bag topics (PoseStamped / TransformStamped / TFMessage; WrenchStamped).
+    joint_topic : str, optional
+        A ``sensor_msgs/JointState`` topic, instead of ``pose_topic``: the pose
+        from the joint positions through ``arm``'s kinematics.
+    arm : str, optional
+        With ``joint_topic``: ``laboratory``, ``simulation``, ``panda`` or a
+        URDF file (:func:`impedance_pbd.logs._joints.load_arm`).
+    ee_frame : str, optional
+        The URDF arm's end-effector frame (``panda``: default ``panda_hand_tcp``).
     frames : (str, str), optional
         ``(base, tool)``: the frame pair of a TF topic; for a PoseStamped
         topic, the frame its poses must be in.
@@ -110,6 +118,9 @@ class SourceOptions:
     force_sign: int = 1
     pose_topic: str | None = None
     wrench_topic: str | None = None
+    joint_topic: str | None = None
+    arm: str | None = None
+    ee_frame: str | None = None
     frames: tuple[str, str] | None = None
     stamp: str = "header"
     rate_hz: float | None = None
@@ -176,6 +187,13 @@ class SourceOptions:
             if len(fr) != 2 or not fr[0] or not fr[1]:
                 raise InputError(f"frames: expected BASE:TOOL, got {self.frames!r}")
             object.__setattr__(self, "frames", fr)
+        if self.joint_topic is not None and self.pose_topic is not None:
+            raise InputError("joint_topic: the pose comes from a pose topic or from a joint "
+                             "topic and the arm's kinematics, not both; give one of them")
+        if self.joint_topic is not None and not self.arm:
+            raise InputError("joint_topic: joint positions need the arm's kinematics: give "
+                             "--arm (profile key arm): laboratory, simulation, panda or a "
+                             "URDF file")
         if self.columns is not None:
             object.__setattr__(self, "columns", {str(k): str(v)
                                                  for k, v in dict(self.columns).items()})
@@ -437,22 +455,48 @@ def _scaled(a: np.ndarray, scale: float) -> np.ndarray:
     return a if scale == 1.0 else a * scale
 
 
-def _read_bag(path, opts: SourceOptions) -> _Raw:
-    from impedance_pbd.logs._ros import list_topics, open_bag, read_pose_and_wrench
+def _bag_streams(path, opts: SourceOptions):
+    """The pose and wrench streams of a bag, as read: stamps (ns), signals, frame ids."""
+    from impedance_pbd.logs._ros import (
+        list_topics,
+        open_bag,
+        read_joint_stream,
+        read_pose_and_wrench,
+        read_wrench_stream,
+    )
 
-    if not opts.pose_topic or not opts.wrench_topic:
+    if not (opts.pose_topic or opts.joint_topic) or not opts.wrench_topic:
         have = ", ".join(f"{ti.topic} ({ti.msgtype})" for ti in list_topics(path, frames=False))
-        missing = " and ".join(o for o, v in (("--pose-topic", opts.pose_topic),
-                                              ("--wrench-topic", opts.wrench_topic)) if not v)
+        missing = " and ".join(o for o, v in (
+            ("--pose-topic (or --joint-topic with --arm)", opts.pose_topic or opts.joint_topic),
+            ("--wrench-topic", opts.wrench_topic)) if not v)
         raise InputError(f"{path}: a bag needs {missing} (it has {have or 'no topics'})")
+    if opts.joint_topic is None:
+        with open_bag(path) as reader:
+            return read_pose_and_wrench(reader, path, opts.pose_topic, opts.wrench_topic,
+                                        opts.frames, opts.stamp)
+    from impedance_pbd.logs._joints import load_arm
+
+    arm = load_arm(opts.arm, opts.ee_frame)
+    if opts.frames is not None and opts.frames[0] != arm.base_frame:
+        raise InputError(f"--frames: the {arm.name} arm gives the pose in its base frame "
+                         f"{arm.base_frame!r}; frame {opts.frames[0]!r} does not exist there")
     with open_bag(path) as reader:
-        (st_p, pos, quat, base), (st_w, frc, tq, wframe) = read_pose_and_wrench(
-            reader, path, opts.pose_topic, opts.wrench_topic, opts.frames, opts.stamp)
+        st_p, q, _jframe = read_joint_stream(reader, path, opts.joint_topic, arm.joint_names,
+                                             opts.stamp)
+        wrench = read_wrench_stream(reader, path, opts.wrench_topic, opts.stamp)
+    pos, quat = arm.poses(q)
+    return (st_p, pos, quat, arm.base_frame), wrench
+
+
+def _read_bag(path, opts: SourceOptions) -> _Raw:
+    (st_p, pos, quat, base), (st_w, frc, tq, wframe) = _bag_streams(path, opts)
+    pose_name = opts.pose_topic or opts.joint_topic
     scale_p = POSITION_UNITS[opts.position_unit]
     scale_f = FORCE_UNITS[opts.force_unit]
     origin = int(min(st_p[0], st_w[0]))
     # seconds from the origin, written over the integer stamps (no second copy of a stream)
-    sp = Stream(opts.pose_topic, _seconds(st_p, origin),
+    sp = Stream(pose_name, _seconds(st_p, origin),
                 {"position": _scaled(pos, scale_p), "orientation": quat})
     sw = Stream(opts.wrench_topic, _seconds(st_w, origin),
                 {"force": _scaled(frc, scale_f), "torque": _scaled(tq, scale_f)})
@@ -469,6 +513,9 @@ def _read_bag(path, opts: SourceOptions) -> _Raw:
     rep = {"kind": "bag", "t_origin_ns": origin, "streams": [s.to_dict() for s in stats],
            "pose_topic": opts.pose_topic, "wrench_topic": opts.wrench_topic,
            "pose_frame": base, "wrench_frame_id": wframe, "stamp": opts.stamp}
+    if opts.joint_topic is not None:
+        rep.update({"joint_topic": opts.joint_topic, "arm": opts.arm,
+                    "ee_frame": opts.ee_frame})
     notes = []
     for s in stats:
         if s.jitter > 0.01:

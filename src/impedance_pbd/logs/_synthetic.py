@@ -8,7 +8,11 @@ another at ``wrench_rate`` Hz in a sensor frame rotated against the
 end-effector, with the tool's weight and a sensor bias in it and the sign of
 an F/T sensor (the reaction on the robot).  The log's orientation is used
 when it has one; otherwise the tool is made to turn about ``y`` by
-``tilt_amplitude`` (so a tool mass can be told from the bias).  It is the
+``tilt_amplitude`` (so a tool mass can be told from the bias).  With
+``pose_type="JointState"`` the pose topic holds the arm's joint positions
+instead (``sensor_msgs/JointState``, from the log's joint columns, in reverse
+order and with an extra gripper joint, as a real ``/joint_states`` has them),
+and the sensor turns with the arm's own end-effector orientation.  It is the
 test data of the readers, the README's worked example and the benchmark.
 """
 
@@ -54,7 +58,14 @@ class RecordingSpec:
         rad: the tool's rotation about y (when the log has no orientation).
     base_frame, tool_frame, sensor_frame : str
     pose_topic, wrench_topic : str
-    pose_type : {"PoseStamped", "TFMessage"}
+    pose_type : {"PoseStamped", "TFMessage", "JointState"}
+    arm : str, optional
+        JointState: the arm (``laboratory``, ``simulation``, ``panda`` or a URDF file).
+    ee_frame : str, optional
+        JointState: the URDF arm's end-effector frame.
+    joint_columns : tuple of str
+        JointState: the log's extra columns that hold the arm's joint positions
+        (rad), in the arm's joint order (default: the arm's joint names).
     seed : int
     """
 
@@ -76,6 +87,9 @@ class RecordingSpec:
     pose_topic: str = "/robot/ee_pose"
     wrench_topic: str = "/ft/wrench"
     pose_type: str = "PoseStamped"
+    arm: str | None = None
+    ee_frame: str | None = None
+    joint_columns: tuple[str, ...] = ()
     seed: int = 0
 
 
@@ -98,13 +112,36 @@ def _stamps(t0: float, t1: float, rate: float, jitter: float, rng) -> np.ndarray
     return t[(t >= t0) & (t <= t1)]
 
 
+def _joints(log: DemonstrationLog, spec: RecordingSpec):
+    """The arm and the log's joint trajectory (n, dof), rad, for a JointState recording."""
+    from impedance_pbd.logs._joints import load_arm
+
+    if not spec.arm:
+        raise InputError("RecordingSpec: pose_type JointState needs arm")
+    arm = load_arm(spec.arm, spec.ee_frame)
+    cols = spec.joint_columns or arm.joint_names
+    if len(cols) != len(arm.joint_names) or any(c not in log.extra for c in cols):
+        raise InputError(f"RecordingSpec: joint_columns {list(cols)}: expected "
+                         f"{len(arm.joint_names)} columns of the log (it has "
+                         f"{', '.join(log.extra)})")
+    return arm, np.column_stack([log.extra[c] for c in cols])
+
+
 def _signals(log: DemonstrationLog, spec: RecordingSpec):
     rng = np.random.default_rng(spec.seed)
     tp = _stamps(log.t[0], log.t[-1], spec.pose_rate, spec.pose_jitter, rng)
     tw = _stamps(log.t[0], log.t[-1], spec.wrench_rate, spec.wrench_jitter, rng)
-    pos = np.column_stack([np.interp(tp, log.t, log.position[:, j]) for j in range(3)])
-    q_p = recording_orientation(log, tp, spec)
-    q_w = recording_orientation(log, tw, spec)
+    if spec.pose_type == "JointState":
+        arm, qj = _joints(log, spec)
+        # the joints at the pose stamps; pos holds them (the message's positions)
+        pos = np.column_stack([np.interp(tp, log.t, qj[:, j]) for j in range(qj.shape[1])])
+        q_p = None
+        q_w = arm.poses(np.column_stack([np.interp(tw, log.t, qj[:, j])
+                                         for j in range(qj.shape[1])]))[1]
+    else:
+        pos = np.column_stack([np.interp(tp, log.t, log.position[:, j]) for j in range(3)])
+        q_p = recording_orientation(log, tp, spec)
+        q_w = recording_orientation(log, tw, spec)
     f = np.column_stack([np.interp(tw, log.t, log.force[:, j]) for j in range(3)])
     R_s = quat_to_matrix(quat_multiply(q_w, np.asarray(spec.sensor_rotation)))
     g = np.asarray(spec.gravity)
@@ -142,6 +179,8 @@ def write_recording(log: DemonstrationLog, path: str | os.PathLike, fmt: str,
     if fmt == "hdf5":
         import h5py
 
+        if spec.pose_type == "JointState":
+            raise InputError("RecordingSpec: pose_type JointState is for bags, not HDF5")
         pos_w = np.column_stack([np.interp(tw, tp, pos[:, j]) for j in range(3)])
         q_w = slerp(tw, tp, q_p)
         with h5py.File(path, "w") as h:
@@ -170,9 +209,18 @@ def write_recording(log: DemonstrationLog, path: str | os.PathLike, fmt: str,
         return Header(stamp=stamp, frame_id=frame), ns
 
     msgs = []
+    names = ()
+    if spec.pose_type == "JointState":
+        names = tuple(_arm_names(spec)[::-1]) + ("gripper_finger_joint",)
     for k in range(tp.size):
         h, ns = header(tp[k], spec.base_frame, k)
-        if spec.pose_type == "PoseStamped":
+        if spec.pose_type == "JointState":
+            h, ns = header(tp[k], "", k)
+            m = T["sensor_msgs/msg/JointState"](
+                header=h, name=list(names), position=np.append(pos[k, ::-1], 0.01),
+                velocity=np.zeros(0), effort=np.zeros(0))
+            typ = "sensor_msgs/msg/JointState"
+        elif spec.pose_type == "PoseStamped":
             m = T["geometry_msgs/msg/PoseStamped"](
                 header=h, pose=T["geometry_msgs/msg/Pose"](
                     position=Point(x=pos[k, 0], y=pos[k, 1], z=pos[k, 2]),
@@ -216,3 +264,10 @@ def write_recording(log: DemonstrationLog, path: str | os.PathLike, fmt: str,
         for ns, topic, typ, m in msgs:
             writer.write(conns[topic], ns, ser(m, typ))
     return path
+
+
+def _arm_names(spec: RecordingSpec) -> tuple[str, ...]:
+    """The joint names of ``spec.arm`` (the JointState's names)."""
+    from impedance_pbd.logs._joints import load_arm
+
+    return load_arm(spec.arm, spec.ee_frame).joint_names

@@ -1,0 +1,174 @@
+"""Joint positions to the end-effector pose, for the arms whose kinematics the project knows.
+
+A ``sensor_msgs/JointState`` topic gives joint positions, not a pose; with an
+arm model the pose follows from the forward kinematics ``x = Lambda(q)`` and
+the end-effector rotation (thesis (B.3)-(B.5) for the simulation arm,
+(C.1)-(C.3) for the laboratory arm; Pinocchio's frame placement for a URDF
+arm, docs/theory.md §3 and "Arms from URDF").  :func:`load_arm` resolves the
+``--arm`` option: ``laboratory`` or ``simulation`` (the thesis's two planar
+arms, joints named ``joint1``, ``joint2``, base frame ``base``), ``panda``
+(the shipped Franka Emika Panda, end-effector frame ``panda_hand_tcp``) or a
+URDF file (``--ee-frame`` names the end-effector frame; joints that do not
+move it, e.g. a gripper's fingers, are locked, which leaves its pose exact).
+The JointState's joints are matched to the arm's by name.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from impedance_pbd.errors import InputError
+
+__all__ = ["ArmKinematics", "load_arm", "THESIS_JOINT_NAMES", "ARM_CHOICES"]
+
+#: Joint names the thesis's planar arms answer to in a JointState message.
+THESIS_JOINT_NAMES = ("joint1", "joint2")
+
+#: Named arms of ``--arm`` (anything else is a URDF file).
+ARM_CHOICES = ("laboratory", "simulation", "panda")
+
+
+@dataclass(frozen=True)
+class ArmKinematics:
+    """The forward kinematics of one arm, over a series of joint positions.
+
+    Attributes
+    ----------
+    name : str
+        The arm (``laboratory``, ``simulation``, ``panda`` or the URDF's robot name).
+    joint_names : tuple of str
+        The arm's joints, in the order of ``q``.
+    base_frame : str
+        The frame the poses are in (the URDF's root link; ``base`` for the thesis arms).
+    ee_frame : str
+        The end-effector frame whose pose is given.
+    model : object
+        The :class:`impedance_pbd.robots.Robot` or :class:`impedance_pbd.robots.UrdfArm`.
+    """
+
+    name: str
+    joint_names: tuple[str, ...]
+    base_frame: str
+    ee_frame: str
+    model: Any
+
+    def poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """End-effector positions and orientations of a joint trajectory.
+
+        Parameters
+        ----------
+        q : array, shape (n, dof)
+            Joint positions, rad (m for a prismatic joint).
+
+        Returns
+        -------
+        position : array, shape (n, 3)
+            m, base frame.
+        quaternion : array, shape (n, 4)
+            ``qx, qy, qz, qw`` of the end-effector frame in the base frame, ``qw >= 0``.
+        """
+        from impedance_pbd.logs._frames import matrix_to_quat
+
+        q = np.asarray(q, dtype=float)
+        n = q.shape[0]
+        pos = np.empty((n, 3))
+        rot = np.empty((n, 3, 3))
+        m = self.model
+        if hasattr(m, "end_effector_pose"):  # UrdfArm: one Pinocchio pass gives both
+            for k in range(n):
+                pos[k], rot[k] = m.end_effector_pose(q[k])
+        else:
+            for k in range(n):
+                pos[k] = m.forward_kinematics(q[k])
+                rot[k] = m.end_effector_rotation(q[k])
+        return pos, matrix_to_quat(rot)
+
+
+def _urdf_arm(path: str, ee_frame: str | None, option: str) -> ArmKinematics:
+    from impedance_pbd.robots._urdf import UrdfArm, import_pinocchio
+
+    if not os.path.isfile(path):
+        raise InputError(f"{option}: expected {', '.join(ARM_CHOICES)} or a URDF file, got "
+                         f"{path!r} (no such file)")
+    pin = import_pinocchio()
+    try:
+        full = pin.buildModelFromUrdf(path)
+    except (RuntimeError, ValueError) as exc:
+        raise InputError(f"{option} {path}: cannot parse the URDF "
+                         f"({' '.join(str(exc).split())[:120]})") from None
+    frames = sorted({f.name for f in full.frames} - {"universe"})
+    if not ee_frame:
+        raise InputError(f"{option} {path}: name the end-effector frame with --ee-frame "
+                         f"(frames: {', '.join(frames)})")
+    if not full.existFrame(ee_frame):
+        raise InputError(f"--ee-frame: frame {ee_frame!r} does not exist in {path} (frames: "
+                         f"{', '.join(frames)})")
+    parent = full.frames[full.getFrameId(ee_frame)].parentJoint
+    chain = {int(j) for j in full.supports[parent]} - {0}
+    locked = [full.names[j] for j in range(1, full.njoints) if j not in chain]
+    arm = UrdfArm(path, ee_frame, locked_joints=locked)
+    return ArmKinematics(arm.name, arm.joint_names, _root_link(arm), ee_frame, arm)
+
+
+def _root_link(arm) -> str:
+    """The URDF's root link: the first body frame attached to the universe."""
+    body = arm._pin.FrameType.BODY
+    return next((f.name for f in arm.model.frames if f.parentJoint == 0 and f.type == body),
+                "base")
+
+
+def load_arm(spec: str, ee_frame: str | None = None, option: str = "--arm") -> ArmKinematics:
+    """The arm named by ``--arm``: ``laboratory``, ``simulation``, ``panda`` or a URDF file.
+
+    Parameters
+    ----------
+    spec : str
+        Arm name or URDF path.
+    ee_frame : str, optional
+        End-effector frame (URDF arms; for ``panda`` it replaces
+        ``panda_hand_tcp``; the thesis arms have only their tip).
+    option : str
+        Names the option in messages.
+
+    Returns
+    -------
+    ArmKinematics
+
+    Raises
+    ------
+    InputError
+        An unknown arm, an unreadable URDF, a missing or unknown ``ee_frame``
+        (one line naming it and the frames there are).
+    """
+    if spec in ("laboratory", "simulation"):
+        from impedance_pbd.robots import get_robot
+
+        if ee_frame:
+            raise InputError(f"--ee-frame: the {spec} arm has one end-effector frame (its tip, "
+                             f"the last DH frame); --ee-frame is for URDF arms")
+        return ArmKinematics(spec, THESIS_JOINT_NAMES, "base", "tip", get_robot(spec))
+    if spec == "panda":
+        import dataclasses
+        from importlib import resources
+
+        from impedance_pbd.robots._flexible import load_arm_config
+        from impedance_pbd.robots._panda import PANDA_CONFIG
+
+        with resources.as_file(resources.files("impedance_pbd.robots") / PANDA_CONFIG) as p:
+            cfg = load_arm_config(p)
+        if ee_frame and ee_frame != cfg.ee_frame:
+            from impedance_pbd.robots._urdf import import_pinocchio
+
+            full = import_pinocchio().buildModelFromUrdf(cfg.urdf)
+            if not full.existFrame(ee_frame):
+                frames = sorted({f.name for f in full.frames} - {"universe"})
+                raise InputError(f"--ee-frame: frame {ee_frame!r} does not exist in the panda "
+                                 f"(frames: {', '.join(frames)})")
+            cfg = dataclasses.replace(cfg, ee_frame=ee_frame)
+        arm = cfg.build()
+        return ArmKinematics("panda", arm.joint_names, _root_link(arm), arm.ee_frame, arm)
+    return _urdf_arm(str(spec), ee_frame, option)

@@ -1,0 +1,172 @@
+"""sensor_msgs/JointState in: the pose from the arm's kinematics (issue 10).
+
+A joint trajectory is recorded as a ``/joint_states`` topic (names in another
+order than the arm's, an extra gripper joint) at 500 Hz with ROS-like jitter,
+with the F/T wrench at 1 kHz in a rotated sensor frame that turns with the
+arm's own end-effector.  Read back with ``--arm``, the positions and
+orientations must be those of the arm's kinematics -- the thesis's laboratory
+arm (C.1)-(C.3), and the Panda checked against Pinocchio on the full URDF,
+fingers and all, independently of the reduced model the reader uses -- and
+the force the one recorded.  The identification of the demo through a
+JointState bag is checked in ``test_logs_sources.py`` (it reuses that file's
+demo).
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from impedance_pbd.cli import main
+from impedance_pbd.errors import InputError
+from impedance_pbd.logs import (
+    DemonstrationLog,
+    RecordingSpec,
+    SourceOptions,
+    read_log,
+    read_source,
+    write_recording,
+)
+from impedance_pbd.logs._frames import matrix_to_quat, quat_to_matrix
+
+pytest.importorskip("rosbags")
+
+T = np.arange(2500) * 1e-3
+#: the contact force: zero in the free-motion window (0-0.5 s), smooth after it
+_ENVELOPE = (T > 0.6) * (1 - np.exp(-((T - 0.6) / 0.1) ** 2))
+F = np.column_stack([np.sin(T), np.cos(2 * T) - 1, -4 * (1 - np.cos(3 * T))]) * _ENVELOPE[:, None]
+
+
+def _spec(arm, cols, **kw):
+    return RecordingSpec(pose_type="JointState", pose_topic="/joint_states", arm=arm,
+                         joint_columns=cols, **kw)
+
+
+def _opts(spec, arm, **kw):
+    return SourceOptions(joint_topic="/joint_states", arm=arm, wrench_topic=spec.wrench_topic,
+                         force_sign=-1, sensor_rotation=spec.sensor_rotation,
+                         tool_mass=spec.tool_mass, bias="auto", free_motion=(0.0, 0.5), **kw)
+
+
+def _read(path, opts):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return read_source(path, opts)
+
+
+def _at(t_new, t, a):
+    return np.column_stack([np.interp(t_new, t, a[:, j]) for j in range(a.shape[1])])
+
+
+@pytest.fixture(scope="module")
+def lab_bag(tmp_path_factory):
+    from impedance_pbd.robots import get_robot
+
+    rb = get_robot("laboratory")
+    q = np.column_stack([0.3 + 0.2 * np.sin(2 * np.pi * 0.5 * T),
+                         0.8 + 0.3 * np.cos(2 * np.pi * 0.3 * T)])
+    pos = np.array([rb.forward_kinematics(x) for x in q])
+    log = DemonstrationLog(t=T, position=pos, force=F, extra={"th1": q[:, 0], "th2": q[:, 1]})
+    spec = _spec("laboratory", ("th1", "th2"))
+    path = write_recording(log, tmp_path_factory.mktemp("js") / "lab.bag", "ros1", spec)
+    return path, spec, rb, q
+
+
+def test_laboratory_joint_states_give_the_arms_pose(lab_bag):
+    path, spec, rb, q = lab_bag
+    back, rep = _read(path, _opts(spec, "laboratory"))
+    tt = back.t + (rep["t_origin_ns"] - spec.epoch_ns) * 1e-9
+    qq = _at(tt, T, q)
+    pos = np.array([rb.forward_kinematics(x) for x in qq])
+    R = np.array([rb.end_effector_rotation(x) for x in qq])
+    # linear interpolation of 500 Hz samples of a smooth path: O(v' dt^2) ~ 1e-6 m
+    assert np.max(np.abs(back.position - pos)) < 2e-6
+    assert np.max(np.abs(np.abs(np.sum(back.orientation * matrix_to_quat(R), 1)) - 1)) < 1e-9
+    assert np.max(np.abs(back.force - _at(tt, T, F))) < 2e-3  # bias fitted, weight removed
+    assert np.allclose(rep["bias"]["force"], spec.bias, atol=1e-4)
+    assert rep["joint_topic"] == "/joint_states" and rep["frames"]["base"] == "base"
+    assert rep["frames"]["wrench"] == "sensor"
+    assert [s["rate_hz"] for s in rep["streams"]] == pytest.approx([500, 1000], rel=1e-3)
+
+
+def test_panda_joint_states_match_pinocchio_on_the_full_urdf(tmp_path):
+    pin = pytest.importorskip("pinocchio")
+    from impedance_pbd.robots import panda
+    from impedance_pbd.robots._panda import example_robot_data_file
+
+    arm = panda()
+    q = arm.home + 0.15 * np.sin(2 * np.pi * np.outer(T, np.linspace(0.2, 0.5, 7)))
+    log = DemonstrationLog(t=T, position=np.zeros((T.size, 3)), force=F,
+                           extra={n: q[:, j] for j, n in enumerate(arm.joint_names)})
+    spec = _spec("panda", ())
+    path = write_recording(log, tmp_path / "panda", "mcap", spec)
+    back, rep = _read(path, _opts(spec, "panda"))
+    assert rep["frames"]["base"] == "panda_link0"
+    # Pinocchio on the full model (fingers at the 0.01 m the bag gives them: they do not
+    # move the TCP)
+    full = pin.buildModelFromUrdf(example_robot_data_file("panda_description/urdf/panda.urdf"))
+    data = full.createData()
+    fid = full.getFrameId("panda_hand_tcp")
+    tt = back.t + (rep["t_origin_ns"] - spec.epoch_ns) * 1e-9
+    qq = _at(tt[::50], T, q)
+    for k, x in enumerate(qq):
+        pin.framesForwardKinematics(full, data, np.concatenate([x, [0.01, 0.01]]))
+        M = data.oMf[fid]
+        i = 50 * k
+        assert np.allclose(back.position[i], M.translation, atol=5e-6)
+        assert np.allclose(quat_to_matrix(back.orientation[i]), M.rotation, atol=5e-6)
+    assert np.max(np.abs(back.force - _at(tt, T, F))) < 2e-3
+
+
+@pytest.mark.parametrize("opts,match", [
+    (dict(arm="panda"), r"no joint 'panda_joint1' of the arm \(its joints: gripper_finger"),
+    (dict(joint_topic="/ft/wrench"), r"holds geometry_msgs/msg/WrenchStamped, which cannot "
+                                     r"give joint positions"),
+    (dict(joint_topic="/nope"), r"no topic '/nope' in the bag"),
+    (dict(arm="simulation", ee_frame="tool0"), r"--ee-frame: the simulation arm has one"),
+    (dict(arm="panda", ee_frame="flange"), r"--ee-frame: frame 'flange' does not exist in the "
+                                           r"panda"),
+    (dict(frames=("world", "tool")), r"gives the pose in its base frame 'base'; frame 'world' "
+                                     r"does not exist"),
+    (dict(arm="no_such.urdf"), r"--arm: expected laboratory, simulation, panda or a URDF file"),
+])
+def test_bad_joint_input_is_one_line(lab_bag, opts, match):
+    path, spec, _rb, _q = lab_bag
+    base = _opts(spec, "laboratory")
+    with pytest.raises(InputError, match=match) as e:
+        read_source(path, base.replace(**opts))
+    assert "\n" not in str(e.value)
+
+
+def test_joint_topic_options_checked():
+    with pytest.raises(InputError, match="give --arm"):
+        SourceOptions(joint_topic="/joint_states")
+    with pytest.raises(InputError, match="not both"):
+        SourceOptions(joint_topic="/joint_states", arm="panda", pose_topic="/p")
+
+
+def test_cli_convert_joint_states(lab_bag, tmp_path, capsys):
+    path, spec, _rb, _q = lab_bag
+    common = ["--wrench-topic", spec.wrench_topic, "--force-is-reaction", "--sensor-rotation",
+              ",".join(map(str, spec.sensor_rotation)), "--tool-mass", str(spec.tool_mass),
+              "--bias", "auto", "--free-motion", "0:0.5"]
+    out = tmp_path / "lab.csv"
+    rc = main(["convert", str(path), "--out", str(out), "--joint-topic", "/joint_states",
+               "--arm", "laboratory", *common])
+    assert rc == 0, capsys.readouterr().err
+    direct, _ = _read(path, _opts(spec, "laboratory"))
+    got = read_log(out)
+    assert np.array_equal(got.position, direct.position)
+    assert np.allclose(got.orientation, direct.orientation, rtol=0, atol=1e-15)  # renormalised
+    capsys.readouterr()
+    for extra, needle in ((["--arm", "panda"], "no joint 'panda_joint1'"),
+                          ([], "joint positions need the arm's kinematics")):
+        bad = tmp_path / "bad.csv"
+        argv = ["convert", str(path), "--out", str(bad), "--joint-topic", "/joint_states",
+                *extra, *common]
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and needle in err[0], err
+        assert not bad.exists()
