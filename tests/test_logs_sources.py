@@ -11,6 +11,7 @@ shorter touches are flagged unreliable by the identification itself).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import subprocess
 import sys
@@ -97,6 +98,21 @@ def test_bag_gives_the_same_identification(tmp_path, task, demo, fmt, name):
     assert [s["rate_hz"] for s in rep["streams"]] == pytest.approx([500, 1000], rel=1e-3)
     assert back.sample_time == pytest.approx(1e-3, rel=1e-3)
     assert back.orientation is not None and {"tx", "ty", "tz"} <= set(back.extra)
+    _same_identification(ref, identify_log(task, back), offset, log.sample_time)
+
+
+def test_joint_states_give_the_same_identification(tmp_path, task, demo):
+    """sensor_msgs/JointState (the demo's encoder positions, named joint1/joint2, in another
+    order and with a gripper joint) through the laboratory arm's kinematics (C.1)-(C.3)."""
+    log, ref = demo
+    spec = RecordingSpec(pose_type="JointState", pose_topic="/joint_states", arm="laboratory",
+                         joint_columns=("theta1", "theta2"))
+    path = write_recording(log, tmp_path / "js.mcap.d", "mcap", spec)
+    opts = dataclasses.replace(OPTS, pose_topic=None, joint_topic="/joint_states",
+                               arm="laboratory")
+    back, rep = _quiet_read(path, opts)
+    offset = (rep["t_origin_ns"] - spec.epoch_ns) * 1e-9
+    assert rep["frames"]["wrench"] == "sensor" and rep["arm"] == "laboratory"
     _same_identification(ref, identify_log(task, back), offset, log.sample_time)
 
 
