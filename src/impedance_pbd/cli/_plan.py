@@ -55,12 +55,12 @@ def run_plan(args: argparse.Namespace) -> int:
     if (rc := fleet_dispatch(args, run_plan)) is not None:  # several logs: one folder each
         return rc
     from impedance_pbd._io import check_out_dir, staged_dir, write_json
-    from impedance_pbd.cli._source import read_source
+    from impedance_pbd.cli._source import read_source, source_inputs
     from impedance_pbd.pipeline import load_task, plan_from_log
     from impedance_pbd.pipeline._build import task_robot
     from impedance_pbd.pipeline._replay import check_plan_reach
 
-    check_out_dir(args.out, [args.log, args.scenario])
+    check_out_dir(args.out, [*source_inputs(args), args.scenario])  # SOURCE, --profile, URDF
     configure(args)
     task = load_task(args.scenario)
     log, report = read_source(args)  # any source, the force sign and sensor options applied
@@ -81,7 +81,7 @@ def run_plan(args: argparse.Namespace) -> int:
         prims = encode_plan(plan, plan_motion(task, log, plan))
         _log.info(f"movement primitives: nominal rollout within "
                  f"{prims.reproduction_error() * 1e3:.3g} mm of the plan")
-    with staged_dir(Path(args.out), [args.log, args.scenario]) as stage:
+    with staged_dir(Path(args.out), [*source_inputs(args), args.scenario]) as stage:
         if prims is not None:
             from impedance_pbd.pipeline._primitives import write_primitives
 

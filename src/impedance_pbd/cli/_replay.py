@@ -59,7 +59,7 @@ def _vector(option: str):
 def run_replay(args: argparse.Namespace) -> int:
     from impedance_pbd._io import check_out_dir, staged_dir
     from impedance_pbd.cli._demo import _print_summary, _progress, write_task_outputs
-    from impedance_pbd.cli._source import read_source
+    from impedance_pbd.cli._source import read_source, source_inputs
     from impedance_pbd.pipeline import (
         TaskResult,
         load_task,
@@ -70,7 +70,7 @@ def run_replay(args: argparse.Namespace) -> int:
     from impedance_pbd.pipeline._evaluate import replay_cross_checks, surface_cross_check
     from impedance_pbd.pipeline._replay import check_plan_reach
 
-    check_out_dir(args.out, [args.log, args.scenario])
+    check_out_dir(args.out, [*source_inputs(args), args.scenario])  # SOURCE, --profile, URDF
     configure(args)
     say = _progress(time.perf_counter())
     task = load_task(args.scenario)
@@ -102,7 +102,7 @@ def run_replay(args: argparse.Namespace) -> int:
     result = TaskResult(task=task, demonstration=None, log=log, identification=ident,
                         plan=plan, replays=replays, warnings=warnings)
     out = Path(args.out)
-    with staged_dir(out, [args.log, args.scenario]) as stage:
+    with staged_dir(out, [*source_inputs(args), args.scenario]) as stage:
         summary = write_task_outputs(result, stage, say)
     _print_summary(summary, out)
     return 0

@@ -504,8 +504,11 @@ def _read_bag(path, opts: SourceOptions) -> _Raw:
     streams = [sp, sw]
     del sp, sw
     # orientation and torque column by column: the log's extra columns without a copy
-    tg, v, stats = align_streams(streams, opts.rate_hz, opts.max_gap,
-                                 columns=("orientation", "torque"))
+    try:
+        tg, v, stats = align_streams(streams, opts.rate_hz, opts.max_gap,
+                                     columns=("orientation", "torque"))
+    except InputError as exc:  # no overlap, a dropout: name the bag too
+        raise InputError(f"{path}: {exc}") from None
     del streams
     frame = opts.wrench_frame
     if frame == "auto":
