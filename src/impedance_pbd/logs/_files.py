@@ -359,6 +359,72 @@ _UNITS = {"t": "the time in s", "x": "a position in m", "y": "a position in m",
           "fz": "a force in N"}
 
 
+def _canonical_names(p: Path, table, raw_names: list[str], columns: dict[str, str] | None):
+    """Step 1 of :func:`read_log`: the table with canonical names, checked (duplicates,
+    the column map, the required columns).  Returns ``(table, names, raw_names)``."""
+    names = [str(n).strip() for n in table.column_names]
+    seen: dict[str, int] = {}
+    for j, n in enumerate(names):
+        if n in seen:
+            raise InputError(f"{p}: column {n!r} appears twice (columns {seen[n] + 1} and "
+                             f"{j + 1}); expected each column once")
+        seen[n] = j
+    shown = [n if n.isprintable() else "?" for n in names[:12]]
+    got = ",".join(shown) + (",..." if len(names) > 12 else "")
+    names, raw_names = _apply_column_map(p, names, raw_names, columns or {}, got)
+    table = table.rename_columns(names)
+    missing = [c for c in REQUIRED_COLUMNS if c not in names]
+    if missing:
+        hint = (" (--columns t=...,x=... or a log profile maps other names)"
+                if not columns else "")
+        raise InputError(
+            f"{p}: missing column(s) {','.join(missing)}; expected a header with "
+            f"{','.join(REQUIRED_COLUMNS)}, got {got or 'no columns'}{hint}"
+        )
+    return table, names, raw_names
+
+
+def _required_arrays(p: Path, fmt: str, table, raw_names: list[str], where,
+                     raw_cache: dict[int, tuple[str, str]]) -> dict[str, np.ndarray]:
+    """Step 2 of :func:`read_log`: ``t,x,y,z,fx,fy,fz`` as float arrays; an empty or null
+    cell is an error naming its line (CSV) or row (Parquet) and column."""
+    cols: dict[str, np.ndarray] = {}
+    for name in REQUIRED_COLUMNS:
+        col = table.column(name)
+        arr = _numeric(col, fmt, name, where, p)
+        if col.null_count:
+            i = int(np.nonzero(np.asarray(col.is_null().to_numpy(zero_copy_only=False)))[0][0])
+            shown = "an empty cell"
+            if fmt != "parquet":
+                j = [n.strip() for n in raw_names].index(name)
+                lab = where(i)
+                row = next(csv.reader([raw_cache.get(i, ("", ""))[1]]), [])
+                cell = row[j] if j < len(row) else ""
+                shown = _shown(cell) if cell.strip() else "an empty cell"
+                raise InputError(f"{p}: {lab}, column '{name}': expected a finite number, got "
+                                 f"{shown}")
+            raise InputError(f"{p}: {where(i)}, column '{name}': expected a finite number, got "
+                             f"null")
+        cols[name] = arr
+    return cols
+
+
+def _extra_columns(table, names: list[str]) -> dict[str, np.ndarray]:
+    """Step 3 of :func:`read_log`: the other numeric, finite columns (others are ignored)."""
+    import pyarrow as pa
+
+    extra = {}
+    for name in names:
+        if name in REQUIRED_COLUMNS or name in extra:
+            continue
+        col = table.column(name)
+        if pa.types.is_floating(col.type) or pa.types.is_integer(col.type):
+            arr = np.asarray(col.to_numpy(zero_copy_only=False), dtype=np.float64)
+            if np.all(np.isfinite(arr)):  # columns with gaps or NaN are ignored
+                extra[name] = arr
+    return extra
+
+
 def read_log(path: str | os.PathLike, resample: bool = True,
              columns: dict[str, str] | None = None, position_unit: str = "m",
              time_unit: str = "s", force_unit: str = "N") -> DemonstrationLog:
@@ -415,32 +481,12 @@ def read_log(path: str | os.PathLike, resample: bool = True,
         (positions beyond ``WARN_POSITION`` m: millimetres?; a sample interval
         of ``WARN_SAMPLE_TIME`` s or more: milliseconds?).
     """
-    import pyarrow as pa
-
     p = Path(path)
     fmt = log_format(p)
     if not os.path.lexists(p):
         raise InputError(f"{p}: cannot read: no such file")
     table, raw_names = _read_table(p, fmt)
-    names = [str(n).strip() for n in table.column_names]
-    seen: dict[str, int] = {}
-    for j, n in enumerate(names):
-        if n in seen:
-            raise InputError(f"{p}: column {n!r} appears twice (columns {seen[n] + 1} and "
-                             f"{j + 1}); expected each column once")
-        seen[n] = j
-    shown = [n if n.isprintable() else "?" for n in names[:12]]
-    got = ",".join(shown) + (",..." if len(names) > 12 else "")
-    names, raw_names = _apply_column_map(p, names, raw_names, columns or {}, got)
-    table = table.rename_columns(names)
-    missing = [c for c in REQUIRED_COLUMNS if c not in names]
-    if missing:
-        hint = (" (--columns t=...,x=... or a log profile maps other names)"
-                if not columns else "")
-        raise InputError(
-            f"{p}: missing column(s) {','.join(missing)}; expected a header with "
-            f"{','.join(REQUIRED_COLUMNS)}, got {got or 'no columns'}{hint}"
-        )
+    table, names, raw_names = _canonical_names(p, table, raw_names, columns)
     scale_t = _unit_factor(time_unit, TIME_UNITS, "--time-unit")
     scale_p = _unit_factor(position_unit, POSITION_UNITS, "--position-unit")
     scale_f = _unit_factor(force_unit, FORCE_UNITS, "--force-unit")
@@ -456,37 +502,12 @@ def read_log(path: str | os.PathLike, resample: bool = True,
             raw_cache[i] = _row_line(p, fmt, raw_names, i)
         return raw_cache[i][0]
 
-    cols: dict[str, np.ndarray] = {}
-    for name in REQUIRED_COLUMNS:
-        col = table.column(name)
-        arr = _numeric(col, fmt, name, where, p)
-        if col.null_count:
-            i = int(np.nonzero(np.asarray(col.is_null().to_numpy(zero_copy_only=False)))[0][0])
-            shown = "an empty cell"
-            if fmt != "parquet":
-                j = [n.strip() for n in raw_names].index(name)
-                lab = where(i)
-                row = next(csv.reader([raw_cache.get(i, ("", ""))[1]]), [])
-                cell = row[j] if j < len(row) else ""
-                shown = _shown(cell) if cell.strip() else "an empty cell"
-                raise InputError(f"{p}: {lab}, column '{name}': expected a finite number, got "
-                                 f"{shown}")
-            raise InputError(f"{p}: {where(i)}, column '{name}': expected a finite number, got "
-                             f"null")
-        cols[name] = arr
+    cols = _required_arrays(p, fmt, table, raw_names, where, raw_cache)
     t = cols["t"] * scale_t if scale_t != 1.0 else cols["t"]
     pos = np.column_stack([cols["x"], cols["y"], cols["z"]]) * scale_p
     frc = np.column_stack([cols["fx"], cols["fy"], cols["fz"]]) * scale_f
     validate_samples(t, pos, frc, str(p), where, uniform=False)
-    extra = {}
-    for name in names:
-        if name in REQUIRED_COLUMNS or name in extra:
-            continue
-        col = table.column(name)
-        if pa.types.is_floating(col.type) or pa.types.is_integer(col.type):
-            arr = np.asarray(col.to_numpy(zero_copy_only=False), dtype=np.float64)
-            if np.all(np.isfinite(arr)):  # columns with gaps or NaN are ignored
-                extra[name] = arr
+    extra = _extra_columns(table, names)
     notes: list[str] = []
     grid = check_time(t, str(p), where)
     if grid is not None:

@@ -535,6 +535,145 @@ def _own(a: np.ndarray, shape: tuple[int, int]) -> bool:
             and a.flags.writeable)
 
 
+@dataclass
+class _Sensor:
+    """The sensor model of one source: frames, sign, gravity, bias and tool (appendix D.1)."""
+
+    raw: _Raw
+    sensor: bool  # the wrench is in the sensor frame (else the base frame)
+    q_fs: np.ndarray  # sensor frame in the end-effector frame, (4,)
+    g: np.ndarray  # gravity, base frame, m/s^2
+    sign: int
+    com: np.ndarray  # tool's centre of mass, sensor frame, m
+    win: np.ndarray  # free-motion samples, (n,) bool
+    bias: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    mass: float = 0.0
+    spread: float | None = None
+    t_bias: np.ndarray | None = None
+
+    def rot_s(self, sel) -> np.ndarray:
+        """The sensor frame in the base frame at the samples ``sel``, shape (m, 3, 3)."""
+        if self.sensor:
+            return quat_to_matrix(quat_multiply(self.raw.orientation[sel], self.q_fs))
+        m = self.raw.t[sel].shape[0]
+        return np.broadcast_to(np.eye(3), (m, 3, 3))
+
+
+def _read_raw(path: Path, opts: SourceOptions) -> _Raw:
+    """Step 1: the source's signals as read (:class:`_Raw`), by its kind."""
+    kind = source_kind(path)
+    if not path.exists() and not os.path.lexists(path):
+        raise InputError(f"{path}: cannot read: no such file")
+    return {"bag": _read_bag, "hdf5": _read_hdf5, "table": _read_table}[kind](path, opts)
+
+
+def _sensor_model(raw: _Raw, opts: SourceOptions, src: str) -> _Sensor:
+    """Step 2: the sensor's frames; the bias and tool mass fitted or given (appendix D.1)."""
+    needs_q = raw.wrench_frame == "sensor" or any(opts.tool_point)
+    if needs_q and raw.orientation is None:
+        what = ("the wrench is in the sensor frame" if raw.wrench_frame == "sensor"
+                else "--tool-point is set")
+        raise InputError(f"{src}: {what} but the source has no end-effector orientation "
+                         f"(qx,qy,qz,qw); give the orientation or --wrench-frame base")
+    lo, hi = opts.free_motion
+    sm = _Sensor(raw=raw, sensor=raw.wrench_frame == "sensor",
+                 q_fs=np.asarray(opts.sensor_rotation), g=np.asarray(opts.gravity),
+                 sign=int(opts.force_sign), com=np.asarray(opts.centre_of_mass),
+                 win=(raw.t - raw.t[0] >= lo) & (raw.t - raw.t[0] <= hi),
+                 mass=0.0 if opts.tool_mass == "estimate" else float(opts.tool_mass))
+    win = sm.win
+    if opts.bias == "auto" or opts.tool_mass == "estimate":
+        if win.sum() < 10:
+            raise InputError(f"{src}: free_motion window {lo:g}-{hi:g} s holds {int(win.sum())} "
+                             f"samples; expected at least 10 for the bias / tool mass")
+        m_given = None if opts.tool_mass == "estimate" else sm.mass
+        sm.mass, b_fit, sm.spread = estimate_tool(raw.force[win], sm.rot_s(win), sm.g, sm.sign,
+                                                  m_given)
+        if opts.bias == "auto":
+            sm.bias = b_fit
+        if opts.tool_mass == "estimate" and sm.spread < 5.0:
+            raw.notes.append(f"{src}: the sensor's orientation varies by {sm.spread:.2g} deg in "
+                             f"the free-motion window: the tool mass cannot be told from the "
+                             f"bias (both removed as one offset); give --tool-mass for a tool "
+                             f"that turns")
+    elif not isinstance(opts.bias, str):
+        sm.bias = np.asarray(opts.bias, dtype=float)
+    if raw.torque is not None and opts.bias == "auto":
+        # the torque bias: the free-motion torque less the tool weight's moment
+        w_s = -sm.sign * sm.mass * np.einsum("nji,j->ni", sm.rot_s(win), sm.g)
+        sm.t_bias = (raw.torque[win] - np.cross(sm.com, w_s)).mean(axis=0)
+    return sm
+
+
+def _compensate(sm: _Sensor, opts: SourceOptions):
+    """Step 3: the wrench in the base frame, bias and weight removed; the tool point.
+
+    Returns ``(position (n, 3), force (n, 3), extra)`` with the orientation and
+    torque as extra columns.  Applied in chunks (bounded temporaries on
+    hour-long recordings) and written over the readings when the source's
+    arrays are its own (bags, HDF5): each chunk is read before it is written,
+    and a second copy of the recording is never held.
+    """
+    from impedance_pbd.logs._align import CHUNK
+
+    raw = sm.raw
+    n = raw.t.size
+    R_fs = quat_to_matrix(sm.q_fs) if sm.sensor else np.eye(3)
+    tool_s = R_fs.T @ np.asarray(opts.tool_point)  # tool point in the sensor frame
+    force = raw.force if _own(raw.force, (n, 3)) else np.empty((n, 3))
+    torque = None if raw.torque is None else (
+        raw.torque if _own(raw.torque, (n, 3)) else np.empty((n, 3)))
+    pos = raw.position if not any(opts.tool_point) else np.empty((n, 3))
+    for c0 in range(0, n, CHUNK):
+        c = slice(c0, min(n, c0 + CHUNK))
+        f_c, t_c = compensate_wrench(raw.force[c], sm.rot_s(c), sm.sign, sm.bias, sm.mass, sm.g,
+                                     None if raw.torque is None else raw.torque[c], sm.t_bias,
+                                     tool_s, sm.com)
+        force[c] = f_c
+        if torque is not None:
+            torque[c] = t_c
+        if any(opts.tool_point):
+            pos[c] = raw.position[c] + quat_to_matrix(raw.orientation[c]) @ np.asarray(
+                opts.tool_point)
+    raw.force = raw.torque = None
+    extra = dict(raw.extra)
+    if raw.orientation is not None:
+        for j, col in enumerate(ORIENTATION_COLUMNS):
+            extra[col] = np.ascontiguousarray(raw.orientation[:, j])
+        raw.orientation = None
+    if torque is not None:
+        for j, col in enumerate(TORQUE_COLUMNS):
+            extra[col] = np.ascontiguousarray(torque[:, j])
+    return pos, force, extra
+
+
+def _conversion_report(raw: _Raw, sm: _Sensor, opts: SourceOptions, log: DemonstrationLog,
+                       src: str, notes: list[str]) -> dict[str, Any]:
+    """Step 4: what was read and done, JSON-able (see :func:`read_source`)."""
+    report = dict(raw.report)
+    report.update({
+        "source": src,
+        "units": {"position": opts.position_unit, "time": opts.time_unit,
+                  "force": opts.force_unit},
+        "grid": {"rate_hz": 1.0 / log.sample_time, "n_samples": log.n_samples,
+                 "t_start": float(log.t[0]), "t_end": float(log.t[-1])},
+        "frames": {"base": raw.frame_id, "wrench": raw.wrench_frame,
+                   "sensor_rotation": list(opts.sensor_rotation),
+                   "tool_point": list(opts.tool_point),
+                   "orientation": log.orientation is not None},
+        "force_sign": sm.sign,
+        "bias": {"mode": opts.bias if isinstance(opts.bias, str) else "given",
+                 "force": sm.bias.tolist(),
+                 "torque": None if sm.t_bias is None else sm.t_bias.tolist()},
+        "tool_mass": {"mode": "estimate" if opts.tool_mass == "estimate" else "given",
+                      "kg": sm.mass, "orientation_spread_deg": sm.spread},
+        "free_motion": list(opts.free_motion),
+        "columns_out": list(log.columns()),
+        "notes": notes,
+    })
+    return report
+
+
 def read_source(path: str | os.PathLike, opts: SourceOptions | None = None
                 ) -> tuple[DemonstrationLog, dict[str, Any]]:
     """Read any supported source into the canonical log, with a conversion report.
@@ -571,92 +710,16 @@ def read_source(path: str | os.PathLike, opts: SourceOptions | None = None
     """
     opts = opts or SourceOptions()
     path = Path(path)
-    kind = source_kind(path)
-    if not path.exists() and not os.path.lexists(path):
-        raise InputError(f"{path}: cannot read: no such file")
-    raw = {"bag": _read_bag, "hdf5": _read_hdf5, "table": _read_table}[kind](path, opts)
     src = str(path)
-    n = raw.t.size
-    q_fs = np.asarray(opts.sensor_rotation)
-    needs_q = raw.wrench_frame == "sensor" or any(opts.tool_point)
-    if needs_q and raw.orientation is None:
-        what = ("the wrench is in the sensor frame" if raw.wrench_frame == "sensor"
-                else "--tool-point is set")
-        raise InputError(f"{src}: {what} but the source has no end-effector orientation "
-                         f"(qx,qy,qz,qw); give the orientation or --wrench-frame base")
-    sensor = raw.wrench_frame == "sensor"
-    R_fs = quat_to_matrix(q_fs) if sensor else np.eye(3)
-
-    def rot_s(sel) -> np.ndarray:
-        """The sensor frame in the base frame at the samples ``sel``, shape (m, 3, 3)."""
-        if sensor:
-            return quat_to_matrix(quat_multiply(raw.orientation[sel], q_fs))
-        m = raw.t[sel].shape[0]
-        return np.broadcast_to(np.eye(3), (m, 3, 3))
-
-    g = np.asarray(opts.gravity)
-    sign = int(opts.force_sign)
-    lo, hi = opts.free_motion
-    win = (raw.t - raw.t[0] >= lo) & (raw.t - raw.t[0] <= hi)
-    bias = np.zeros(3)
-    mass = 0.0 if opts.tool_mass == "estimate" else float(opts.tool_mass)
-    spread = None
-    com = np.asarray(opts.centre_of_mass)
-    if opts.bias == "auto" or opts.tool_mass == "estimate":
-        if win.sum() < 10:
-            raise InputError(f"{src}: free_motion window {lo:g}-{hi:g} s holds {int(win.sum())} "
-                             f"samples; expected at least 10 for the bias / tool mass")
-        m_given = None if opts.tool_mass == "estimate" else mass
-        mass, b_fit, spread = estimate_tool(raw.force[win], rot_s(win), g, sign, m_given)
-        if opts.bias == "auto":
-            bias = b_fit
-        if opts.tool_mass == "estimate" and spread < 5.0:
-            raw.notes.append(f"{src}: the sensor's orientation varies by {spread:.2g} deg in the "
-                             f"free-motion window: the tool mass cannot be told from the bias "
-                             f"(both removed as one offset); give --tool-mass for a tool that "
-                             f"turns")
-    elif not isinstance(opts.bias, str):
-        bias = np.asarray(opts.bias, dtype=float)
-    tool_s = R_fs.T @ np.asarray(opts.tool_point)  # tool point in the sensor frame
-    t_bias = None
-    if raw.torque is not None and opts.bias == "auto":
-        # the torque bias: the free-motion torque less the tool weight's moment
-        w_s = -sign * mass * np.einsum("nji,j->ni", rot_s(win), g)
-        t_bias = (raw.torque[win] - np.cross(com, w_s)).mean(axis=0)
-    # corrections applied in chunks: bounded temporaries on hour-long recordings
-    # written over the readings when the source's arrays are its own (bags, HDF5): each chunk
-    # is read before it is written, and a second copy of the recording is never held
-    force = raw.force if _own(raw.force, (n, 3)) else np.empty((n, 3))
-    torque = None if raw.torque is None else (
-        raw.torque if _own(raw.torque, (n, 3)) else np.empty((n, 3)))
-    pos = raw.position if not any(opts.tool_point) else np.empty((n, 3))
-    from impedance_pbd.logs._align import CHUNK
-
-    for c0 in range(0, n, CHUNK):
-        c = slice(c0, min(n, c0 + CHUNK))
-        f_c, t_c = compensate_wrench(raw.force[c], rot_s(c), sign, bias, mass, g,
-                                     None if raw.torque is None else raw.torque[c], t_bias,
-                                     tool_s, com)
-        force[c] = f_c
-        if torque is not None:
-            torque[c] = t_c
-        if any(opts.tool_point):
-            pos[c] = raw.position[c] + quat_to_matrix(raw.orientation[c]) @ np.asarray(
-                opts.tool_point)
-    raw.force = raw.torque = None
-    extra = dict(raw.extra)
-    if raw.orientation is not None:
-        for j, col in enumerate(ORIENTATION_COLUMNS):
-            extra[col] = np.ascontiguousarray(raw.orientation[:, j])
-        raw.orientation = None
-    if torque is not None:
-        for j, col in enumerate(TORQUE_COLUMNS):
-            extra[col] = np.ascontiguousarray(torque[:, j])
-        del torque
+    raw = _read_raw(path, opts)
+    sm = _sensor_model(raw, opts, src)
+    pos, force, extra = _compensate(sm, opts)
     notes = list(raw.notes)
-    if win.sum() >= 2 and (opts.bias == "auto" or mass):
+    win = sm.win
+    if win.sum() >= 2 and (opts.bias == "auto" or sm.mass):
         resid = float(np.max(np.linalg.norm(force[win], axis=1)))
         if resid > 0.5:
+            lo, hi = opts.free_motion
             notes.append(f"{src}: after removing the bias and tool weight the force still "
                          f"reaches {resid:.3g} N in the free-motion window {lo:g}-{hi:g} s: "
                          f"contact there, or a wrong --tool-mass / --sensor-rotation?")
@@ -665,27 +728,7 @@ def read_source(path: str | os.PathLike, opts: SourceOptions | None = None
                            notes=tuple(notes))
     for note in notes:
         warn_input(note)
-    report = dict(raw.report)
-    report.update({
-        "source": src,
-        "units": {"position": opts.position_unit, "time": opts.time_unit,
-                  "force": opts.force_unit},
-        "grid": {"rate_hz": 1.0 / log.sample_time, "n_samples": log.n_samples,
-                 "t_start": float(log.t[0]), "t_end": float(log.t[-1])},
-        "frames": {"base": raw.frame_id, "wrench": raw.wrench_frame,
-                   "sensor_rotation": list(opts.sensor_rotation),
-                   "tool_point": list(opts.tool_point),
-                   "orientation": log.orientation is not None},
-        "force_sign": sign,
-        "bias": {"mode": opts.bias if isinstance(opts.bias, str) else "given",
-                 "force": bias.tolist(), "torque": None if t_bias is None else t_bias.tolist()},
-        "tool_mass": {"mode": "estimate" if opts.tool_mass == "estimate" else "given",
-                      "kg": mass, "orientation_spread_deg": spread},
-        "free_motion": [lo, hi],
-        "columns_out": list(log.columns()),
-        "notes": notes,
-    })
-    return log, report
+    return log, _conversion_report(raw, sm, opts, log, src, notes)
 
 
 def report_lines(report: dict[str, Any]) -> list[str]:
