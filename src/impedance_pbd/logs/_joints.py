@@ -4,7 +4,7 @@ A ``sensor_msgs/JointState`` topic gives joint positions, not a pose; with an
 arm model the pose follows from the forward kinematics ``x = Lambda(q)`` and
 the end-effector rotation (thesis (B.3)-(B.5) for the simulation arm,
 (C.1)-(C.3) for the laboratory arm; Pinocchio's frame placement for a URDF
-arm, docs/theory.md §3 and "Arms from URDF").  :func:`load_arm` resolves the
+arm; docs/theory.md §3.2, §3.3 and §5.6, "Recorded joint positions").  :func:`load_arm` resolves the
 ``--arm`` option: ``laboratory`` or ``simulation`` (the thesis's two planar
 arms, joints named ``joint1``, ``joint2``, base frame ``base``), ``panda``
 (the shipped Franka Emika Panda, end-effector frame ``panda_hand_tcp``) or a
