@@ -153,9 +153,15 @@ def test_cli_convert_joint_states(lab_bag, tmp_path, capsys):
               ",".join(map(str, spec.sensor_rotation)), "--tool-mass", str(spec.tool_mass),
               "--bias", "auto", "--free-motion", "0:0.5"]
     out = tmp_path / "lab.csv"
+    prof = tmp_path / "robot.toml"
     rc = main(["convert", str(path), "--out", str(out), "--joint-topic", "/joint_states",
-               "--arm", "laboratory", *common])
+               "--arm", "laboratory", *common, "--save-profile", str(prof)])
     assert rc == 0, capsys.readouterr().err
+    assert main(["convert", str(path), "--out", str(tmp_path / "again.csv"), "--profile",
+                 str(prof)]) == 0  # the joint options saved and reused
+    assert (tmp_path / "again.csv").read_bytes() == out.read_bytes()
+    assert main(["topics", str(path)]) == 0
+    assert "joints: joint2, joint1, gripper_finger_joint" in capsys.readouterr().out
     direct, _ = _read(path, _opts(spec, "laboratory"))
     got = read_log(out)
     assert np.array_equal(got.position, direct.position)

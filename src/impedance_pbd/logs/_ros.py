@@ -90,7 +90,7 @@ class _Opened:
 
 @dataclass(frozen=True)
 class TopicInfo:
-    """One topic of a bag: name, message type, count, rate (Hz) and span (s)."""
+    """One topic of a bag: name, message type, count, rate (Hz), span (s), frames, joints."""
 
     topic: str
     msgtype: str
@@ -99,11 +99,13 @@ class TopicInfo:
     t_start: float | None
     t_end: float | None
     frames: tuple[str, ...] = ()
+    joints: tuple[str, ...] = ()
 
     def line(self) -> str:
         rate = f"{self.rate_hz:9.2f} Hz" if self.rate_hz else "        - Hz"
-        fr = f"  frames: {', '.join(self.frames)}" if self.frames else ""
-        return f"{self.topic:32s} {self.msgtype:40s} {self.count:9d} {rate}{fr}"
+        fr = f"  frames: {', '.join(self.frames)}" if any(self.frames) else ""
+        js = f"  joints: {', '.join(self.joints)}" if self.joints else ""
+        return f"{self.topic:32s} {self.msgtype:40s} {self.count:9d} {rate}{fr}{js}"
 
 
 def list_topics(path: str | os.PathLike, frames: bool = True) -> list[TopicInfo]:
@@ -114,8 +116,9 @@ def list_topics(path: str | os.PathLike, frames: bool = True) -> list[TopicInfo]
     path : str or path-like
         ``.bag``, ``.mcap`` or a ROS 2 bag directory.
     frames : bool
-        Also list the frame pairs (``parent->child``) of TF and TransformStamped topics
-        and the ``frame_id`` of stamped messages (reads those topics' messages).
+        Also list the frame pairs (``parent->child``) of TF and TransformStamped topics,
+        the ``frame_id`` of stamped messages and the joint names of JointState topics
+        (reads those topics' messages).
 
     Returns
     -------
@@ -135,6 +138,12 @@ def list_topics(path: str | os.PathLike, frames: bool = True) -> list[TopicInfo]
             if n:
                 t0, t1 = stamps[0] * 1e-9, stamps[-1] * 1e-9
             fr: tuple[str, ...] = ()
+            joints: tuple[str, ...] = ()
+            if frames and n and msgtype in JOINT_TYPES:
+                names: dict[str, None] = {}
+                for _c, _ts, raw in _limit(reader.messages(connections=conns), 100):
+                    names.update(dict.fromkeys(reader.deserialize(raw, msgtype).name))
+                joints = tuple(names)
             if frames and n and msgtype in ("tf2_msgs/msg/TFMessage",
                                             "geometry_msgs/msg/TransformStamped"):
                 pairs = set()
@@ -147,7 +156,7 @@ def list_topics(path: str | os.PathLike, frames: bool = True) -> list[TopicInfo]
                                                       "__dataclass_fields__", {}):
                 _c, _ts, raw = next(iter(reader.messages(connections=conns)))
                 fr = (reader.deserialize(raw, msgtype).header.frame_id,)
-            out.append(TopicInfo(conn_topic, msgtype, n, rate, t0, t1, fr))
+            out.append(TopicInfo(conn_topic, msgtype, n, rate, t0, t1, fr, joints))
         return out
 
 
