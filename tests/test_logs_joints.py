@@ -176,3 +176,44 @@ def test_cli_convert_joint_states(lab_bag, tmp_path, capsys):
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and needle in err[0], err
         assert not bad.exists()
+
+
+PLANAR_URDF = """<robot name="planar2">
+  <link name="base_link"/><link name="l1"/><link name="l2"/><link name="tip"/><link name="finger"/>
+  <joint name="shoulder" type="revolute"><parent link="base_link"/><child link="l1"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="5"/></joint>
+  <joint name="elbow" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="0.4 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="5"/>
+  </joint>
+  <joint name="tcp" type="fixed"><parent link="l2"/><child link="tip"/><origin xyz="0.3 0 0"/>
+  </joint>
+  <joint name="grip" type="prismatic"><parent link="l2"/><child link="finger"/>
+    <axis xyz="0 1 0"/><limit lower="0" upper="0.04" effort="10" velocity="1"/></joint>
+</robot>
+"""
+
+
+def test_urdf_arm_matches_the_closed_form(tmp_path):
+    """A URDF file arm (with a gripper joint that does not move the TCP, locked): the pose is
+    the planar two-link closed form x = l1 c1 + l2 c12, y = l1 s1 + l2 s12, yaw q1 + q2."""
+    pytest.importorskip("pinocchio")
+    urdf = tmp_path / "planar2.urdf"
+    urdf.write_text(PLANAR_URDF)
+    q = np.column_stack([0.3 + 0.4 * np.sin(T), -0.5 + 0.3 * np.cos(2 * T)])
+    log = DemonstrationLog(t=T, position=np.zeros((T.size, 3)), force=F,
+                           extra={"shoulder": q[:, 0], "elbow": q[:, 1]})
+    spec = _spec(str(urdf), (), ee_frame="tip")
+    path = write_recording(log, tmp_path / "planar.bag", "ros1", spec)
+    with pytest.raises(InputError, match="name the end-effector frame with --ee-frame"):
+        read_source(path, _opts(spec, str(urdf)))
+    with pytest.raises(InputError, match="--ee-frame: frame 'hand' does not exist in"):
+        read_source(path, _opts(spec, str(urdf), ee_frame="hand"))
+    back, rep = _read(path, _opts(spec, str(urdf), ee_frame="tip"))
+    assert rep["frames"]["base"] == "base_link"
+    qq = _at(back.t + (rep["t_origin_ns"] - spec.epoch_ns) * 1e-9, T, q)
+    a, b = qq[:, 0], qq[:, 0] + qq[:, 1]
+    x = np.column_stack([0.4 * np.cos(a) + 0.3 * np.cos(b), 0.4 * np.sin(a) + 0.3 * np.sin(b),
+                         np.zeros_like(a)])
+    assert np.max(np.abs(back.position - x)) < 2e-6  # linear interpolation of 500 Hz samples
+    yaw = np.column_stack([np.zeros_like(b), np.zeros_like(b), np.sin(b / 2), np.cos(b / 2)])
+    assert np.max(np.abs(np.abs(np.sum(back.orientation * yaw, 1)) - 1)) < 1e-9
