@@ -10,6 +10,7 @@ from __future__ import annotations
 import html
 import math
 from collections.abc import Iterable, Sequence
+from typing import cast
 
 __all__ = ["html_summary", "fmt"]
 
@@ -35,7 +36,8 @@ def fmt(value: object, unit: str = "", digits: int = 4) -> str:
             return "-"
         text = f"{value + 0.0:.{digits}g}"
     elif hasattr(value, "__len__") and not isinstance(value, str):
-        text = "[" + ", ".join(fmt(v, "", digits) for v in value) + "]"  # type: ignore[union-attr]
+        items = cast(Iterable[object], value)  # a sized non-string: a sequence or an array
+        text = "[" + ", ".join(fmt(v, "", digits) for v in items) + "]"
     else:
         text = str(value)
     return f"{text} {unit}".strip()

@@ -41,7 +41,7 @@ def example_robot_data_file(relative: str) -> str:
     except metadata.PackageNotFoundError:
         pass
     try:  # releases with the Python module
-        import example_robot_data  # type: ignore[import-not-found]
+        import example_robot_data
 
         candidates.append(os.path.join(example_robot_data.getModelPath(relative), relative))
     except (ImportError, AttributeError, OSError, ValueError):

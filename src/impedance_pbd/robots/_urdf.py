@@ -21,10 +21,14 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from impedance_pbd.errors import InputError
+
+if TYPE_CHECKING:
+    from impedance_pbd.robots._flexible import FlexibleJoints
 
 __all__ = ["UrdfArm", "JointLimits", "import_pinocchio"]
 
@@ -172,14 +176,14 @@ class UrdfArm:
             upper=np.array(model.upperPositionLimit, dtype=np.float64),
             velocity=np.array(model.velocityLimit, dtype=np.float64),
             effort=np.array(model.effortLimit, dtype=np.float64))
-        self.joints = None
+        self.joints: FlexibleJoints | None = None
         if joints is not None:
             self.attach_joints(joints)
 
     # ------------------------------------------------------------------
     # flexible joints
     # ------------------------------------------------------------------
-    def attach_joints(self, joints) -> None:
+    def attach_joints(self, joints: FlexibleJoints) -> None:
         """Attach :class:`FlexibleJoints` for the n joints (checks their size)."""
         if joints.dof != self.dof:
             raise InputError(f"joints: expected data for {self.dof} joints, got {joints.dof}")
@@ -195,7 +199,7 @@ class UrdfArm:
         """B reflected to the link side, shape (n,), kg m^2."""
         return self._require_joints().rotor_inertia
 
-    def _require_joints(self):
+    def _require_joints(self) -> FlexibleJoints:
         if self.joints is None:
             raise InputError(f"arm {self.name!r}: no flexible-joint data attached "
                              f"(FlexibleJoints)")

@@ -23,6 +23,8 @@ has no such potential and ``law="gravity"`` none either (use the hand's work).
 
 from __future__ import annotations
 
+from typing import cast
+
 import numpy as np
 
 from impedance_pbd.contact import HuntCrossley
@@ -91,5 +93,5 @@ def storage_function(setup, result) -> dict[str, np.ndarray]:
             out["compensation"][i] = -(robot.potential_energy(qb) + 0.5 * gb @ (gb / K))
         elif cfg.gravity == "plain":
             out["compensation"][i] = -robot.potential_energy(th)
-    out["total"] = sum(out[k] for k in list(out))
+    out["total"] = cast(np.ndarray, sum(out[k] for k in list(out)))
     return out

@@ -22,8 +22,10 @@ arms keep their compiled simulator.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from impedance_pbd.contact import Environment, HuntCrossley
 from impedance_pbd.control._cartesian_n import (
@@ -37,6 +39,9 @@ from impedance_pbd.errors import InputError
 from impedance_pbd.robots._flexible import motor_friction_n
 from impedance_pbd.simulation._plant import HandGuide
 from impedance_pbd.simulation._twin import DORMAND_PRINCE
+
+if TYPE_CHECKING:
+    from impedance_pbd.robots._urdf import UrdfArm
 
 __all__ = ["NLinkSetup", "NLinkReferences", "NLinkResult", "simulate_nlink",
            "rest_state_nlink", "storage_function_nlink"]
@@ -68,7 +73,7 @@ class NLinkSetup:
         Iterations of ``q_bar(theta)`` (None: to convergence).
     """
 
-    arm: object
+    arm: UrdfArm
     gains: CartesianGainsN = field(default_factory=CartesianGainsN)
     environment: Environment | None = None
     law: str = "cartesian"
@@ -192,7 +197,7 @@ class NLinkResult:
         return span / self.wall_time if self.wall_time > 0 else float("inf")
 
 
-def rest_state_nlink(arm, q) -> np.ndarray:
+def rest_state_nlink(arm: UrdfArm, q: ArrayLike) -> np.ndarray:
     """State at rest with the links at ``q``: ``theta = q + K^{-1} g(q)`` (4.14).
 
     Parameters
@@ -223,6 +228,7 @@ class _Loop:
         self.fid = arm.frame_id
         self.n = arm.dof
         j = arm.joints
+        assert j is not None  # NLinkSetup.__post_init__ rejects an arm without joints
         self.K, self.B, self.D = j.stiffness, j.rotor_inertia, j.damping
         self.joints = j
         self.friction = j.friction_active
@@ -232,6 +238,7 @@ class _Loop:
         self.env = env if env is not None and env.law is not None else None
         if self.env is not None:  # the law's numbers, read once (contact_force checks them)
             law = self.env.law
+            assert law is not None  # self.env is None when the law is
             self.c_point, self.c_normal = self.env.plane.point, self.env.plane.normal
             self.c_k, self.c_b = law.stiffness, law.damping
             self.c_e = float(getattr(law, "exponent", 1.0))
@@ -283,6 +290,7 @@ class _Loop:
             f_c = self.contact_force(x, xd)[0]
         if self.hand is not None:
             r = self.refs
+            assert r.hand_position is not None  # simulate_nlink requires it with a hand
             hp = r.hand_position[k] if c == 0.0 or k + 1 >= r.n_steps else (
                 r.hand_position[k] + c * (r.hand_position[k + 1] - r.hand_position[k]))
             hv = np.zeros(3) if r.hand_velocity is None else r.hand_velocity[k]
@@ -317,7 +325,8 @@ class _Loop:
         return np.concatenate([qd, qdd, thd, thdd]), tau, tau_m
 
 
-def simulate_nlink(setup: NLinkSetup, refs: NLinkReferences, y0=None) -> NLinkResult:
+def simulate_nlink(setup: NLinkSetup, refs: NLinkReferences,
+                   y0: ArrayLike | None = None) -> NLinkResult:
     """Simulate the n-joint flexible-joint arm in closed loop.
 
     Parameters
@@ -338,9 +347,10 @@ def simulate_nlink(setup: NLinkSetup, refs: NLinkReferences, y0=None) -> NLinkRe
     arm = setup.arm
     n = arm.dof
     if y0 is None:
-        if getattr(arm, "home", None) is None:
+        home = getattr(arm, "home", None)
+        if home is None:
             raise InputError("y0: expected an initial state (the arm has no home pose)")
-        y0 = rest_state_nlink(arm, arm.home)
+        y0 = rest_state_nlink(arm, home)
     y = np.asarray(y0, dtype=np.float64).copy()
     if y.shape != (4 * n,):
         raise InputError(f"y0: expected shape ({4 * n},), got {y.shape}")
@@ -353,8 +363,8 @@ def simulate_nlink(setup: NLinkSetup, refs: NLinkReferences, y0=None) -> NLinkRe
     c_, a_, b_ = DORMAND_PRINCE["c"], DORMAND_PRINCE["a"], DORMAND_PRINCE["b"]
     a_ = [np.asarray(row, dtype=np.float64) for row in a_]
     out = {k: np.zeros((N, n)) for k in ("q", "qd", "theta", "thetad", "tau", "tau_m")}
-    for k in ("x", "xd", "f_env", "f_hand"):
-        out[k] = np.zeros((N, 3))
+    for key in ("x", "xd", "f_env", "f_hand"):
+        out[key] = np.zeros((N, 3))
     rot = np.zeros((N, 3, 3))
     f_n = np.zeros(N)
     held = None
@@ -443,5 +453,5 @@ def storage_function_nlink(setup: NLinkSetup, refs: NLinkReferences,
         qb = static_link_position_n(arm, th, setup.gravity_iterations)
         gb = arm.gravity(qb)
         out["compensation"][i] = -(arm.potential_energy(qb) + 0.5 * gb @ (gb / K))
-    out["total"] = sum(out[k] for k in list(out))
+    out["total"] = cast(np.ndarray, sum(out[k] for k in list(out)))
     return out

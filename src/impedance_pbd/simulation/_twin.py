@@ -11,6 +11,8 @@ kernel; meant for short runs.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from impedance_pbd.control._gains import ImpedanceGains
@@ -31,7 +33,7 @@ from impedance_pbd.simulation._runner import (
 __all__ = ["DORMAND_PRINCE", "dormand_prince_step", "closed_loop_derivative", "simulate_python"]
 
 # Butcher tableau of Dormand-Prince 5(4); b = the 5th-order weights (ode5).
-DORMAND_PRINCE = {
+DORMAND_PRINCE: dict[str, Any] = {
     "c": np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0]),
     "a": [
         [],
@@ -61,7 +63,7 @@ def dormand_prince_step(f, t: float, y: np.ndarray, h: float) -> np.ndarray:
     y_next : array, shape (n_states,)
     """
     c, a, b = DORMAND_PRINCE["c"], DORMAND_PRINCE["a"], DORMAND_PRINCE["b"]
-    k = []
+    k: list[np.ndarray] = []
     for i in range(6):
         yi = y + h * sum(a[i][j] * k[j] for j in range(i)) if i else y
         k.append(f(t + c[i] * h, yi, i))
@@ -185,7 +187,7 @@ def simulate_python(setup: SimulationSetup, initial: InitialState,
             return dy
 
         dy0 = f(0.0, y, 0)  # observation of sample k
-        o = f.obs
+        o = f.obs  # type: ignore[attr-defined]  # set by f's stage-0 call just above
         out[k, 0] = k * dt
         out[k, 1:9] = y[0:8]
         out[k, 9:11] = o["tau"]
