@@ -101,3 +101,12 @@ def test_default_identification_unchanged():
         assert set(a) == set(b)
         for k in a:
             np.testing.assert_equal(a[k], b[k])
+
+
+def test_hunt_crossley_without_starting_exponents_is_an_input_error():
+    """No starting exponent: one InputError naming the option, not an AttributeError."""
+    from impedance_pbd.errors import InputError
+
+    z = np.zeros((4, 3))
+    with pytest.raises(InputError, match="exponents0"):
+        fit_hunt_crossley(z, z, z, np.array([0.0, 0.0, 1.0]), 0.0, exponents0=())

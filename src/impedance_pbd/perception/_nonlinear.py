@@ -26,6 +26,8 @@ from typing import Any
 import numpy as np
 from scipy.optimize import least_squares
 
+from impedance_pbd.errors import InputError
+
 #: zero-phase low-pass of the position before differentiating, Hz
 CUTOFF = 20.0
 
@@ -290,6 +292,8 @@ def fit_hunt_crossley(position: np.ndarray, velocity: np.ndarray, force: np.ndar
     -------
     ContactModelFit
     """
+    if len(exponents0) == 0:
+        raise InputError("exponents0: expected at least one starting exponent, got none")
     n0 = np.asarray(normal0, dtype=float) / np.linalg.norm(normal0)
     d0 = np.maximum(offset0 - np.asarray(position) @ n0, 0.0)
     fn = -(np.asarray(force) @ n0)
