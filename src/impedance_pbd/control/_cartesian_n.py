@@ -31,6 +31,7 @@ Zero-gravity mode (the demonstration) is ``u = g(q_bar)``.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -96,6 +97,11 @@ class CartesianGainsN:
         object.__setattr__(self, "_nullspace", bool(
             np.any(self.nullspace_stiffness) or np.any(self.nullspace_damping)))
         object.__setattr__(self, "_null_k", bool(np.any(self.nullspace_stiffness)))
+
+    if TYPE_CHECKING:  # set in __post_init__, not dataclass fields
+        _orientation: bool
+        _nullspace: bool
+        _null_k: bool
 
     @property
     def orientation(self) -> bool:

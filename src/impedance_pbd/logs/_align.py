@@ -46,6 +46,7 @@ class Stream:
             raise InputError(f"{self.name}: expected at least 2 messages, got {t.size}")
         if not np.all(np.isfinite(t)):
             raise InputError(f"{self.name}: a stamp is not finite")
+        keep: slice | np.ndarray
         if np.all(np.diff(t) > 0):  # the usual case: no copies
             order, keep = None, slice(None)
         else:

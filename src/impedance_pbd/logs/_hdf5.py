@@ -126,9 +126,9 @@ def read_hdf5_arrays(path: str | os.PathLike, demo: str | None,
                 raise InputError(f"--columns: unknown key {key!r} for HDF5; expected some of "
                                  f"{', '.join(HDF5_KEYS)}")
             if rel not in g or not isinstance(g[rel], h5py.Dataset):
-                have = [r for r, _ in dict(demos).get(demo, [])]
+                rels = [r for r, _ in dict(demos).get(demo, [])]
                 raise InputError(f"{path}: no dataset {demo}/{rel} (given for {key!r}); "
-                                 f"{demo} has {', '.join(have[:10]) or 'no datasets'}")
+                                 f"{demo} has {', '.join(rels[:10]) or 'no datasets'}")
             ds = g[rel]
             if ds.dtype.kind not in "fiu":
                 raise InputError(f"{path}: dataset {demo}/{rel} holds {ds.dtype}, not numbers")

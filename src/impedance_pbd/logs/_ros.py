@@ -134,7 +134,7 @@ def list_topics(path: str | os.PathLike, frames: bool = True) -> list[TopicInfo]
             fr: tuple[str, ...] = ()
             if frames and n and msgtype in ("tf2_msgs/msg/TFMessage",
                                             "geometry_msgs/msg/TransformStamped"):
-                pairs = set()
+                pairs: set[str] = set()
                 for _c, _ts, raw in _limit(reader.messages(connections=conns), 2000):
                     msg = reader.deserialize(raw, msgtype)
                     tfs = msg.transforms if hasattr(msg, "transforms") else [msg]
@@ -302,8 +302,10 @@ class _Fixed:
         st = self.stamps[:n] if n == self.stamps.size else self.stamps[:n].copy()
         vals = self.vals[:n] if n == self.vals.shape[0] else self.vals[:n].copy()
         recv = self.recv[:n] if self.keep_recv else self.recv
-        self.stamps = self.vals = self.recv = None
+        # released once read (the arrays are not used again):
+        self.stamps = self.vals = self.recv = None  # type: ignore[assignment]
         # check against rosbags' deserializer
+        assert self.last is not None  # set by every accepted message, with first
         for k, raw in ((0, self.first), (st.size - 1, bytes(self.last))):
             msg = reader.deserialize(raw, msgtype)
             ref = _values(msg, msgtype)

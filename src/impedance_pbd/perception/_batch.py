@@ -17,6 +17,7 @@ dropped from the pseudo-inverse (3.44) and floored at that value in
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 
@@ -134,7 +135,7 @@ def batch_from_vsf(
     for a in range(k0, stop, _CHUNK):
         b = min(stop, a + _CHUNK)
         block = np.vstack([Rtop, _rows(p, f, a, b, ts)])
-        Rtop = np.linalg.qr(block, mode="r")
+        Rtop = cast(np.ndarray, np.linalg.qr(block, mode="r"))  # mode "r": R alone, an array
     if Rtop.shape[0] < n + d:
         Rtop = np.vstack([Rtop, np.zeros((n + d - Rtop.shape[0], n + d))])
     R11 = Rtop[:n, :n]

@@ -200,6 +200,7 @@ def _fit(kind: str, position, velocity, force, normal0, offset0, resolution, th0
                             xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=400)
         if best is None or sol.cost < best.cost:
             best = sol
+    assert best is not None  # both callers pass at least one start
     th = best.x
     pred, fn = model(th)
     res = fn - pred

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, fields, replace
+from typing import Any
 
 from impedance_pbd import defaults as D
 from impedance_pbd._geometry import AXIS_NAMES
@@ -250,7 +251,7 @@ class EstimatorParams:
         """Number of stored referential models (ring-buffer length)."""
         return max(2, int(round(self.max_kappa_window / self.sample_time)))
 
-    def replace(self, **changes: object) -> EstimatorParams:
+    def replace(self, **changes: Any) -> EstimatorParams:
         """Return a copy with some fields changed (validated again)."""
         return replace(self, **changes)
 

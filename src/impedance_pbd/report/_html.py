@@ -15,16 +15,19 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, overload
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["HtmlReport", "figure_to_png", "envelope_indices", "new_figure",
            "finish_layout", "subplots_in", "axes_in", "styled"]
 
 
-_STYLE = {"figure.dpi": 100, "savefig.dpi": 100, "font.size": 9, "axes.grid": True,
-          "grid.alpha": 0.3, "svg.hashsalt": "impedance-pbd"}
+_STYLE: dict[str, Any] = {"figure.dpi": 100, "savefig.dpi": 100, "font.size": 9,
+                          "axes.grid": True, "grid.alpha": 0.3, "svg.hashsalt": "impedance-pbd"}
 
 
 def styled(func):
@@ -186,7 +189,11 @@ def _thin_lines(fig) -> list:
     return saved
 
 
-def figure_to_png(fig, path: str | os.PathLike | None = None) -> Path | bytes:
+@overload
+def figure_to_png(fig: Figure, path: None = None) -> bytes: ...
+@overload
+def figure_to_png(fig: Figure, path: str | os.PathLike) -> Path: ...
+def figure_to_png(fig: Figure, path: str | os.PathLike | None = None) -> Path | bytes:
     """Save a matplotlib figure as PNG atomically (deterministic metadata).
 
     Works on a plain :class:`matplotlib.figure.Figure` (no pyplot, no backend
