@@ -198,12 +198,12 @@ def _commit(stage: Path, out: Path, protect: list[Path]) -> None:
                 os.replace(f, dst)
                 moved.append((dst, None))
     except BaseException as exc:
-        for dst, bk in reversed(moved):
+        for dst, prev in reversed(moved):
             with contextlib.suppress(OSError):
-                if bk is None:
+                if prev is None:
                     os.unlink(dst)
                 else:
-                    os.replace(bk, dst)
+                    os.replace(prev, dst)
         for d in reversed(created):
             with contextlib.suppress(OSError):
                 os.rmdir(d)
@@ -251,9 +251,9 @@ def staged_dir(out: str | os.PathLike,
     """
     from impedance_pbd.errors import InputError
 
-    inputs = [i for i in inputs if i is not None]
-    out = check_out_dir(out, inputs)
-    protect = [Path(os.path.abspath(os.fspath(i))).resolve() for i in inputs]
+    given = [i for i in inputs if i is not None]
+    out = check_out_dir(out, given)
+    protect = [Path(os.path.abspath(os.fspath(i))).resolve() for i in given]
     base = out if out.is_dir() else _nearest_existing(Path(os.path.abspath(out)))
     try:
         stage = Path(tempfile.mkdtemp(prefix=".impedance-pbd.", suffix=".staging", dir=base))

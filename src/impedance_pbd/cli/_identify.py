@@ -222,6 +222,7 @@ def handler(args: argparse.Namespace) -> int:
         f"({n_c} in contact)")
     for s in ident.contact_segments:
         if s.apparent_stiffness is not None:
+            assert s.normal is not None  # identify sets the normal with k_app
             say(f"  contact {s.start_time:.3f}-{s.end_time:.3f} s: k_app = "
                 f"{s.apparent_stiffness:.4g} N/m, normal = "
                 f"[{', '.join(f'{v:.3f}' for v in s.normal)}]")

@@ -99,9 +99,9 @@ class CartesianGainsN:
         object.__setattr__(self, "_null_k", bool(np.any(self.nullspace_stiffness)))
 
     if TYPE_CHECKING:  # set in __post_init__, not dataclass fields
-        _orientation: bool
-        _nullspace: bool
-        _null_k: bool
+        _orientation: bool = field(init=False, repr=False)
+        _nullspace: bool = field(init=False, repr=False)
+        _null_k: bool = field(init=False, repr=False)
 
     @property
     def orientation(self) -> bool:

@@ -540,6 +540,7 @@ def read_source(path: str | os.PathLike, opts: SourceOptions | None = None
     def rot_s(sel) -> np.ndarray:
         """The sensor frame in the base frame at the samples ``sel``, shape (m, 3, 3)."""
         if sensor:
+            assert raw.orientation is not None  # needs_q: checked above
             return quat_to_matrix(quat_multiply(raw.orientation[sel], q_fs))
         m = raw.t[sel].shape[0]
         return np.broadcast_to(np.eye(3), (m, 3, 3))
@@ -591,9 +592,10 @@ def read_source(path: str | os.PathLike, opts: SourceOptions | None = None
         if torque is not None:
             torque[c] = t_c
         if any(opts.tool_point):
+            assert raw.orientation is not None  # needs_q: checked above
             pos[c] = raw.position[c] + quat_to_matrix(raw.orientation[c]) @ np.asarray(
                 opts.tool_point)
-    raw.force = raw.torque = None
+    raw.force = raw.torque = None  # type: ignore[assignment]  # released: read once
     extra = dict(raw.extra)
     if raw.orientation is not None:
         for j, col in enumerate(ORIENTATION_COLUMNS):

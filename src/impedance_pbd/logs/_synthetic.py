@@ -17,6 +17,7 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -196,6 +197,7 @@ def write_recording(log: DemonstrationLog, path: str | os.PathLike, fmt: str,
         msgs.append((ns + 100_000, spec.wrench_topic, "geometry_msgs/msg/WrenchStamped", m))
     msgs.sort(key=lambda r: r[0])
     ser = ts.serialize_ros1 if ros1 else ts.serialize_cdr
+    writer: Any  # rosbag1 or rosbag2 Writer
     if ros1:
         from rosbags.rosbag1 import Writer as W1
 

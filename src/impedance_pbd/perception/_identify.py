@@ -737,6 +737,10 @@ def _segment(
              "normal_force_angle_deg": force_angle, "force_normal": (
                  embed_axes(n_force, prm.axes, 0.0) if n_force is not None else None)}
     ref = p_vsf[sl].mean(axis=0)
+    k_app: float | None
+    sig_app: float | None
+    k_E: float | None
+    sig_E: float | None
     if normal_excited:
         proj = E @ (E.T @ n_d)
         wK = proj / float(proj @ proj)  # k_app = n^T E E^T K n / |E^T n|^2

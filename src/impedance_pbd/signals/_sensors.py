@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import overload
 
 import numpy as np
 
@@ -133,9 +134,17 @@ _TABLE_D1_T2 = np.array([2.072, 1.4417, 1.0635, 0.9375, 0.8744, 0.8114])[::-1]  
 _TABLE_D1_V2 = np.array([2.509, 2.506, 2.503, 2.497, 2.479, 2.451])  # V
 
 
+@overload
+def fit_torque_sensor_calibration(
+    voltage: None = None, torque: None = None
+) -> tuple[tuple[float, float], tuple[float, float]]: ...
+@overload
+def fit_torque_sensor_calibration(
+    voltage: np.ndarray, torque: np.ndarray
+) -> tuple[float, float]: ...
 def fit_torque_sensor_calibration(
     voltage: np.ndarray | None = None, torque: np.ndarray | None = None
-) -> tuple[float, float]:
+) -> tuple[float, float] | tuple[tuple[float, float], tuple[float, float]]:
     """Least-squares ``T = gain * V + bias`` for a joint-torque sensor (appendix D).
 
     Parameters
