@@ -12,6 +12,8 @@ then everything is downsampled by 10.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from impedance_pbd import defaults as D
@@ -168,7 +170,7 @@ def design_plan(
     phase = np.zeros(n, dtype=int)
     K = np.repeat(free_gains.stiffness[None], n, axis=0)
     D = np.repeat(free_gains.damping[None], n, axis=0)
-    records = []
+    records: list[dict[str, Any]] = []
     for span in contact_spans(contacts, merge_gap):
         if span[-1].end_time - span[0].start_time < min_contact:
             continue  # a touch, not a constrained phase: keep free-motion gains

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import numpy as np
 
@@ -101,14 +102,15 @@ def robot_from_spec(name: str, plant: PlantSpec, gravity=None):
         Gravity vector in the base frame, m/s^2 (default: the arm's).
     """
     robot = get_robot(name)
-    changes = {}
+    changes: dict[str, Any] = {}
     if gravity is not None:
         changes["gravity_vector"] = tuple(float(v) for v in gravity)
     if plant.joint_stiffness is not None:
         changes["joint_stiffness"] = np.asarray(plant.joint_stiffness, dtype=np.float64)
     if plant.rotor_inertia is not None:
         changes["rotor_inertia"] = np.asarray(plant.rotor_inertia, dtype=np.float64)
-    return dataclasses.replace(robot, **changes) if changes else robot
+    # the concrete arms are frozen dataclasses (the Robot base class is not)
+    return dataclasses.replace(robot, **changes) if changes else robot  # type: ignore[type-var]
 
 
 def _robot(sc: Scenario):
@@ -153,6 +155,7 @@ def environment_from_spec(e: EnvironmentSpec | None, offset: float = 0.0, normal
     if e is None or e.model == "none":
         return Environment(law=None)
     k, b = e.stiffness * stiffness_scale, e.damping * stiffness_scale
+    law: KelvinVoigt | HuntCrossley
     if e.model == "kelvin-voigt":
         law = KelvinVoigt(k, b, e.unilateral)
     else:

@@ -336,6 +336,7 @@ def _identification_demo(sc) -> Reproduction:
     if len(disc) == 2 and contact:
         seg = max(contact, key=lambda s: s.n_samples)
         b = seg.batch
+        assert b is not None  # contact keeps segments with a batch estimate
         Kb, Bb, cb = np.asarray(b.K), np.asarray(b.B), np.asarray(b.c)
         K_yy = float(Kb[1, 1])
         quantities.update({
