@@ -17,6 +17,7 @@ import argparse
 import importlib
 import sys
 import warnings
+from typing import NoReturn
 
 from impedance_pbd.errors import InputError, InputWarning
 
@@ -40,7 +41,7 @@ _COMMAND_MODULES = (
 class _Parser(argparse.ArgumentParser):
     """ArgumentParser whose usage errors are one line and exit status 2."""
 
-    def error(self, message: str) -> None:  # pragma: no cover - exercised via CLI tests
+    def error(self, message: str) -> NoReturn:  # pragma: no cover - exercised via CLI tests
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 

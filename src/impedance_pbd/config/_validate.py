@@ -29,7 +29,9 @@ and the key, what was expected and what came.  Kinds:
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import MISSING, fields
+from types import MappingProxyType
 from typing import Any
 
 from impedance_pbd.errors import InputError
@@ -167,7 +169,7 @@ def _describe(v) -> str:
     return s if len(s) <= 60 else s[:57] + "..."
 
 
-def _check_range(v: float, m: dict, where: str) -> float:
+def _check_range(v: float, m: Mapping[str, Any], where: str) -> float:
     v = float(v)
     if math.isnan(v) or (math.isinf(v) and not m["allow_inf"]):
         raise InputError(f"{where}: expected a finite number, got {v!r}")
@@ -182,7 +184,7 @@ def _check_range(v: float, m: dict, where: str) -> float:
     return v
 
 
-def _parse_value(value, m: dict, where: str):
+def _parse_value(value, m: dict[str, Any] | MappingProxyType[str, Any], where: str):
     kind = m["kind"]
     if kind == "float":
         if not _is_number(value):

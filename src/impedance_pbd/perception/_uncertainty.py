@@ -26,7 +26,7 @@ def forgetting_distance(
 
     The forgetting factor is ``r_k = 2^-du_k`` (3.31).
     """
-    return float(min(sample_time / T_H, np.linalg.norm(np.asarray(p_k) - p_k1) / X_H))
+    return float(min(sample_time / T_H, float(np.linalg.norm(np.asarray(p_k) - p_k1)) / X_H))
 
 
 def rls_update(

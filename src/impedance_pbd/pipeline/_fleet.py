@@ -20,7 +20,7 @@ import json
 import os
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.errors import InputError, InputWarning
@@ -192,8 +192,9 @@ def run_fleet(args: argparse.Namespace, handler, logs: list[Path], workers: int 
     results: list[dict[str, Any] | None] = [None] * len(jobs)
     if n <= 1:
         for i, (lg, o) in enumerate(jobs):
-            results[i] = _run_one(handler, ns, lg, o)
-            _say(results[i])
+            res = _run_one(handler, ns, lg, o)
+            results[i] = res
+            _say(res)
     else:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -201,9 +202,11 @@ def run_fleet(args: argparse.Namespace, handler, logs: list[Path], workers: int 
         with ProcessPoolExecutor(n, mp_context=multiprocessing.get_context("spawn")) as ex:
             futs = {ex.submit(_run_one, handler, ns, lg, o): i for i, (lg, o) in enumerate(jobs)}
             for f in as_completed(futs):
-                results[futs[f]] = f.result()
-                _say(results[futs[f]])
-    rows = [_row(r, name) for r, name in zip(results, names, strict=True)]
+                res = f.result()
+                results[futs[f]] = res
+                _say(res)
+    done = cast(list[dict[str, Any]], results)  # every slot filled above
+    rows = [_row(r, name) for r, name in zip(done, names, strict=True)]
     out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(out / "fleet.csv", ",".join(FLEET_COLUMNS) + "\n" + "".join(
         ",".join(_csv_cell(r[c]) for c in FLEET_COLUMNS) + "\n" for r in rows))

@@ -85,6 +85,7 @@ def friction_compensation_effect(task: TaskScenario, log: DemonstrationLog) -> d
     tr = task.replay.transition
     out: dict[str, Any] = {"sims": {}, "tangential_error": {}}
     main = max(ident.contact_segments, key=lambda s: s.n_samples)
+    assert main.quality is not None  # identify fills it for every contact segment
     out["mu"] = main.quality["friction"]["mu"]
     for key, comp in (("uncompensated", False), ("compensated", True)):
         plan = plan_with_friction(task, log, ident, comp)

@@ -195,9 +195,9 @@ def replay(
     theta, thetad, thetadd = motor_side_reference(robot, lr.q, lr.qd, lr.qdd)
     fg, cg = plan.free_gains, plan.constrained_gains
     free = ImpedanceGains(stiffness_x=fg.stiffness, damping_x=fg.damping,
-                          inertia_scaling=fg.inertia_scaling)
+                          inertia_scaling=fg.inertia_scaling)  # type: ignore[arg-type]
     con = ImpedanceGains(stiffness_x=cg.stiffness, damping_x=cg.damping,
-                         inertia_scaling=cg.inertia_scaling)
+                         inertia_scaling=cg.inertia_scaling)  # type: ignore[arg-type]
     # per-sample constrained design (one per contact segment): constrained samples of the
     # plan carry their segment's design; free samples carry the nearest contact design
     Kc = np.repeat(cg.stiffness[None], n, axis=0)

@@ -436,7 +436,7 @@ def summarize(result: TaskResult) -> dict[str, Any]:
                          "stiffness": getattr(env.law, "stiffness", None),
                          "apparent_stiffness_expected":
                              apparent_stiffness(env.law.stiffness, kv)
-                             if hasattr(env.law, "stiffness") else None},
+                             if env.law is not None else None},
         "identification": {
             "discontinuities": [{"onset_time": d.onset_time, "detection_time": d.detection_time,
                                  "kind": d.kind} for d in result.identification.discontinuities],

@@ -148,7 +148,7 @@ def parse_axes(text: str | Iterable[str] | None, option: str, allowed: dict[str,
             log = True
             f = f[:3]
         if len(f) == 1:
-            values = (_number(f[0], where),)
+            values: tuple[float, ...] = (_number(f[0], where),)
         elif len(f) == 3:
             a, b = _number(f[0], where), _number(f[1], where)
             try:
@@ -529,6 +529,7 @@ def _init_worker(ctx: _Context) -> None:
 
 def _task_chunk(ctx: _Context | None, bundle, points: list[tuple[int, dict]]) -> list[dict]:
     ctx = ctx if ctx is not None else _WORKER_CTX
+    assert ctx is not None  # given, or set by the worker initializer
     rows = []
     for pid, point in points:
         if isinstance(bundle, str):
@@ -804,11 +805,11 @@ def run_sweep(task, source_kind: str, source, spec: SweepSpec, *, workers: int |
         if resume:
             done = _load_checkpoint(ck, config)
         tmp = ck.with_name(ck.name + ".tmp")
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(json.dumps({"config": config, "points": n_total}) + "\n")
+        with open(tmp, "w", encoding="utf-8") as tmp_fh:
+            tmp_fh.write(json.dumps({"config": config, "points": n_total}) + "\n")
             by = sorted(done)
             for i in range(0, len(by), 64):
-                fh.write(json.dumps([done[k] for k in by[i:i + 64]]) + "\n")
+                tmp_fh.write(json.dumps([done[k] for k in by[i:i + 64]]) + "\n")
         os.replace(tmp, ck)
     todo: dict[tuple[int, int], list[int]] = {}
     for m in meta:

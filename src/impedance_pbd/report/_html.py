@@ -26,7 +26,7 @@ __all__ = ["HtmlReport", "figure_to_png", "envelope_indices", "new_figure",
            "finish_layout", "subplots_in", "axes_in", "styled"]
 
 
-_STYLE: dict[str, Any] = {"figure.dpi": 100, "savefig.dpi": 100, "font.size": 9,
+_STYLE: dict[Any, Any] = {"figure.dpi": 100, "savefig.dpi": 100, "font.size": 9,
                           "axes.grid": True, "grid.alpha": 0.3, "svg.hashsalt": "impedance-pbd"}
 
 
@@ -219,7 +219,7 @@ def figure_to_png(fig: Figure, path: str | os.PathLike | None = None) -> Path | 
     import matplotlib
 
     buf = io.BytesIO()
-    tight = {} if fig.get_layout_engine() is not None else {"bbox_inches": "tight"}
+    tight: dict[str, Any] = {} if fig.get_layout_engine() is not None else {"bbox_inches": "tight"}
     with matplotlib.rc_context(_STYLE):
         saved = _thin_lines(fig)
         try:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -464,7 +465,7 @@ def _figure_makers(result) -> dict:
     )
 
     ident = result.identification
-    makers = {"demonstration": lambda: plot_demonstration(result),
+    makers: dict[str, Callable[..., Any]] = {"demonstration": lambda: plot_demonstration(result),
               "force": lambda: plot_force(ident), "speed": lambda: plot_speed(ident)}
     for blk in ("c", "K", "B", "M"):
         makers[_BLOCKS[blk][0]] = lambda blk=blk: plot_parameter_block(ident, blk)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from abc import ABC, abstractmethod
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -84,6 +85,12 @@ class Robot(ABC):
     gravity_vector: tuple[float, float, float]
     joint_stiffness: np.ndarray
     rotor_inertia: np.ndarray
+
+    if TYPE_CHECKING:  # every concrete arm defines it (a property)
+        @property
+        def workspace_radius(self) -> float:
+            """Radius of the sphere the end-effector reaches, m."""
+            ...
 
     # ------------------------------------------------------------------
     # abstract interface
