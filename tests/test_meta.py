@@ -49,3 +49,54 @@ def test_cli_version(capsys):
         main(["--version"])
     assert exc.value.code == 0
     assert __version__ in capsys.readouterr().out
+
+
+def _public_callables(package):
+    """(qualified name, function) of every public function and method in ``__all__``."""
+    mod = importlib.import_module(f"impedance_pbd.{package}")
+    for name in mod.__all__:
+        obj = getattr(mod, name)
+        if inspect.isfunction(obj):
+            yield name, obj
+        elif inspect.isclass(obj) and obj.__module__.startswith("impedance_pbd"):
+            for attr, member in vars(obj).items():
+                if attr.startswith("_") and attr != "__init__":
+                    continue
+                if isinstance(member, (staticmethod, classmethod)):
+                    member = member.__func__
+                elif isinstance(member, property):
+                    member = member.fget
+                # dataclass-generated __init__ is annotated from the fields (checked by mypy)
+                if inspect.isfunction(member) and member.__module__.startswith("impedance_pbd"):
+                    yield f"{name}.{attr}", member
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_public_api_is_fully_annotated(package):
+    """Every parameter and the return of each public function / method carries a type."""
+    bad = []
+    for qual, fn in _public_callables(package):
+        sig = inspect.signature(fn)
+        missing = [p.name for i, p in enumerate(sig.parameters.values())
+                   if p.annotation is inspect.Parameter.empty
+                   and not (i == 0 and p.name in ("self", "cls"))]
+        if sig.return_annotation is inspect.Signature.empty:
+            missing.append("return")
+        if missing:
+            bad.append(f"{qual}: {missing}")
+    assert not bad, bad
+
+
+def test_annotation_check_sees_a_missing_annotation(monkeypatch):
+    """The walk above finds an unannotated parameter and return (it can fail)."""
+    import impedance_pbd.thesis as thesis
+
+    def untyped(x, y: int):
+        return x
+
+    monkeypatch.setattr(thesis, "__all__", [*thesis.__all__, "untyped"], raising=True)
+    monkeypatch.setattr(thesis, "untyped", untyped, raising=False)
+    found = dict(_public_callables("thesis"))
+    sig = inspect.signature(found["untyped"])
+    assert sig.parameters["x"].annotation is inspect.Parameter.empty
+    assert sig.return_annotation is inspect.Signature.empty

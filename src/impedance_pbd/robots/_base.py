@@ -100,7 +100,7 @@ class Robot(ABC):
         """Flat float64 parameter vector for the compiled kernels."""
 
     @abstractmethod
-    def forward_kinematics(self, q) -> np.ndarray:
+    def forward_kinematics(self, q: np.ndarray) -> np.ndarray:
         """End-effector position ``x = Lambda(q)``.
 
         Parameters
@@ -115,11 +115,11 @@ class Robot(ABC):
         """
 
     @abstractmethod
-    def jacobian(self, q) -> np.ndarray:
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Translational Jacobian ``J = dx/dq``, shape (3, 2), m/rad."""
 
     @abstractmethod
-    def inverse_kinematics(self, x, branch: int = 1, tol: float = 1e-6) -> np.ndarray:
+    def inverse_kinematics(self, x: np.ndarray, branch: int = 1, tol: float = 1e-6) -> np.ndarray:
         """Link positions that put the tip at ``x``.
 
         Parameters
@@ -144,19 +144,19 @@ class Robot(ABC):
         """
 
     @abstractmethod
-    def branch_of(self, q) -> int:
+    def branch_of(self, q: np.ndarray) -> int:
         """The inverse-kinematics branch (1 or 2) that contains ``q``."""
 
     @abstractmethod
-    def end_effector_rotation(self, q) -> np.ndarray:
+    def end_effector_rotation(self, q: np.ndarray) -> np.ndarray:
         """Orientation of the last DH frame in the base frame, shape (3, 3)."""
 
     @abstractmethod
-    def mass_matrix(self, q) -> np.ndarray:
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Link inertia matrix ``M(q)``, shape (2, 2), kg m^2 (symmetric, p.d.)."""
 
     @abstractmethod
-    def mass_matrix_derivatives(self, q) -> np.ndarray:
+    def mass_matrix_derivatives(self, q: np.ndarray) -> np.ndarray:
         """``dM[i] = dM/dq_i``, shape (2, 2, 2), kg m^2/rad."""
 
     @abstractmethod
@@ -164,21 +164,21 @@ class Robot(ABC):
         """Masses of the bodies whose c.o.g. :meth:`cog_positions` returns, kg."""
 
     @abstractmethod
-    def cog_positions(self, q) -> np.ndarray:
+    def cog_positions(self, q: np.ndarray) -> np.ndarray:
         """Centres of gravity in the base frame, shape (n_bodies, 3), m."""
 
     @abstractmethod
-    def cog_jacobians(self, q) -> np.ndarray:
+    def cog_jacobians(self, q: np.ndarray) -> np.ndarray:
         """``d r_b / dq``, shape (n_bodies, 3, 2), m/rad."""
 
     @abstractmethod
-    def cog_hessians(self, q) -> np.ndarray:
+    def cog_hessians(self, q: np.ndarray) -> np.ndarray:
         """``d^2 r_b / dq_i dq_j``, shape (n_bodies, 3, 2, 2), m/rad^2."""
 
     # ------------------------------------------------------------------
     # derived quantities
     # ------------------------------------------------------------------
-    def christoffel_symbols(self, q) -> np.ndarray:
+    def christoffel_symbols(self, q: np.ndarray) -> np.ndarray:
         """Christoffel symbols of the first kind, Spong's convention (B.18).
 
         ``c[i, j, k] = 1/2 (dm_kj/dq_i + dm_ki/dq_j - dm_ij/dq_k)``.
@@ -200,7 +200,7 @@ class Robot(ABC):
         term3 = np.einsum("kij->ijk", dM)
         return 0.5 * (term1 + term2 - term3)
 
-    def coriolis_matrix(self, q, qd) -> np.ndarray:
+    def coriolis_matrix(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Coriolis/centrifugal matrix ``C(q, qd)`` with ``C_kj = sum_i c_ijk qd_i``.
 
         With this choice ``Mdot - 2 C`` is skew-symmetric (Property 4.2) and
@@ -220,25 +220,25 @@ class Robot(ABC):
         c = self.christoffel_symbols(q)
         return np.einsum("ijk,i->kj", c, qd)
 
-    def potential_energy(self, q) -> float:
+    def potential_energy(self, q: np.ndarray) -> float:
         """Gravitational potential ``V_g(q) = -sum_b m_b g_vec . r_b(q)``, J."""
         r = self.cog_positions(q)
         g_vec = np.asarray(self.gravity_vector, dtype=np.float64)
         return float(-np.sum(self.body_masses() * (r @ g_vec)))
 
-    def gravity(self, q) -> np.ndarray:
+    def gravity(self, q: np.ndarray) -> np.ndarray:
         """Gravity torque ``g(q) = (dV_g/dq)^T``, shape (2,), N m (thesis (4.1))."""
         Jc = self.cog_jacobians(q)
         g_vec = np.asarray(self.gravity_vector, dtype=np.float64)
         return -np.einsum("b,bij,i->j", self.body_masses(), Jc, g_vec)
 
-    def gravity_jacobian(self, q) -> np.ndarray:
+    def gravity_jacobian(self, q: np.ndarray) -> np.ndarray:
         """``G[i, j] = dg_i/dq_j``, shape (2, 2), N m/rad (Hessian of V_g)."""
         H = self.cog_hessians(q)
         g_vec = np.asarray(self.gravity_vector, dtype=np.float64)
         return -np.einsum("b,bxij,x->ij", self.body_masses(), H, g_vec)
 
-    def velocity_product(self, q, qd) -> np.ndarray:
+    def velocity_product(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """``h = C(q, qd) qd``, shape (2,), N m (the kernels' ``h``)."""
         qd = as_vector(qd, self.dof, "qd")
         return self.coriolis_matrix(q, qd) @ qd

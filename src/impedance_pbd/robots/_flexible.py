@@ -20,10 +20,14 @@ import math
 import os
 import tomllib
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from impedance_pbd.errors import InputError
+
+if TYPE_CHECKING:
+    from impedance_pbd.robots._urdf import UrdfArm
 
 __all__ = ["FlexibleJoints", "ArmConfig", "load_arm_config", "motor_friction_n"]
 
@@ -98,7 +102,7 @@ class FlexibleJoints:
         """True when any motor-friction coefficient is non-zero."""
         return bool(np.any(self.viscous_friction) or np.any(self.coulomb_friction))
 
-    def replace(self, **changes) -> FlexibleJoints:
+    def replace(self, **changes: Any) -> FlexibleJoints:
         """A copy with some fields replaced (same keywords as the constructor)."""
         kw = {k: getattr(self, k) for k in ("stiffness", "rotor_inertia", "damping",
                                             "viscous_friction", "coulomb_friction",
@@ -150,7 +154,7 @@ class ArmConfig:
     joints: FlexibleJoints
     home: np.ndarray | None = None
 
-    def build(self):
+    def build(self) -> UrdfArm:
         """The :class:`UrdfArm` with these joints attached."""
         from impedance_pbd.robots._urdf import UrdfArm
 
@@ -193,7 +197,7 @@ def resolve_urdf(spec: str, base_dir: str) -> str:
     return path
 
 
-def load_arm_config(source) -> ArmConfig:
+def load_arm_config(source: str | os.PathLike | dict[str, Any]) -> ArmConfig:
     """Read a robot configuration (TOML) with tables ``[robot]`` and ``[joints]``.
 
     Parameters

@@ -146,7 +146,7 @@ class LaboratoryArm(Robot):
     # ------------------------------------------------------------------
     # kinematics
     # ------------------------------------------------------------------
-    def forward_kinematics(self, q) -> np.ndarray:
+    def forward_kinematics(self, q: np.ndarray) -> np.ndarray:
         """Tip position (C.1)-(C.3), shape (3,), m.
 
         Parameters
@@ -161,7 +161,7 @@ class LaboratoryArm(Robot):
                          -b * s2 + a * c2,  # (C.2)
                          (-a * s2 - b * c2) * s1 - l * c1])  # (C.3)
 
-    def jacobian(self, q) -> np.ndarray:
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Translational Jacobian (C.10), shape (3, 2), m/rad."""
         q1, q2 = as_vector(q, 2, "q")
         c1, s1, c2, s2 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
@@ -170,7 +170,7 @@ class LaboratoryArm(Robot):
                          [0.0, -b * c2 - a * s2],
                          [-(a * s2 + b * c2) * c1 + l * s1, (-a * c2 + b * s2) * s1]])
 
-    def end_effector_rotation(self, q) -> np.ndarray:
+    def end_effector_rotation(self, q: np.ndarray) -> np.ndarray:
         """Rotation of the last DH frame (row 5 of table C.1) in the base frame, (3, 3).
 
         Its x axis is along L3 and its z axis along the joint-2 axis (docs/theory.md §3.3
@@ -185,7 +185,7 @@ class LaboratoryArm(Robot):
                          [sb, -cb, 0.0],
                          [-s1 * cb, -s1 * sb, -c1]])
 
-    def inverse_kinematics(self, x, branch: int = 1, tol: float = 1e-6) -> np.ndarray:
+    def inverse_kinematics(self, x: np.ndarray, branch: int = 1, tol: float = 1e-6) -> np.ndarray:
         """Closed-form inverse kinematics (C.4)-(C.9).
 
         Branch 1 has ``m = a s2 + b c2 = +mu``, branch 2 ``m = -mu``, with
@@ -235,7 +235,7 @@ class LaboratoryArm(Robot):
                              f"solution misses it by {err:.3g} m > tol = {tol:g} m")
         return q
 
-    def branch_of(self, q) -> int:
+    def branch_of(self, q: np.ndarray) -> int:
         """1 if ``a s2 + b c2 >= 0`` (solution 1 of (C.7)/(C.9)), else 2."""
         q = as_vector(q, 2, "q")
         return 1 if self.a * math.sin(q[1]) + self.b * math.cos(q[1]) >= 0.0 else 2
@@ -247,30 +247,30 @@ class LaboratoryArm(Robot):
         """``(m1, m2, m3, m4)``, kg (appendix C)."""
         return np.array([self.m1, self.m2, self.m3, self.m4])
 
-    def _point_data(self, q):
+    def _point_data(self, q: np.ndarray):
         q1, q2 = as_vector(q, 2, "q")
         return [_generic_point(rho, phi, lam, kap, q1, q2)
                 for _, rho, phi, lam, kap in self._points()]
 
-    def cog_positions(self, q) -> np.ndarray:
+    def cog_positions(self, q: np.ndarray) -> np.ndarray:
         """Centres of gravity (C.11), shape (4, 3), m."""
         return np.array([r for r, _, _ in self._point_data(q)])
 
-    def cog_jacobians(self, q) -> np.ndarray:
+    def cog_jacobians(self, q: np.ndarray) -> np.ndarray:
         """``d r_b/dq`` of (C.11), shape (4, 3, 2), m/rad."""
         return np.array([J for _, J, _ in self._point_data(q)])
 
-    def cog_hessians(self, q) -> np.ndarray:
+    def cog_hessians(self, q: np.ndarray) -> np.ndarray:
         """``d^2 r_b/dq_i dq_j`` of (C.11), shape (4, 3, 2, 2), m/rad^2."""
         return np.array([H for _, _, H in self._point_data(q)])
 
-    def mass_matrix(self, q) -> np.ndarray:
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Point-mass inertia ``M = sum_b m_b J_b^T J_b``, shape (2, 2), kg m^2 (assumption)."""
         J = self.cog_jacobians(q)
         M = np.einsum("b,bxi,bxj->ij", self.body_masses(), J, J)
         return 0.5 * (M + M.T)  # exactly symmetric
 
-    def mass_matrix_derivatives(self, q) -> np.ndarray:
+    def mass_matrix_derivatives(self, q: np.ndarray) -> np.ndarray:
         """``dM[k] = sum_b m_b (H_bk^T J_b + J_b^T H_bk)``, shape (2, 2, 2)."""
         data = self._point_data(q)
         J = np.array([d[1] for d in data])

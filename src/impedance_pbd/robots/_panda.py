@@ -9,8 +9,12 @@ from __future__ import annotations
 
 import os
 from importlib import resources
+from typing import TYPE_CHECKING
 
 from impedance_pbd.errors import InputError
+
+if TYPE_CHECKING:
+    from impedance_pbd.robots._urdf import UrdfArm
 
 __all__ = ["example_robot_data_file", "panda", "PANDA_CONFIG"]
 
@@ -53,7 +57,7 @@ def example_robot_data_file(relative: str) -> str:
                      f"pip install 'impedance-pbd[arms]'")
 
 
-def panda(config=None):
+def panda(config: str | os.PathLike | None = None) -> UrdfArm:
     """The Franka Emika Panda as a 7-joint flexible-joint :class:`UrdfArm`.
 
     Parameters

@@ -138,7 +138,7 @@ class SimulationArm(Robot):
     # ------------------------------------------------------------------
     # kinematics
     # ------------------------------------------------------------------
-    def link_transform(self, q) -> np.ndarray:
+    def link_transform(self, q: np.ndarray) -> np.ndarray:
         """Homogeneous transform ``T02 = A1 A2`` of the tip frame, (4, 4) (B.2)."""
         q1, q2 = as_vector(q, 2, "q")
         c1, s1, c2, s2 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
@@ -148,7 +148,7 @@ class SimulationArm(Robot):
                          [-s2, -c2, 0.0, -L * s2],
                          [0.0, 0.0, 0.0, 1.0]])
 
-    def forward_kinematics(self, q) -> np.ndarray:
+    def forward_kinematics(self, q: np.ndarray) -> np.ndarray:
         """Tip position (B.3)-(B.5), shape (3,), m.
 
         Parameters
@@ -163,7 +163,7 @@ class SimulationArm(Robot):
                          L * s1 * c2 + l * c1,  # (B.4)
                          -L * s2])  # (B.5)
 
-    def geometric_jacobian(self, q) -> np.ndarray:
+    def geometric_jacobian(self, q: np.ndarray) -> np.ndarray:
         """Geometric Jacobian (B.14): rows 0-2 linear, rows 3-5 angular, shape (6, 2)."""
         q1, q2 = as_vector(q, 2, "q")
         c1, s1, c2, s2 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
@@ -175,15 +175,15 @@ class SimulationArm(Robot):
                          [0.0, c1],
                          [1.0, 0.0]])
 
-    def jacobian(self, q) -> np.ndarray:
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Translational Jacobian, rows 1-3 of (B.14), shape (3, 2), m/rad."""
         return self.geometric_jacobian(q)[:3]
 
-    def end_effector_rotation(self, q) -> np.ndarray:
+    def end_effector_rotation(self, q: np.ndarray) -> np.ndarray:
         """Rotation of frame 2 in the base frame, the upper-left block of (B.2), (3, 3)."""
         return self.link_transform(q)[:3, :3]
 
-    def inverse_kinematics(self, x, branch: int = 1, tol: float = 1e-6) -> np.ndarray:
+    def inverse_kinematics(self, x: np.ndarray, branch: int = 1, tol: float = 1e-6) -> np.ndarray:
         """Closed-form inverse kinematics (B.6)-(B.10).
 
         Branch 1 has ``L c2 = +rho`` (``cos q2 > 0``), branch 2 ``L c2 = -rho``,
@@ -230,7 +230,7 @@ class SimulationArm(Robot):
                              f"solution misses it by {err:.3g} m > tol = {tol:g} m")
         return q
 
-    def branch_of(self, q) -> int:
+    def branch_of(self, q: np.ndarray) -> int:
         """1 if ``cos q2 >= 0`` (``L c2 = +rho``, (B.9)), else 2 ((B.10))."""
         q = as_vector(q, 2, "q")
         return 1 if math.cos(q[1]) >= 0.0 else 2
@@ -255,7 +255,7 @@ class SimulationArm(Robot):
         dm12 = m2 * l * (a * c2 + b * s2) - self.I2xz * c2 + self.I2yz * s2
         return m11, m12, m22, dm11, dm12
 
-    def mass_matrix(self, q) -> np.ndarray:
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Link inertia (B.16) in its simplified form, shape (2, 2), kg m^2.
 
         ``m11 = m1 l1cz^2 + I1yy + m2 (l^2 + rho2^2) + I2xx s2^2 + I2yy c2^2
@@ -267,7 +267,7 @@ class SimulationArm(Robot):
         m11, m12, m22, _, _ = self._mass_terms(q[1])
         return np.array([[m11, m12], [m12, m22]])
 
-    def mass_matrix_derivatives(self, q) -> np.ndarray:
+    def mass_matrix_derivatives(self, q: np.ndarray) -> np.ndarray:
         """``dM[i] = dM/dq_i`` of (B.16), shape (2, 2, 2); M depends on q2 only."""
         q = as_vector(q, 2, "q")
         _, _, _, dm11, dm12 = self._mass_terms(q[1])
@@ -275,7 +275,7 @@ class SimulationArm(Robot):
         dM[1] = [[dm11, dm12], [dm12, 0.0]]
         return dM
 
-    def christoffel_symbols(self, q) -> np.ndarray:
+    def christoffel_symbols(self, q: np.ndarray) -> np.ndarray:
         """Christoffel symbols (B.17), ``c[i, j, k]`` (indices 0-based), kg m^2/rad.
 
         ``c112 = 1/2 [m2((L - l2cx)^2 - l2cy^2) + I2yy - I2xx] sin 2q2
@@ -303,7 +303,7 @@ class SimulationArm(Robot):
         """``(m1, m2)``, kg (table B.2)."""
         return np.array([self.m1, self.m2])
 
-    def cog_positions(self, q) -> np.ndarray:
+    def cog_positions(self, q: np.ndarray) -> np.ndarray:
         """Link c.o.g. ``r1 = l1cz z1`` and ``r2 = o2 - l2cx x2 - l2cy y2``, (2, 3), m."""
         q1, q2 = as_vector(q, 2, "q")
         c1, s1, c2, s2 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
@@ -314,7 +314,7 @@ class SimulationArm(Robot):
              -a * s2 + b * c2],
         ])
 
-    def cog_jacobians(self, q) -> np.ndarray:
+    def cog_jacobians(self, q: np.ndarray) -> np.ndarray:
         """``d r_b/dq``, shape (2, 3, 2), m/rad."""
         q1, q2 = as_vector(q, 2, "q")
         c1, s1, c2, s2 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)
@@ -325,7 +325,7 @@ class SimulationArm(Robot):
         J[1, :, 1] = [-a * c1 * s2 + b * c1 * c2, -a * s1 * s2 + b * s1 * c2, -a * c2 - b * s2]
         return J
 
-    def cog_hessians(self, q) -> np.ndarray:
+    def cog_hessians(self, q: np.ndarray) -> np.ndarray:
         """``d^2 r_b/dq_i dq_j``, shape (2, 3, 2, 2), m/rad^2."""
         q1, q2 = as_vector(q, 2, "q")
         c1, s1, c2, s2 = math.cos(q1), math.sin(q1), math.cos(q2), math.sin(q2)

@@ -20,10 +20,12 @@ so the thesis's arms work without it.
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from impedance_pbd.errors import InputError
 
@@ -62,7 +64,7 @@ class JointLimits:
     velocity: np.ndarray
     effort: np.ndarray
 
-    def violations(self, q, margin: float = 0.0) -> list[int]:
+    def violations(self, q: np.ndarray, margin: float = 0.0) -> list[int]:
         """Indices of the joints of ``q`` (n,) outside ``[lower + margin, upper - margin]``."""
         q = np.asarray(q, dtype=np.float64)
         bad = (q < self.lower + margin) | (q > self.upper - margin)
@@ -111,8 +113,13 @@ class UrdfArm:
     (m/s), rows 3-5 to the angular velocity (rad/s).
     """
 
-    def __init__(self, urdf, ee_frame: str, locked_joints=(), locked_positions=None,
-                 gravity_vector=(0.0, 0.0, -9.81), name: str | None = None, joints=None):
+    home: np.ndarray | None  # ready pose (n,), rad: set by ArmConfig.build (no default)
+
+    def __init__(self, urdf: str | os.PathLike, ee_frame: str,
+                 locked_joints: Sequence[str] = (),
+                 locked_positions: Mapping[str, float] | None = None,
+                 gravity_vector: Sequence[float] = (0.0, 0.0, -9.81), name: str | None = None,
+                 joints: FlexibleJoints | None = None) -> None:
         pin = import_pinocchio()
         self._pin = pin
         text = str(urdf)
@@ -214,7 +221,7 @@ class UrdfArm:
             raise InputError(f"{name}: expected shape ({self.dof},), got {a.shape}")
         return a
 
-    def end_effector_pose(self, q) -> tuple[np.ndarray, np.ndarray]:
+    def end_effector_pose(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Position (3,), m, and rotation (3, 3) of the end-effector frame in the base frame.
 
         Parameters
@@ -228,15 +235,15 @@ class UrdfArm:
         oMf = pin.updateFramePlacement(self.model, self.data, self.frame_id)
         return np.array(oMf.translation), np.array(oMf.rotation)
 
-    def forward_kinematics(self, q) -> np.ndarray:
+    def forward_kinematics(self, q: np.ndarray) -> np.ndarray:
         """End-effector position ``x = Lambda(q)``, shape (3,), m (q: (n,), rad)."""
         return self.end_effector_pose(q)[0]
 
-    def end_effector_rotation(self, q) -> np.ndarray:
+    def end_effector_rotation(self, q: np.ndarray) -> np.ndarray:
         """Rotation of the end-effector frame in the base frame, shape (3, 3) (q: (n,), rad)."""
         return self.end_effector_pose(q)[1]
 
-    def geometric_jacobian(self, q) -> np.ndarray:
+    def geometric_jacobian(self, q: np.ndarray) -> np.ndarray:
         """Geometric Jacobian of the end-effector frame, shape (6, n).
 
         Parameters
@@ -255,12 +262,13 @@ class UrdfArm:
             self.model, self.data, q, self.frame_id,
             self._pin.LOCAL_WORLD_ALIGNED)).reshape(6, self.dof)
 
-    def jacobian(self, q) -> np.ndarray:
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Translational Jacobian ``dx/dq``, shape (3, n), m/rad (q: (n,), rad)."""
         return self.geometric_jacobian(q)[:3]
 
-    def inverse_kinematics(self, x, q0, rotation=None, tol: float = 1e-9,
-                           max_iterations: int = 200, damping: float = 1e-6) -> np.ndarray:
+    def inverse_kinematics(self, x: np.ndarray, q0: ArrayLike, rotation: ArrayLike | None = None,
+                           tol: float = 1e-9, max_iterations: int = 200,
+                           damping: float = 1e-6) -> np.ndarray:
         """Link positions that put the end-effector at ``x`` (and ``rotation``).
 
         Damped least squares (Levenberg-Marquardt) from ``q0``; for a redundant
@@ -320,13 +328,13 @@ class UrdfArm:
     # ------------------------------------------------------------------
     # dynamics (Pinocchio)
     # ------------------------------------------------------------------
-    def mass_matrix(self, q) -> np.ndarray:
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Link inertia matrix ``M(q)`` by CRBA, shape (n, n), kg m^2 (q: (n,), rad)."""
         M = np.array(self._pin.crba(self.model, self.data, self._q(q))).reshape(self.dof,
                                                                                  self.dof)
         return np.triu(M) + np.triu(M, 1).T
 
-    def coriolis_matrix(self, q, qd) -> np.ndarray:
+    def coriolis_matrix(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """Coriolis/centrifugal matrix ``C(q, qd)``, shape (n, n), N m s/rad.
 
         Pinocchio's factorisation, with ``Mdot - 2 C`` skew-symmetric.
@@ -339,7 +347,7 @@ class UrdfArm:
         return np.array(self._pin.computeCoriolisMatrix(
             self.model, self.data, self._q(q), self._q(qd, "qd"))).reshape(self.dof, self.dof)
 
-    def velocity_product(self, q, qd) -> np.ndarray:
+    def velocity_product(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """``h = C(q, qd) qd``, shape (n,), N m (RNEA with zero acceleration, minus gravity).
 
         Parameters
@@ -351,20 +359,20 @@ class UrdfArm:
         nle = np.array(self._pin.nonLinearEffects(self.model, self.data, q, qd))
         return nle - self.gravity(q)
 
-    def gravity(self, q) -> np.ndarray:
+    def gravity(self, q: np.ndarray) -> np.ndarray:
         """Gravity torque ``g(q) = (dV_g/dq)^T``, shape (n,), N m (q: (n,), rad)."""
         return np.array(self._pin.computeGeneralizedGravity(self.model, self.data, self._q(q)))
 
-    def gravity_jacobian(self, q) -> np.ndarray:
+    def gravity_jacobian(self, q: np.ndarray) -> np.ndarray:
         """``G[i, j] = dg_i/dq_j``, shape (n, n), N m/rad (q: (n,), rad)."""
         return np.array(self._pin.computeGeneralizedGravityDerivatives(
             self.model, self.data, self._q(q))).reshape(self.dof, self.dof)
 
-    def potential_energy(self, q) -> float:
+    def potential_energy(self, q: np.ndarray) -> float:
         """Gravitational potential ``V_g(q) = -sum_b m_b g . c_b(q)``, J (q: (n,), rad)."""
         return float(self._pin.computePotentialEnergy(self.model, self.data, self._q(q)))
 
-    def forward_dynamics(self, q, qd, tau) -> np.ndarray:
+    def forward_dynamics(self, q: np.ndarray, qd: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Link acceleration ``M^{-1} (tau - C qd - g)`` by ABA, shape (n,), rad/s^2.
 
         Parameters
