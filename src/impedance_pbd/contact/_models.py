@@ -145,7 +145,8 @@ class KelvinVoigt:
     model_id = KELVIN_VOIGT
     exponent = 1.0
 
-    def normal_force(self, delta, delta_dot):
+    def normal_force(self, delta: float | np.ndarray,
+                     delta_dot: float | np.ndarray) -> np.ndarray:
         """Normal force magnitude, N, for penetration ``delta`` (m) and rate (m/s)."""
         delta = np.asarray(delta, dtype=np.float64)
         f = self.stiffness * delta + self.damping * np.asarray(delta_dot, dtype=np.float64)
@@ -173,7 +174,8 @@ class HuntCrossley:
 
     model_id = HUNT_CROSSLEY
 
-    def normal_force(self, delta, delta_dot):
+    def normal_force(self, delta: float | np.ndarray,
+                     delta_dot: float | np.ndarray) -> np.ndarray:
         """Normal force magnitude, N (see :class:`KelvinVoigt`)."""
         delta = np.asarray(delta, dtype=np.float64)
         de = np.where(delta > 0.0, np.abs(delta), 0.0) ** self.exponent
@@ -245,7 +247,7 @@ class Environment:
         """Force the end-effector applies to the environment, ``f = -f_ext``, N."""
         return -self.force_on_robot(x, xd)
 
-    def normal_force(self, x: np.ndarray, xd: np.ndarray):
+    def normal_force(self, x: np.ndarray, xd: np.ndarray) -> np.ndarray:
         """Normal force magnitude ``f_n >= 0`` (unilateral law), N."""
         if self.law is None:
             return np.zeros(np.shape(x)[:-1])

@@ -37,6 +37,9 @@ import numpy as np
 
 from impedance_pbd.errors import InputError
 
+if TYPE_CHECKING:
+    from impedance_pbd.robots._urdf import UrdfArm
+
 __all__ = ["CartesianGainsN", "static_link_position_n", "link_side_pose_n",
            "quaternion_error", "task_potential_n", "cartesian_input_n", "motor_torque_n"]
 
@@ -113,7 +116,7 @@ class CartesianGainsN:
         """True when a null-space term is active."""
         return self._nullspace
 
-    def scaling_for(self, arm) -> np.ndarray:
+    def scaling_for(self, arm: UrdfArm) -> np.ndarray:
         """B_theta for ``arm`` (n,), checked ``0 < B_theta <= B``, kg m^2."""
         B = arm.rotor_inertia
         if self.inertia_scaling is None:
@@ -124,7 +127,7 @@ class CartesianGainsN:
         return bt
 
 
-def static_link_position_n(arm, theta, iterations: int | None = None,
+def static_link_position_n(arm: UrdfArm, theta: np.ndarray, iterations: int | None = None,
                            tol: float = 1e-14, max_iterations: int = 100) -> np.ndarray:
     """``q_bar(theta)``: the root of ``q + K^{-1} g(q) = theta`` (5.10)-(5.11), rad.
 
@@ -160,7 +163,8 @@ def static_link_position_n(arm, theta, iterations: int | None = None,
     return q
 
 
-def link_side_pose_n(arm, theta, iterations: int | None = None):
+def link_side_pose_n(arm: UrdfArm, theta: np.ndarray, iterations: int | None = None
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Pose and exact Jacobian of the task error evaluated at ``q_bar(theta)``.
 
     Parameters
@@ -196,7 +200,7 @@ def link_side_pose_n(arm, theta, iterations: int | None = None):
     return qb, x, R, Jbar
 
 
-def quaternion_error(R, R_ref) -> tuple[float, np.ndarray]:
+def quaternion_error(R: np.ndarray, R_ref: np.ndarray) -> tuple[float, np.ndarray]:
     """Unit quaternion ``(eta, eps)`` of ``R_ref^T R`` with ``eta >= 0``.
 
     Parameters
@@ -239,7 +243,8 @@ def _skew(v: np.ndarray) -> np.ndarray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
-def task_potential_n(arm, gains: CartesianGainsN, theta, x_ref, R_ref=None,
+def task_potential_n(arm: UrdfArm, gains: CartesianGainsN, theta: np.ndarray, x_ref: np.ndarray,
+                     R_ref: np.ndarray | None = None,
                      iterations: int | None = None) -> float:
     """Potential of the Cartesian springs at ``q_bar(theta)``, J.
 
@@ -268,9 +273,12 @@ def task_potential_n(arm, gains: CartesianGainsN, theta, x_ref, R_ref=None,
     return float(V)
 
 
-def cartesian_input_n(arm, gains: CartesianGainsN, theta, thetad, x_ref, xd_ref=None,
-                      R_ref=None, theta_null=None, law: str = "cartesian",
-                      iterations: int | None = None, stiffness=None, damping=None):
+def cartesian_input_n(arm: UrdfArm, gains: CartesianGainsN, theta: np.ndarray,
+                      thetad: np.ndarray, x_ref: np.ndarray, xd_ref: np.ndarray | None = None,
+                      R_ref: np.ndarray | None = None, theta_null: np.ndarray | None = None,
+                      law: str = "cartesian", iterations: int | None = None,
+                      stiffness: np.ndarray | None = None, damping: np.ndarray | None = None
+                      ) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     """Outer-loop torque ``u`` (n,) of the n-joint Cartesian impedance law, N m.
 
     Parameters
@@ -338,7 +346,8 @@ def cartesian_input_n(arm, gains: CartesianGainsN, theta, thetad, x_ref, xd_ref=
     return u, info
 
 
-def motor_torque_n(rotor_inertia, inertia_scaling, u, tau) -> np.ndarray:
+def motor_torque_n(rotor_inertia: np.ndarray, inertia_scaling: np.ndarray, u: np.ndarray,
+                   tau: np.ndarray) -> np.ndarray:
     """Torque-feedback inner law (4.9) for n joints, N m.
 
     ``tau_m = B B_th^{-1} u + (I - B B_th^{-1}) tau``.

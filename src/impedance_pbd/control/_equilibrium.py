@@ -18,6 +18,7 @@ from the simulated end state.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy.optimize import root
@@ -25,6 +26,10 @@ from scipy.optimize import root
 from impedance_pbd.control._gains import ControllerConfig, ImpedanceGains
 from impedance_pbd.control._laws import ControlReference, control_input
 from impedance_pbd.errors import InputError
+
+if TYPE_CHECKING:
+    from impedance_pbd.contact import Environment
+    from impedance_pbd.robots._base import Robot
 
 __all__ = ["Equilibrium", "exact_equilibrium"]
 
@@ -58,8 +63,9 @@ def _static_reaction(environment, x: np.ndarray) -> np.ndarray:
     return environment.force_on_robot(x, np.zeros(3))
 
 
-def exact_equilibrium(robot, config: ControllerConfig, reference: ControlReference,
-                      environment, q0, theta0, gains: ImpedanceGains | None = None,
+def exact_equilibrium(robot: Robot, config: ControllerConfig, reference: ControlReference,
+                      environment: Environment | None, q0: np.ndarray, theta0: np.ndarray,
+                      gains: ImpedanceGains | None = None,
                       tol: float = 1e-12) -> Equilibrium:
     """Solve (4.35)-(4.36) for ``(q, theta)`` with a root finder.
 

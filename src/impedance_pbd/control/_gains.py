@@ -8,6 +8,7 @@ packers here fill them by name.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -66,7 +67,7 @@ def _matrix(name: str, value, n: int) -> np.ndarray:
     return a
 
 
-def axis_mask(axes) -> np.ndarray:
+def axis_mask(axes: Iterable[str]) -> np.ndarray:
     """Selection matrix ``P = diag(mask)`` (3, 3) of the controlled Cartesian axes."""
     axes = tuple(axes)
     bad = [a for a in axes if a not in AXES]
@@ -75,7 +76,8 @@ def axis_mask(axes) -> np.ndarray:
     return np.diag([1.0 if a in axes else 0.0 for a in AXES])
 
 
-def normal_tangential_stiffness(normal, k_normal: float, k_tangential: float) -> np.ndarray:
+def normal_tangential_stiffness(normal: np.ndarray, k_normal: float,
+                                k_tangential: float) -> np.ndarray:
     """``K_x = k_f n n^T + k_p (I - n n^T)`` (thesis case B before (4.46)).
 
     Parameters
@@ -123,7 +125,7 @@ class ImpedanceGains:
                              f"{self.inertia_scaling!r}")
         object.__setattr__(self, "inertia_scaling", b)
 
-    def masked(self, axes) -> ImpedanceGains:
+    def masked(self, axes: Iterable[str]) -> ImpedanceGains:
         """The same gains with K_x, D_x restricted to the controlled ``axes`` (P K P)."""
         P = axis_mask(axes)
         return ImpedanceGains(P @ self.stiffness_x @ P, P @ self.damping_x @ P,

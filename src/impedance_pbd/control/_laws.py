@@ -9,10 +9,14 @@ their own.  ``robot`` is any :class:`impedance_pbd.robots.Robot` (numpy models
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from impedance_pbd.control._gains import ControllerConfig, ImpedanceGains
+
+if TYPE_CHECKING:
+    from impedance_pbd.robots._base import Robot
 
 __all__ = [
     "ControlReference",
@@ -46,7 +50,7 @@ class ControlReference:
     thetadd: np.ndarray = field(default_factory=lambda: np.zeros(2))
 
 
-def static_link_position(robot, theta: np.ndarray, iterations: int = 5,
+def static_link_position(robot: Robot, theta: np.ndarray, iterations: int = 5,
                          solver: str = "fixed-point") -> np.ndarray:
     """Static link-position estimate ``q_bar(theta)`` by (5.10)-(5.11).
 
@@ -80,7 +84,7 @@ def static_link_position(robot, theta: np.ndarray, iterations: int = 5,
     return q
 
 
-def motor_gravity(robot, theta: np.ndarray, mode: str = "motor",
+def motor_gravity(robot: Robot, theta: np.ndarray, mode: str = "motor",
                   iterations: int = 5, solver: str = "fixed-point") -> np.ndarray:
     """Gravity compensation from motor positions (docs/theory.md §4.2), N m.
 
@@ -107,8 +111,9 @@ def motor_gravity(robot, theta: np.ndarray, mode: str = "motor",
     return robot.gravity(static_link_position(robot, theta, iterations, solver))
 
 
-def motor_reference(robot, q_d: np.ndarray, qd_d: np.ndarray | None = None,
-                    qdd_d: np.ndarray | None = None, eps: float = 1e-6):
+def motor_reference(robot: Robot, q_d: np.ndarray, qd_d: np.ndarray | None = None,
+                    qdd_d: np.ndarray | None = None, eps: float = 1e-6
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Motor-side reference for a desired link trajectory: ``theta = h(q_d)`` (4.14).
 
     ``h(q) = q + K^{-1} g(q)``, so ``theta_dot = (I + K^{-1} G) q_dot`` and
@@ -146,8 +151,8 @@ def motor_reference(robot, q_d: np.ndarray, qd_d: np.ndarray | None = None,
     return th, thd, thdd
 
 
-def link_side_pose(robot, theta: np.ndarray, error_at: str = "link", iterations: int = 5,
-                   solver: str = "fixed-point"):
+def link_side_pose(robot: Robot, theta: np.ndarray, error_at: str = "link", iterations: int = 5,
+                   solver: str = "fixed-point") -> tuple[np.ndarray, np.ndarray]:
     """Position and Jacobian at which the Cartesian error is evaluated (docs/theory.md §4.3).
 
     Parameters
@@ -183,7 +188,7 @@ def link_side_pose(robot, theta: np.ndarray, error_at: str = "link", iterations:
     return robot.forward_kinematics(qb), J
 
 
-def control_input(robot, config: ControllerConfig, gains: ImpedanceGains,
+def control_input(robot: Robot, config: ControllerConfig, gains: ImpedanceGains,
                   theta: np.ndarray, thetad: np.ndarray, ref: ControlReference) -> np.ndarray:
     """The control input ``u`` of (4.10), (4.24) or (4.30), N m.
 
@@ -244,7 +249,7 @@ def motor_torque(rotor_inertia: np.ndarray, inertia_scaling: np.ndarray, u: np.n
     return r * u + (1.0 - r) * np.asarray(tau, dtype=np.float64)
 
 
-def controller_torque(robot, config: ControllerConfig, gains: ImpedanceGains,
+def controller_torque(robot: Robot, config: ControllerConfig, gains: ImpedanceGains,
                       theta: np.ndarray, thetad: np.ndarray, tau: np.ndarray,
                       ref: ControlReference) -> np.ndarray:
     """Motor torque ``tau_m`` (N m) of the configured law: (4.9) around ``u``.

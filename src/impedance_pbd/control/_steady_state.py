@@ -17,14 +17,21 @@ otherwise.  The sign of ``n`` does not matter here (only ``n n^T`` enters).
 
 from __future__ import annotations
 
+from typing import overload
+
 import numpy as np
+from numpy.typing import ArrayLike
 
 from impedance_pbd.errors import InputError
 
 __all__ = ["apparent_stiffness", "steady_state_directional", "steady_state_isotropic"]
 
 
-def apparent_stiffness(k_E, k):
+@overload
+def apparent_stiffness(k_E: float, k: float) -> float: ...
+@overload
+def apparent_stiffness(k_E: ArrayLike, k: ArrayLike) -> float | np.ndarray: ...
+def apparent_stiffness(k_E: ArrayLike, k: ArrayLike) -> float | np.ndarray:
     """Series stiffness of environment and controller, ``k_E k / (k_E + k)``.
 
     The equivalent stiffness of (4.45)/(4.51): about ``k`` if ``k_E >> k``
@@ -48,7 +55,9 @@ def apparent_stiffness(k_E, k):
     return out if out.ndim else float(out)
 
 
-def steady_state_isotropic(x_ref, x_E, normal, k_E, k_x, delta=None):
+def steady_state_isotropic(x_ref: ArrayLike, x_E: ArrayLike, normal: ArrayLike, k_E: ArrayLike,
+                           k_x: ArrayLike, delta: ArrayLike | None = None
+                           ) -> tuple[np.ndarray, np.ndarray]:
     """Equilibrium for the isotropic stiffness ``K_x = k_x I``, (4.40)-(4.45).
 
     ::
@@ -83,7 +92,9 @@ def steady_state_isotropic(x_ref, x_E, normal, k_E, k_x, delta=None):
     return steady_state_directional(x_ref, x_E, normal, k_E, k_x, k_x, delta)
 
 
-def steady_state_directional(x_ref, x_E, normal, k_E, k_f, k_p, delta=None):
+def steady_state_directional(x_ref: ArrayLike, x_E: ArrayLike, normal: ArrayLike, k_E: ArrayLike,
+                             k_f: ArrayLike, k_p: ArrayLike, delta: ArrayLike | None = None
+                             ) -> tuple[np.ndarray, np.ndarray]:
     """Equilibrium for ``K_x = k_f n n^T + k_p (I - n n^T)``, (4.46)-(4.51).
 
     ::
