@@ -29,7 +29,7 @@ and the key, what was expected and what came.  Kinds:
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import MISSING, fields
 from types import MappingProxyType
 from typing import Any
@@ -45,7 +45,8 @@ MAX_HOURS_ENV = "IMPEDANCE_PBD_MAX_HOURS"
 DEFAULT_MAX_HOURS = 1.0
 
 def spec(kind: str, *, minimum: float | None = None, maximum: float | None = None,
-         exclusive_minimum: bool = False, choices=None, length: int | None = None,
+         exclusive_minimum: bool = False, choices: Sequence[str] | None = None,
+         length: int | None = None,
          size: int | None = None, sub: type | None = None, allow_inf: bool = False,
          scalar_ok: bool = False, unit: str = "", doc: str = "") -> dict[str, Any]:
     """Field metadata for :func:`parse_table` (see the module docstring).
@@ -248,7 +249,7 @@ def _loc(where: str, section: str, key: str | None = None) -> str:
     return f"{head} {key}" if key is not None else head
 
 
-def parse_table(cls: type, table: dict, where: str, section: str = ""):
+def parse_table(cls: type, table: dict, where: str, section: str = "") -> Any:
     """Parse ``table`` into the frozen dataclass ``cls`` (see the module docstring).
 
     Parameters

@@ -19,6 +19,8 @@ parse_table, spec           the validator, for other file sections
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from impedance_pbd.config._validate import parse_table, spec
 from impedance_pbd.scenarios._build import build_simulation, simulate_scenario, time_grid
 from impedance_pbd.scenarios._load import (
@@ -28,6 +30,11 @@ from impedance_pbd.scenarios._load import (
     parse_scenario,
 )
 from impedance_pbd.scenarios._schema import Scenario
+
+if TYPE_CHECKING:
+    from pathlib import Path
+
+    from impedance_pbd.simulation import SimResult
 
 __all__ = [
     "Scenario",
@@ -44,7 +51,7 @@ __all__ = [
 ]
 
 
-def run_scenario(source):
+def run_scenario(source: str | Path) -> SimResult:
     """Load and simulate a scenario.
 
     Parameters

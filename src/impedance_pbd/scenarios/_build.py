@@ -218,7 +218,7 @@ def _steps(t, initial, steps, shape, omega_n, zeta):
     return pos, vel, acc
 
 
-def build_simulation(sc: Scenario):
+def build_simulation(sc: Scenario) -> tuple[SimulationSetup, InitialState, ReferenceInputs]:
     """The simulator inputs of a scenario.
 
     Returns

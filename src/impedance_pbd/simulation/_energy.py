@@ -23,7 +23,7 @@ has no such potential and ``law="gravity"`` none either (use the hand's work).
 
 from __future__ import annotations
 
-from typing import cast
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
@@ -31,10 +31,14 @@ from impedance_pbd.contact import HuntCrossley
 from impedance_pbd.control._laws import link_side_pose, static_link_position
 from impedance_pbd.errors import InputError
 
+if TYPE_CHECKING:
+    from impedance_pbd.simulation._result import SimResult
+    from impedance_pbd.simulation._runner import SimulationSetup
+
 __all__ = ["storage_function"]
 
 
-def storage_function(setup, result) -> dict[str, np.ndarray]:
+def storage_function(setup: SimulationSetup, result: SimResult) -> dict[str, np.ndarray]:
     """Evaluate the storage function along a simulation.
 
     Parameters

@@ -15,11 +15,15 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from impedance_pbd._flat import FlatLayout
 from impedance_pbd.errors import InputError
+
+if TYPE_CHECKING:
+    from impedance_pbd.robots._base import Robot
 
 __all__ = ["MotorFriction", "FlexibleJointPlant", "HandGuide", "friction_torque",
            "PLANT", "PLANT_NPARAM"]
@@ -130,7 +134,7 @@ class FlexibleJointPlant:
                            _vec2("torque_limit", self.torque_limit, positive=True,
                                  allow_inf=True))
 
-    def kernel_params(self, robot, hand: HandGuide | None = None) -> np.ndarray:
+    def kernel_params(self, robot: Robot, hand: HandGuide | None = None) -> np.ndarray:
         """Flat parameters :data:`PLANT` (PLANT_NPARAM,) for ``robot``."""
         K = np.asarray(robot.joint_stiffness, dtype=np.float64)
         B = np.asarray(robot.rotor_inertia, dtype=np.float64)

@@ -11,13 +11,18 @@ variants, or ``theta_ref = q_d`` (the literal law with ``Lambda(theta)``).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numba import njit
 
 from impedance_pbd.errors import InputError
 from impedance_pbd.robots._kernels import gravity, gravity_jacobian, kinematics
+
+if TYPE_CHECKING:
+    from impedance_pbd.robots._base import Robot
 
 __all__ = ["LinkReference", "track_cartesian", "motor_side_reference"]
 
@@ -122,7 +127,8 @@ def _track(arm, prm, target, target_d, target_dd, mask, q0, max_iter, tol, eps):
     return q, qd, qdd, x, xd, xdd, resid
 
 
-def track_cartesian(robot, position, velocity, acceleration, axes, q_start,
+def track_cartesian(robot: Robot, position: np.ndarray, velocity: np.ndarray,
+                    acceleration: np.ndarray, axes: Sequence[str], q_start: np.ndarray,
                     tol: float = 1e-6) -> LinkReference:
     """Link reference that puts the tip on ``position`` along ``axes``.
 
@@ -191,7 +197,8 @@ def _motor_side(arm, prm, k1, k2, q, qd, qdd, eps):
     return th, thd, thdd
 
 
-def motor_side_reference(robot, q, qd, qdd, offset: bool = True):
+def motor_side_reference(robot: Robot, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray,
+                         offset: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Motor-side reference ``theta_ref = h(q_d)`` (4.14) and its derivatives.
 
     Compiled twin of :func:`impedance_pbd.control.motor_reference` (tested

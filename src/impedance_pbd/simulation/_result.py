@@ -8,6 +8,7 @@ joint suffix: ``q_1, q_2``, ``x_x, x_y, x_z``, ``force_x`` ...
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field, fields
 from typing import Any
 
@@ -164,27 +165,27 @@ class SimResult:
                                             for k in keys])
         return cls(**kw, metadata=dict(metadata or {}))
 
-    def to_csv(self, path) -> None:
+    def to_csv(self, path: str | os.PathLike) -> None:
         """Write a CSV file (header + 17-significant-digit rows; bit-exact round trip)."""
         from impedance_pbd.logs._results import write_csv
 
         write_csv(self, path)
 
-    def to_parquet(self, path) -> None:
+    def to_parquet(self, path: str | os.PathLike) -> None:
         """Write a Parquet file (metadata as JSON in the schema metadata)."""
         from impedance_pbd.logs._results import write_parquet
 
         write_parquet(self, path)
 
     @classmethod
-    def from_csv(cls, path) -> SimResult:
+    def from_csv(cls, path: str | os.PathLike) -> SimResult:
         """Read a file written by :meth:`to_csv`."""
         from impedance_pbd.logs._results import read_csv
 
         return read_csv(path)
 
     @classmethod
-    def from_parquet(cls, path) -> SimResult:
+    def from_parquet(cls, path: str | os.PathLike) -> SimResult:
         """Read a file written by :meth:`to_parquet`."""
         from impedance_pbd.logs._results import read_parquet
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -95,7 +96,7 @@ class GainSchedule:
     damping_theta: np.ndarray | None = None
     inertia_scaling: np.ndarray | None = None
 
-    def flat(self, base: ImpedanceGains, n: int, axes, name: str) -> np.ndarray:
+    def flat(self, base: ImpedanceGains, n: int, axes: Iterable[str], name: str) -> np.ndarray:
         """(n, GAIN_NPARAM) gains: the schedule over ``base`` (masked to ``axes``)."""
         from impedance_pbd.control._gains import axis_mask
 

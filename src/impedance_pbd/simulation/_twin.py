@@ -11,6 +11,7 @@ kernel; meant for short runs.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -47,7 +48,8 @@ DORMAND_PRINCE: dict[str, Any] = {
 }
 
 
-def dormand_prince_step(f, t: float, y: np.ndarray, h: float) -> np.ndarray:
+def dormand_prince_step(f: Callable[[float, np.ndarray, int], np.ndarray], t: float,
+                        y: np.ndarray, h: float) -> np.ndarray:
     """One fixed step of the 5th-order Dormand-Prince formula (Simulink ode5).
 
     Parameters
@@ -71,7 +73,8 @@ def dormand_prince_step(f, t: float, y: np.ndarray, h: float) -> np.ndarray:
 
 
 def closed_loop_derivative(setup: SimulationSetup, y: np.ndarray, ref: np.ndarray,
-                           gains: ImpedanceGains, Q: float, held_tau_m=None):
+                           gains: ImpedanceGains, Q: float, held_tau_m: np.ndarray | None = None
+                           ) -> tuple[np.ndarray, dict[str, Any]]:
     """Derivative of the state ``y`` (10,) and the observed signals.
 
     ``ref`` is the reference vector (REF_NPARAM,) at this instant.  Returns

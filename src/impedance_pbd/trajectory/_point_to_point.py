@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.linalg import expm
 
 from impedance_pbd.errors import InputError
@@ -57,7 +58,8 @@ def _zoh(A: np.ndarray, B: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray
     return E[:n, :n], E[:n, n]
 
 
-def point_to_point(t, step_times, step_values, initial, omega_n: float = 4.0,
+def point_to_point(t: ArrayLike, step_times: ArrayLike, step_values: ArrayLike,
+                   initial: ArrayLike, omega_n: float = 4.0,
                    zeta: float = 1.0) -> ReferenceTrajectory:
     """Smooth step setpoints with the 4th-order filter (5.4).
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from impedance_pbd.errors import InputError
 
@@ -37,7 +38,9 @@ def _stiffness(value, name: str, allow_inf: bool = False) -> np.ndarray:
     return k
 
 
-def constrained_setpoint(x_des, f_des, normal, surface_point, k_f, k_E=None) -> np.ndarray:
+def constrained_setpoint(x_des: ArrayLike, f_des: ArrayLike, normal: ArrayLike,
+                         surface_point: ArrayLike, k_f: ArrayLike,
+                         k_E: ArrayLike | None = None) -> np.ndarray:
     """Cartesian setpoint that gives a desired tangential position and normal force.
 
     Tangential directions: ``x_ref = x_des`` (6.6).  Normal direction: for a

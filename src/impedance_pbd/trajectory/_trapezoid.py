@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from impedance_pbd.errors import InputError
 from impedance_pbd.trajectory._reference import (
@@ -80,7 +81,8 @@ def _limits(value, name: str, d: int) -> np.ndarray:
     return arr
 
 
-def trapezoid(t, start, goal, v_max, a_max, t_start: float = 0.0) -> ReferenceTrajectory:
+def trapezoid(t: ArrayLike, start: ArrayLike, goal: ArrayLike, v_max: ArrayLike,
+              a_max: ArrayLike, t_start: float = 0.0) -> ReferenceTrajectory:
     """Straight-line move with a trapezoidal velocity profile.
 
     The path parameter follows the standard profile (constant acceleration,
@@ -127,7 +129,8 @@ def trapezoid(t, start, goal, v_max, a_max, t_start: float = 0.0) -> ReferenceTr
                                acceleration=sdd[:, None] * u)
 
 
-def trapezoid_waypoints(t, waypoints, v_max, a_max, t_start: float = 0.0,
+def trapezoid_waypoints(t: ArrayLike, waypoints: ArrayLike, v_max: ArrayLike, a_max: ArrayLike,
+                        t_start: float = 0.0,
                         dwell: float = 0.0) -> ReferenceTrajectory:
     """Chain trapezoidal moves through waypoints (e.g. back-and-forth moves, Fig. 6.16).
 
