@@ -71,32 +71,42 @@ def _public_callables(package):
                     yield f"{name}.{attr}", member
 
 
+
+def _unannotated(fn) -> list[str]:
+    """Names of the parameters of ``fn`` without a type (and "return" when that has none)."""
+    sig = inspect.signature(fn)
+    missing = [p.name for i, p in enumerate(sig.parameters.values())
+               if p.annotation is inspect.Parameter.empty
+               and not (i == 0 and p.name in ("self", "cls"))]
+    if sig.return_annotation is inspect.Signature.empty:
+        missing.append("return")
+    return missing
+
+
 @pytest.mark.parametrize("package", PACKAGES)
 def test_public_api_is_fully_annotated(package):
     """Every parameter and the return of each public function / method carries a type."""
-    bad = []
-    for qual, fn in _public_callables(package):
-        sig = inspect.signature(fn)
-        missing = [p.name for i, p in enumerate(sig.parameters.values())
-                   if p.annotation is inspect.Parameter.empty
-                   and not (i == 0 and p.name in ("self", "cls"))]
-        if sig.return_annotation is inspect.Signature.empty:
-            missing.append("return")
-        if missing:
-            bad.append(f"{qual}: {missing}")
+    bad = [f"{qual}: {m}" for qual, fn in _public_callables(package) if (m := _unannotated(fn))]
     assert not bad, bad
 
 
-def test_annotation_check_sees_a_missing_annotation(monkeypatch):
-    """The walk above finds an unannotated parameter and return (it can fail)."""
+def test_annotation_check_can_fail(monkeypatch):
+    """The walk reaches a function added to ``__all__`` and reports what it lacks."""
     import impedance_pbd.thesis as thesis
 
-    def untyped(x, y: int):
+    def untyped(x, y: int, *args, **kw):
         return x
 
-    monkeypatch.setattr(thesis, "__all__", [*thesis.__all__, "untyped"], raising=True)
+    class Untyped:
+        def method(self, a: float):
+            return a
+
+    monkeypatch.setattr(thesis, "__all__", [*thesis.__all__, "untyped", "Untyped"])
     monkeypatch.setattr(thesis, "untyped", untyped, raising=False)
+    monkeypatch.setattr(thesis, "Untyped", Untyped, raising=False)
+    Untyped.__module__ = "impedance_pbd.thesis"
+    Untyped.method.__module__ = "impedance_pbd.thesis"
+    untyped.__module__ = "impedance_pbd.thesis"
     found = dict(_public_callables("thesis"))
-    sig = inspect.signature(found["untyped"])
-    assert sig.parameters["x"].annotation is inspect.Parameter.empty
-    assert sig.return_annotation is inspect.Signature.empty
+    assert _unannotated(found["untyped"]) == ["x", "args", "kw", "return"]
+    assert _unannotated(found["Untyped.method"]) == ["return"]

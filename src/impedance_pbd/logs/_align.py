@@ -124,7 +124,8 @@ def stream_stats(s: Stream) -> StreamStats:
 
 
 def align_streams(streams: list[Stream], rate_hz: float | None = None, max_gap: float = 3.5,
-                  t0: float | None = None, columns: tuple[str, ...] = ()):
+                  t0: float | None = None, columns: tuple[str, ...] = ()
+                  ) -> tuple[np.ndarray, dict[str, np.ndarray], list[StreamStats]]:
     """Interpolate streams onto one uniform grid over their common span.
 
     Parameters

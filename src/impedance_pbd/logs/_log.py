@@ -203,7 +203,8 @@ def check_time(t: np.ndarray, source: str,
 
 def resample_uniform(t: np.ndarray, position: np.ndarray, force: np.ndarray,
                      extra: dict[str, np.ndarray] | None = None, source: str = "<memory>",
-                     label: Callable[[int], str] = _sample_label):
+                     label: Callable[[int], str] = _sample_label
+                     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict[str, np.ndarray], str]:
     """Linear interpolation of a jittered log onto a uniform time grid.
 
     The grid starts at ``t[0]`` and ends at ``t[-1]``; its interval is the

@@ -36,7 +36,9 @@ __all__ = ["replay", "upsample_plan", "check_torque_limits", "check_plan_reach"]
 _NAMES = "xyz"
 
 
-def upsample_plan(plan: ReplayPlan, time_step: float, tail: float = 0.0):
+def upsample_plan(plan: ReplayPlan, time_step: float, tail: float = 0.0
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray,
+                             np.ndarray, np.ndarray, np.ndarray]:
     """Resample the plan onto a ``time_step`` grid.
 
     The setpoint and its velocity are interpolated linearly; the stiffness,

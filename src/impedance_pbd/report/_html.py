@@ -15,11 +15,12 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, overload
+from typing import TYPE_CHECKING, Any, cast, overload
 
 import numpy as np
 
 if TYPE_CHECKING:
+    import plotly.graph_objects as go
     from matplotlib.figure import Figure
 
 __all__ = ["HtmlReport", "figure_to_png", "envelope_indices", "new_figure",
@@ -286,7 +287,8 @@ class HtmlReport:
         self._cur().blocks.append("".join(out))
         return self
 
-    def figure(self, png, caption: str = "", name: str = "figure.png") -> HtmlReport:
+    def figure(self, png: str | os.PathLike | bytes | Figure, caption: str = "",
+               name: str = "figure.png") -> HtmlReport:
         """Embed a PNG (a file path, or a matplotlib Figure rendered here) with a caption.
 
         Parameters
@@ -298,7 +300,7 @@ class HtmlReport:
             Alt text when ``png`` is a Figure or bytes.
         """
         if hasattr(png, "savefig"):
-            raw, alt = figure_to_png(png), name
+            raw, alt = figure_to_png(cast("Figure", png)), name  # a Figure (duck-typed)
         elif isinstance(png, bytes):
             raw, alt = png, name
         else:
@@ -311,7 +313,7 @@ class HtmlReport:
         )
         return self
 
-    def interactive(self, fig, caption: str = "") -> HtmlReport:
+    def interactive(self, fig: go.Figure, caption: str = "") -> HtmlReport:
         """Embed an interactive plotly figure; plotly.js is inlined once in the page.
 
         Parameters

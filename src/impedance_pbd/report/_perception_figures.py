@@ -14,10 +14,17 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from impedance_pbd.report._html import axes_in, figure_to_png, styled, subplots_in
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from impedance_pbd.perception import Identification
 
 __all__ = [
     "plot_parameter_block",
@@ -73,7 +80,7 @@ def _batch_segments(ident):
 
 
 @styled
-def plot_parameter_block(ident, block: str, fig=None):
+def plot_parameter_block(ident: Identification, block: str, fig: Figure | None = None) -> Figure:
     """Recursive and batch estimates of one block of ``Theta_I`` with uncertainty.
 
     Parameters
@@ -134,7 +141,7 @@ def plot_parameter_block(ident, block: str, fig=None):
 
 
 @styled
-def plot_output(ident, fig=None):
+def plot_output(ident: Identification, fig: Figure | None = None) -> Figure:
     """Measured ``phi`` versus model output ``phi_hat`` and the error (Fig. 5.8).
 
     Parameters
@@ -178,7 +185,7 @@ def plot_output(ident, fig=None):
 
 
 @styled
-def plot_speed(ident, ax=None):
+def plot_speed(ident: Identification, ax: Axes | None = None) -> Figure:
     """Norm of the VSF velocity and the low-speed bound ``X_H/T_H`` (Fig. 5.4).
 
     Parameters
@@ -206,7 +213,7 @@ def plot_speed(ident, ax=None):
 
 
 @styled
-def plot_force(ident, ax=None):
+def plot_force(ident: Identification, ax: Axes | None = None) -> Figure:
     """Identified force components and discontinuities (Fig. 5.2).
 
     Parameters
@@ -281,7 +288,8 @@ def direction_angles(U: np.ndarray) -> np.ndarray:
 
 
 @styled
-def plot_contact_directions(ident, fig=None):
+def plot_contact_directions(ident: Identification,
+                            fig: Figure | None = None) -> Figure | None:
     """Angles of the singular vectors to the first axis and singular values in
     contact (Figs. F.25-F.26), plus the designed ``K_x`` (F.27).
 
@@ -339,7 +347,7 @@ def plot_contact_directions(ident, fig=None):
     return fig
 
 
-def perception_figures(ident) -> dict:
+def perception_figures(ident: Identification) -> dict:
     """Every perception figure of an :class:`Identification`, by file stem.
 
     Parameters
@@ -363,7 +371,7 @@ def perception_figures(ident) -> dict:
     return figs
 
 
-def write_perception_figures(ident, out_dir: str | os.PathLike) -> list[Path]:
+def write_perception_figures(ident: Identification, out_dir: str | os.PathLike) -> list[Path]:
     """Write all perception figures of an :class:`Identification` as PNG.
 
     Files: ``force.png`` (5.2), ``speed.png`` (5.4), ``bias.png`` (5.5),

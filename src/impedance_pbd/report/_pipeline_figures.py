@@ -13,11 +13,17 @@ import math
 import os
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from impedance_pbd.report._html import HtmlReport, figure_to_png, styled, subplots_in
+
+if TYPE_CHECKING:
+    import plotly.graph_objects as go
+    from matplotlib.figure import Figure
+
+    from impedance_pbd.pipeline import ReplayOutcome, TaskResult
 
 __all__ = ["plot_demonstration", "plot_replay", "plot_stiffness_schedule", "plot_errors",
            "interactive_demonstration", "interactive_identification", "interactive_replay",
@@ -39,7 +45,7 @@ def _contact_lines(ax, plan) -> None:
 
 
 @styled
-def plot_demonstration(result, fig=None):
+def plot_demonstration(result: TaskResult, fig: Figure | None = None) -> Figure:
     """Demonstrated positions (controlled axes), hand path and normal force.
 
     Parameters
@@ -76,7 +82,7 @@ def plot_demonstration(result, fig=None):
 
 
 @styled
-def plot_replay(result, outcome, fig=None):
+def plot_replay(result: TaskResult, outcome: ReplayOutcome, fig: Figure | None = None) -> Figure:
     """Replayed vs demonstrated positions and normal force on one surface.
 
     The contact phase Q of the hysteresis switch (0 free, 1 constrained) is on
@@ -129,7 +135,7 @@ def plot_replay(result, outcome, fig=None):
 
 
 @styled
-def plot_stiffness_schedule(result, fig=None):
+def plot_stiffness_schedule(result: TaskResult, fig: Figure | None = None) -> Figure:
     """The plan's K_x(t) entries and the replay's gain blend.
 
     Parameters
@@ -181,7 +187,7 @@ def _replay_errors(result, outcome, pos, frc):
 
 
 @styled
-def plot_errors(result, fig=None):
+def plot_errors(result: TaskResult, fig: Figure | None = None) -> Figure:
     """Tangential position error and normal force error of every replay.
 
     Parameters
@@ -270,7 +276,7 @@ def _shade_contacts(fig, plan, rows: int) -> None:
                           line_width=0, layer="below", row=r, col=1)
 
 
-def interactive_demonstration(result):
+def interactive_demonstration(result: TaskResult) -> go.Figure:
     """Zoomable demonstration: positions per controlled axis, hand path, normal force.
 
     Parameters
@@ -307,7 +313,7 @@ def interactive_demonstration(result):
     return fig
 
 
-def interactive_identification(result):
+def interactive_identification(result: TaskResult) -> go.Figure:
     """Zoomable recursive estimates of K (and the force) with their uncertainty bands.
 
     Parameters
@@ -338,6 +344,7 @@ def interactive_identification(result):
         fig.add_hline(y=prm.force_threshold, line={"color": "#d62728", "dash": "dash",
                                                    "width": 1}, row=1, col=1)
     fig.update_yaxes(title_text="force [N]", row=1, col=1)
+    # every one of segs has a batch estimate (s.batch below is not None)
     segs = [s for s in ident.segments if s.batch is not None and s.in_contact]
     for r, (a, b) in enumerate(pairs, start=2):
         th = rec.theta_I[:, 1 + a, b]
@@ -355,7 +362,7 @@ def interactive_identification(result):
         fig.add_trace(_line(go, rec.t, th, "recursive", "#1f77b4", width=1, show=first),
                       row=r, col=1)
         for k, s in enumerate(segs):
-            val = float(s.batch.theta_I[1 + a, b])
+            val = float(s.batch.theta_I[1 + a, b])  # type: ignore[union-attr]
             fig.add_trace(go.Scatter(x=[s.start_time, s.end_time], y=[val, val], mode="lines",
                                      line={"color": "#d62728", "dash": "dashdot", "width": 2},
                                      name="batch", legendgroup="batch",
@@ -363,7 +370,8 @@ def interactive_identification(result):
         lo_hi = np.percentile(th[np.isfinite(th)], [2.0, 98.0]) if np.isfinite(th).any() \
             else None
         if lo_hi is not None:
-            pts = [*lo_hi, *[float(s.batch.theta_I[1 + a, b]) for s in segs]]
+            pts = [*lo_hi, *[float(s.batch.theta_I[1 + a, b])  # type: ignore[union-attr]
+                             for s in segs]]
             span = max(max(pts) - min(pts), 1e-9 + 0.1 * abs(max(pts)))
             fig.update_yaxes(range=[min(pts) - 0.2 * span, max(pts) + 0.2 * span], row=r,
                              col=1)
@@ -378,7 +386,7 @@ def interactive_identification(result):
     return fig
 
 
-def interactive_replay(result, outcome):
+def interactive_replay(result: TaskResult, outcome: ReplayOutcome) -> go.Figure:
     """Zoomable replay on one surface: positions, setpoints, normal force, phase.
 
     Parameters
@@ -529,7 +537,7 @@ def _start_figures(result, workers: int):
     return stems, collect
 
 
-def render_figures(result, workers: int = 2) -> dict:
+def render_figures(result: TaskResult, workers: int = 2) -> dict:
     """Every PNG figure of the report as bytes, by file stem, in the report's order.
 
     Parameters
@@ -550,7 +558,7 @@ def render_figures(result, workers: int = 2) -> dict:
     return {s: b for s, b in zip(stems, collect(), strict=True) if b is not None}
 
 
-def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
+def write_pipeline_report(result: TaskResult, summary: dict, out_dir: str | os.PathLike,
                           interactive: bool = True, workers: int = 2) -> Path:
     """Write every figure into ``out_dir/figures`` and ``out_dir/report.html``.
 

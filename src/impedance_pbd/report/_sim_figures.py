@@ -10,7 +10,9 @@ lazily and no backend is selected.
 from __future__ import annotations
 
 import os
+from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -21,6 +23,13 @@ from impedance_pbd.report._html import (
     styled,
     subplots_in,
 )
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from impedance_pbd.simulation import SimResult
+    from impedance_pbd.thesis import Reproduction
 
 __all__ = [
     "plot_joint_tracking",
@@ -58,7 +67,8 @@ def _force_components(ax, t, force, s) -> None:
 
 
 @styled
-def plot_joint_tracking(result, title: str = "", variants: dict | None = None, fig=None):
+def plot_joint_tracking(result: SimResult, title: str = "", variants: dict | None = None,
+                        fig: Figure | None = None) -> Figure:
     """Link positions and setpoints (left) and link errors (right), like Fig. 5.9/5.13.
 
     Parameters
@@ -105,7 +115,8 @@ def plot_joint_tracking(result, title: str = "", variants: dict | None = None, f
 
 
 @styled
-def plot_cartesian_tracking(result, title: str = "", axes=_AX, fig=None):
+def plot_cartesian_tracking(result: SimResult, title: str = "", axes: Sequence[str] = _AX,
+                            fig: Figure | None = None) -> Figure:
     """End-effector positions and references per axis (Fig. 5.11/5.14/5.16/5.19).
 
     Parameters
@@ -138,7 +149,8 @@ def plot_cartesian_tracking(result, title: str = "", axes=_AX, fig=None):
 
 
 @styled
-def plot_cartesian_errors(result, title: str = "", axes=_AX, fig=None):
+def plot_cartesian_errors(result: SimResult, title: str = "", axes: Sequence[str] = _AX,
+                          fig: Figure | None = None) -> Figure:
     """Link-side Cartesian errors ``Lambda(q) - x_ref`` (Fig. 5.12/5.15).
 
     Parameters
@@ -171,7 +183,7 @@ def plot_cartesian_errors(result, title: str = "", axes=_AX, fig=None):
 
 
 @styled
-def plot_reference_profile(result, axis: str = "x", fig=None):
+def plot_reference_profile(result: SimResult, axis: str = "x", fig: Figure | None = None) -> Figure:
     """Position, velocity and acceleration of the point-to-point reference (Fig. 5.10).
 
     Parameters
@@ -203,8 +215,8 @@ def plot_reference_profile(result, axis: str = "x", fig=None):
 
 
 @styled
-def plot_contact_positions(result, surface: float | None = None, normal_axis: str = "y",
-                           title: str = "", fig=None):
+def plot_contact_positions(result: SimResult, surface: float | None = None, normal_axis: str = "y",
+                           title: str = "", fig: Figure | None = None) -> Figure:
     """Positions in the controlled directions with the surface (Fig. 5.16/5.19/5.3).
 
     Parameters
@@ -240,7 +252,8 @@ def plot_contact_positions(result, surface: float | None = None, normal_axis: st
 
 
 @styled
-def plot_contact_forces(result, desired: float | None = None, title: str = "", ax=None):
+def plot_contact_forces(result: SimResult, desired: float | None = None, title: str = "",
+                        ax: Axes | None = None) -> Figure:
     """Force on the environment and the desired force (Fig. 5.17/5.20).
 
     Parameters
@@ -270,8 +283,9 @@ def plot_contact_forces(result, desired: float | None = None, title: str = "", a
 
 
 @styled
-def plot_contact_errors(result, desired_force: float, tangential_axis: str = "x",
-                        normal_axis: str = "y", title: str = "", fig=None):
+def plot_contact_errors(result: SimResult, desired_force: float, tangential_axis: str = "x",
+                        normal_axis: str = "y", title: str = "",
+                        fig: Figure | None = None) -> Figure:
     """Tangential position error and normal force error (Fig. 5.18/5.21).
 
     Parameters
@@ -306,7 +320,7 @@ def plot_contact_errors(result, desired_force: float, tangential_axis: str = "x"
 
 
 @styled
-def plot_force_and_phase(result, title: str = "", fig=None):
+def plot_force_and_phase(result: SimResult, title: str = "", fig: Figure | None = None) -> Figure:
     """Force on the environment with the hysteresis switch and gain blend (Fig. 5.2).
 
     Parameters
@@ -340,7 +354,7 @@ def plot_force_and_phase(result, title: str = "", fig=None):
     return fig
 
 
-def result_overview_figures(result, axes=_AX) -> dict:
+def result_overview_figures(result: SimResult, axes: Sequence[str] = _AX) -> dict:
     """Figures for any simulation: positions, errors, forces (if any), joints.
 
     Parameters
@@ -368,7 +382,8 @@ def result_overview_figures(result, axes=_AX) -> dict:
     return figs
 
 
-def write_result_overview(result, out_dir: str | os.PathLike, axes=_AX) -> list[Path]:
+def write_result_overview(result: SimResult, out_dir: str | os.PathLike,
+                          axes: Sequence[str] = _AX) -> list[Path]:
     """Save :func:`result_overview_figures` as PNG in ``out_dir``.
 
     Parameters
@@ -431,7 +446,7 @@ def _reproduction_figures(rep) -> dict:
     return result_overview_figures(r)
 
 
-def write_reproduction_figures(rep, out_dir: str | os.PathLike) -> list[Path]:
+def write_reproduction_figures(rep: Reproduction, out_dir: str | os.PathLike) -> list[Path]:
     """Save the PNG figures of a :class:`~impedance_pbd.scenarios.Reproduction`.
 
     Parameters
