@@ -49,3 +49,64 @@ def test_cli_version(capsys):
         main(["--version"])
     assert exc.value.code == 0
     assert __version__ in capsys.readouterr().out
+
+
+def _public_callables(package):
+    """(qualified name, function) of every public function and method in ``__all__``."""
+    mod = importlib.import_module(f"impedance_pbd.{package}")
+    for name in mod.__all__:
+        obj = getattr(mod, name)
+        if inspect.isfunction(obj):
+            yield name, obj
+        elif inspect.isclass(obj) and obj.__module__.startswith("impedance_pbd"):
+            for attr, member in vars(obj).items():
+                if attr.startswith("_") and attr != "__init__":
+                    continue
+                if isinstance(member, (staticmethod, classmethod)):
+                    member = member.__func__
+                elif isinstance(member, property):
+                    member = member.fget
+                # dataclass-generated __init__ is annotated from the fields (checked by mypy)
+                if inspect.isfunction(member) and member.__module__.startswith("impedance_pbd"):
+                    yield f"{name}.{attr}", member
+
+
+
+def _unannotated(fn) -> list[str]:
+    """Names of the parameters of ``fn`` without a type (and "return" when that has none)."""
+    sig = inspect.signature(fn)
+    missing = [p.name for i, p in enumerate(sig.parameters.values())
+               if p.annotation is inspect.Parameter.empty
+               and not (i == 0 and p.name in ("self", "cls"))]
+    if sig.return_annotation is inspect.Signature.empty:
+        missing.append("return")
+    return missing
+
+
+@pytest.mark.parametrize("package", PACKAGES)
+def test_public_api_is_fully_annotated(package):
+    """Every parameter and the return of each public function / method carries a type."""
+    bad = [f"{qual}: {m}" for qual, fn in _public_callables(package) if (m := _unannotated(fn))]
+    assert not bad, bad
+
+
+def test_annotation_check_can_fail(monkeypatch):
+    """The walk reaches a function added to ``__all__`` and reports what it lacks."""
+    import impedance_pbd.thesis as thesis
+
+    def untyped(x, y: int, *args, **kw):
+        return x
+
+    class Untyped:
+        def method(self, a: float):
+            return a
+
+    monkeypatch.setattr(thesis, "__all__", [*thesis.__all__, "untyped", "Untyped"])
+    monkeypatch.setattr(thesis, "untyped", untyped, raising=False)
+    monkeypatch.setattr(thesis, "Untyped", Untyped, raising=False)
+    Untyped.__module__ = "impedance_pbd.thesis"
+    Untyped.method.__module__ = "impedance_pbd.thesis"
+    untyped.__module__ = "impedance_pbd.thesis"
+    found = dict(_public_callables("thesis"))
+    assert _unannotated(found["untyped"]) == ["x", "args", "kw", "return"]
+    assert _unannotated(found["Untyped.method"]) == ["return"]

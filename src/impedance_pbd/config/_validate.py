@@ -29,7 +29,9 @@ and the key, what was expected and what came.  Kinds:
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import MISSING, fields
+from types import MappingProxyType
 from typing import Any
 
 from impedance_pbd.errors import InputError
@@ -43,7 +45,8 @@ MAX_HOURS_ENV = "IMPEDANCE_PBD_MAX_HOURS"
 DEFAULT_MAX_HOURS = 1.0
 
 def spec(kind: str, *, minimum: float | None = None, maximum: float | None = None,
-         exclusive_minimum: bool = False, choices=None, length: int | None = None,
+         exclusive_minimum: bool = False, choices: Sequence[str] | None = None,
+         length: int | None = None,
          size: int | None = None, sub: type | None = None, allow_inf: bool = False,
          scalar_ok: bool = False, unit: str = "", doc: str = "") -> dict[str, Any]:
     """Field metadata for :func:`parse_table` (see the module docstring).
@@ -167,7 +170,7 @@ def _describe(v) -> str:
     return s if len(s) <= 60 else s[:57] + "..."
 
 
-def _check_range(v: float, m: dict, where: str) -> float:
+def _check_range(v: float, m: Mapping[str, Any], where: str) -> float:
     v = float(v)
     if math.isnan(v) or (math.isinf(v) and not m["allow_inf"]):
         raise InputError(f"{where}: expected a finite number, got {v!r}")
@@ -182,7 +185,7 @@ def _check_range(v: float, m: dict, where: str) -> float:
     return v
 
 
-def _parse_value(value, m: dict, where: str):
+def _parse_value(value, m: dict[str, Any] | MappingProxyType[str, Any], where: str):
     kind = m["kind"]
     if kind == "float":
         if not _is_number(value):
@@ -246,7 +249,7 @@ def _loc(where: str, section: str, key: str | None = None) -> str:
     return f"{head} {key}" if key is not None else head
 
 
-def parse_table(cls: type, table: dict, where: str, section: str = ""):
+def parse_table(cls: type, table: dict, where: str, section: str = "") -> Any:
     """Parse ``table`` into the frozen dataclass ``cls`` (see the module docstring).
 
     Parameters

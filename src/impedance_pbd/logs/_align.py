@@ -46,6 +46,7 @@ class Stream:
             raise InputError(f"{self.name}: expected at least 2 messages, got {t.size}")
         if not np.all(np.isfinite(t)):
             raise InputError(f"{self.name}: a stamp is not finite")
+        keep: slice | np.ndarray
         if np.all(np.diff(t) > 0):  # the usual case: no copies
             order, keep = None, slice(None)
         else:
@@ -123,7 +124,8 @@ def stream_stats(s: Stream) -> StreamStats:
 
 
 def align_streams(streams: list[Stream], rate_hz: float | None = None, max_gap: float = 3.5,
-                  t0: float | None = None, columns: tuple[str, ...] = ()):
+                  t0: float | None = None, columns: tuple[str, ...] = ()
+                  ) -> tuple[np.ndarray, dict[str, np.ndarray], list[StreamStats]]:
     """Interpolate streams onto one uniform grid over their common span.
 
     Parameters

@@ -15,16 +15,20 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast, overload
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import plotly.graph_objects as go
+    from matplotlib.figure import Figure
 
 __all__ = ["HtmlReport", "figure_to_png", "envelope_indices", "new_figure",
            "finish_layout", "subplots_in", "axes_in", "styled"]
 
 
-_STYLE = {"figure.dpi": 100, "savefig.dpi": 100, "font.size": 9, "axes.grid": True,
-          "grid.alpha": 0.3, "svg.hashsalt": "impedance-pbd"}
+_STYLE: dict[Any, Any] = {"figure.dpi": 100, "savefig.dpi": 100, "font.size": 9,
+                          "axes.grid": True, "grid.alpha": 0.3, "svg.hashsalt": "impedance-pbd"}
 
 
 def styled(func):
@@ -186,7 +190,11 @@ def _thin_lines(fig) -> list:
     return saved
 
 
-def figure_to_png(fig, path: str | os.PathLike | None = None) -> Path | bytes:
+@overload
+def figure_to_png(fig: Figure, path: None = None) -> bytes: ...
+@overload
+def figure_to_png(fig: Figure, path: str | os.PathLike) -> Path: ...
+def figure_to_png(fig: Figure, path: str | os.PathLike | None = None) -> Path | bytes:
     """Save a matplotlib figure as PNG atomically (deterministic metadata).
 
     Works on a plain :class:`matplotlib.figure.Figure` (no pyplot, no backend
@@ -212,7 +220,7 @@ def figure_to_png(fig, path: str | os.PathLike | None = None) -> Path | bytes:
     import matplotlib
 
     buf = io.BytesIO()
-    tight = {} if fig.get_layout_engine() is not None else {"bbox_inches": "tight"}
+    tight: dict[str, Any] = {} if fig.get_layout_engine() is not None else {"bbox_inches": "tight"}
     with matplotlib.rc_context(_STYLE):
         saved = _thin_lines(fig)
         try:
@@ -279,7 +287,8 @@ class HtmlReport:
         self._cur().blocks.append("".join(out))
         return self
 
-    def figure(self, png, caption: str = "", name: str = "figure.png") -> HtmlReport:
+    def figure(self, png: str | os.PathLike | bytes | Figure, caption: str = "",
+               name: str = "figure.png") -> HtmlReport:
         """Embed a PNG (a file path, or a matplotlib Figure rendered here) with a caption.
 
         Parameters
@@ -291,7 +300,7 @@ class HtmlReport:
             Alt text when ``png`` is a Figure or bytes.
         """
         if hasattr(png, "savefig"):
-            raw, alt = figure_to_png(png), name
+            raw, alt = figure_to_png(cast("Figure", png)), name  # a Figure (duck-typed)
         elif isinstance(png, bytes):
             raw, alt = png, name
         else:
@@ -304,7 +313,7 @@ class HtmlReport:
         )
         return self
 
-    def interactive(self, fig, caption: str = "") -> HtmlReport:
+    def interactive(self, fig: go.Figure, caption: str = "") -> HtmlReport:
         """Embed an interactive plotly figure; plotly.js is inlined once in the page.
 
         Parameters

@@ -23,16 +23,22 @@ has no such potential and ``law="gravity"`` none either (use the hand's work).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, cast
+
 import numpy as np
 
 from impedance_pbd.contact import HuntCrossley
 from impedance_pbd.control._laws import link_side_pose, static_link_position
 from impedance_pbd.errors import InputError
 
+if TYPE_CHECKING:
+    from impedance_pbd.simulation._result import SimResult
+    from impedance_pbd.simulation._runner import SimulationSetup
+
 __all__ = ["storage_function"]
 
 
-def storage_function(setup, result) -> dict[str, np.ndarray]:
+def storage_function(setup: SimulationSetup, result: SimResult) -> dict[str, np.ndarray]:
     """Evaluate the storage function along a simulation.
 
     Parameters
@@ -91,5 +97,5 @@ def storage_function(setup, result) -> dict[str, np.ndarray]:
             out["compensation"][i] = -(robot.potential_energy(qb) + 0.5 * gb @ (gb / K))
         elif cfg.gravity == "plain":
             out["compensation"][i] = -robot.potential_energy(th)
-    out["total"] = sum(out[k] for k in list(out))
+    out["total"] = cast(np.ndarray, sum(out[k] for k in list(out)))
     return out

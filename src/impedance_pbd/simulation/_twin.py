@@ -11,6 +11,9 @@ kernel; meant for short runs.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 
 from impedance_pbd.control._gains import ImpedanceGains
@@ -31,7 +34,7 @@ from impedance_pbd.simulation._runner import (
 __all__ = ["DORMAND_PRINCE", "dormand_prince_step", "closed_loop_derivative", "simulate_python"]
 
 # Butcher tableau of Dormand-Prince 5(4); b = the 5th-order weights (ode5).
-DORMAND_PRINCE = {
+DORMAND_PRINCE: dict[str, Any] = {
     "c": np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0]),
     "a": [
         [],
@@ -45,7 +48,8 @@ DORMAND_PRINCE = {
 }
 
 
-def dormand_prince_step(f, t: float, y: np.ndarray, h: float) -> np.ndarray:
+def dormand_prince_step(f: Callable[[float, np.ndarray, int], np.ndarray], t: float,
+                        y: np.ndarray, h: float) -> np.ndarray:
     """One fixed step of the 5th-order Dormand-Prince formula (Simulink ode5).
 
     Parameters
@@ -61,7 +65,7 @@ def dormand_prince_step(f, t: float, y: np.ndarray, h: float) -> np.ndarray:
     y_next : array, shape (n_states,)
     """
     c, a, b = DORMAND_PRINCE["c"], DORMAND_PRINCE["a"], DORMAND_PRINCE["b"]
-    k = []
+    k: list[np.ndarray] = []
     for i in range(6):
         yi = y + h * sum(a[i][j] * k[j] for j in range(i)) if i else y
         k.append(f(t + c[i] * h, yi, i))
@@ -69,7 +73,8 @@ def dormand_prince_step(f, t: float, y: np.ndarray, h: float) -> np.ndarray:
 
 
 def closed_loop_derivative(setup: SimulationSetup, y: np.ndarray, ref: np.ndarray,
-                           gains: ImpedanceGains, Q: float, held_tau_m=None):
+                           gains: ImpedanceGains, Q: float, held_tau_m: np.ndarray | None = None
+                           ) -> tuple[np.ndarray, dict[str, Any]]:
     """Derivative of the state ``y`` (10,) and the observed signals.
 
     ``ref`` is the reference vector (REF_NPARAM,) at this instant.  Returns
@@ -185,7 +190,7 @@ def simulate_python(setup: SimulationSetup, initial: InitialState,
             return dy
 
         dy0 = f(0.0, y, 0)  # observation of sample k
-        o = f.obs
+        o = f.obs  # type: ignore[attr-defined]  # set by f's stage-0 call just above
         out[k, 0] = k * dt
         out[k, 1:9] = y[0:8]
         out[k, 9:11] = o["tau"]
