@@ -186,7 +186,7 @@ def _head(p: Path, fmt: str) -> tuple[bytes, bool]:
 
 def _open_text(p: Path, fmt: str):
     opener = gzip.open if fmt == "csv.gz" else open
-    return opener(p, "rt", newline="", encoding="utf-8-sig", errors="strict")  # type: ignore
+    return opener(p, "rt", newline="", encoding="utf-8-sig", errors="strict")
 
 
 def _parse_header(head: bytes, p: Path) -> list[str]:
@@ -228,7 +228,7 @@ def _scan_csv(p: Path, fmt: str, names: list[str]):
     # undecodable or binary bytes anywhere: found on the raw bytes, by line
     opener = gzip.open if fmt == "csv.gz" else open
     line0 = 1
-    with opener(p, "rb") as fh:  # type: ignore[operator]
+    with opener(p, "rb") as fh:
         carry = b""
         first = True
         while True:
@@ -243,6 +243,7 @@ def _scan_csv(p: Path, fmt: str, names: list[str]):
             prob = _text_problem(block, True)
             if prob is not None:
                 m = re.match(r"line (\d+)(.*)", prob)
+                assert m is not None  # _text_problem's messages start "line N"
                 raise InputError(f"{p}: line {int(m.group(1)) + line0 - 1}{m.group(2)}")
             line0 += block.count(b"\n")
             if done:

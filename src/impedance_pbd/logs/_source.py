@@ -471,12 +471,15 @@ def _bag_streams(path, opts: SourceOptions):
             ("--pose-topic (or --joint-topic with --arm)", opts.pose_topic or opts.joint_topic),
             ("--wrench-topic", opts.wrench_topic)) if not v)
         raise InputError(f"{path}: a bag needs {missing} (it has {have or 'no topics'})")
+    assert opts.wrench_topic is not None  # checked just above
     if opts.joint_topic is None:
+        assert opts.pose_topic is not None  # checked just above
         with open_bag(path) as reader:
             return read_pose_and_wrench(reader, path, opts.pose_topic, opts.wrench_topic,
                                         opts.frames, opts.stamp)
     from impedance_pbd.logs._joints import load_arm
 
+    assert opts.arm is not None  # SourceOptions requires an arm with joint_topic
     arm = load_arm(opts.arm, opts.ee_frame)
     if opts.frames is not None and opts.frames[0] != arm.base_frame:
         raise InputError(f"--frames: the {arm.name} arm gives the pose in its base frame "
@@ -492,6 +495,7 @@ def _bag_streams(path, opts: SourceOptions):
 def _read_bag(path, opts: SourceOptions) -> _Raw:
     (st_p, pos, quat, base), (st_w, frc, tq, wframe) = _bag_streams(path, opts)
     pose_name = opts.pose_topic or opts.joint_topic
+    assert pose_name is not None and opts.wrench_topic is not None  # _bag_streams checked
     scale_p = POSITION_UNITS[opts.position_unit]
     scale_f = FORCE_UNITS[opts.force_unit]
     origin = int(min(st_p[0], st_w[0]))
@@ -554,6 +558,7 @@ class _Sensor:
     def rot_s(self, sel) -> np.ndarray:
         """The sensor frame in the base frame at the samples ``sel``, shape (m, 3, 3)."""
         if self.sensor:
+            assert self.raw.orientation is not None  # a sensor-frame wrench needs it (checked)
             return quat_to_matrix(quat_multiply(self.raw.orientation[sel], self.q_fs))
         m = self.raw.t[sel].shape[0]
         return np.broadcast_to(np.eye(3), (m, 3, 3))
@@ -633,9 +638,12 @@ def _compensate(sm: _Sensor, opts: SourceOptions):
         if torque is not None:
             torque[c] = t_c
         if any(opts.tool_point):
+            assert raw.orientation is not None  # --tool-point needs it (checked)
             pos[c] = raw.position[c] + quat_to_matrix(raw.orientation[c]) @ np.asarray(
                 opts.tool_point)
-    raw.force = raw.torque = None
+    # release the raw arrays (the compensated copies replace them)
+    raw.force = None  # type: ignore[assignment]  # not read after this point
+    raw.torque = None
     extra = dict(raw.extra)
     if raw.orientation is not None:
         for j, col in enumerate(ORIENTATION_COLUMNS):

@@ -210,7 +210,7 @@ def write_recording(log: DemonstrationLog, path: str | os.PathLike, fmt: str,
         return Header(stamp=stamp, frame_id=frame), ns
 
     msgs = []
-    names = ()
+    names: tuple[str, ...] = ()
     if spec.pose_type == "JointState":
         names = tuple(_arm_names(spec)[::-1]) + ("gripper_finger_joint",)
     for k in range(tp.size):
@@ -272,4 +272,5 @@ def _arm_names(spec: RecordingSpec) -> tuple[str, ...]:
     """The joint names of ``spec.arm`` (the JointState's names)."""
     from impedance_pbd.logs._joints import load_arm
 
+    assert spec.arm is not None  # a JointState recording names its arm (checked by the spec)
     return load_arm(spec.arm, spec.ee_frame).joint_names
