@@ -11,14 +11,20 @@ demonstration.
 from __future__ import annotations
 
 import functools
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from impedance_pbd.pipeline import demonstrate, load_task, plan_from_log, replay_task
+from impedance_pbd.pipeline._build import task_robot
 from impedance_pbd.pipeline._primitives import (
     DMP,
+    _path_configurations,
+    _rotate_about,
+    _sliding_direction,
     encode_plan,
+    force_map,
     generalised_replay,
     plan_motion,
     read_primitives,
@@ -46,7 +52,9 @@ def test_dmp_reproduces_translates_and_retargets():
 
 @functools.cache
 def _task():
-    task = load_task("wipe-laboratory")
+    # the nominal surface only: the criterion compares nominal replays (the perturbed
+    # surfaces would only cost time)
+    task = replace(load_task("wipe-laboratory"), perturbation=())
     log = demonstrate(task).log
     ident, plan = plan_from_log(task, log)
     nominal, _ = replay_task(task, plan, log)
@@ -107,12 +115,53 @@ def test_replay_from_another_start_on_a_moved_surface(start_offset, shift_x):
     assert ev.contact_losses == 0
 
 
-@pytest.mark.xfail(strict=True, reason="measured: +3 cm (arm further extended) raises the normal "
-                                        "force error by 22-28 % (posture, not the primitives: "
-                                        "monotonic in the shift, README)")
 def test_replay_on_a_surface_moved_plus_3cm():
+    # the arm further extended: without re-solving the setpoints for the posture the
+    # normal force error was 22-28 % above nominal (README); with it, within 20 %
     task, log, plan, nominal = _task()
     shift = np.array([0.03, 0.0, 0.0])
-    r = generalised_replay(task, log, plan.setpoint[0] + shift + np.array([0.05, 0, 0]), shift)
+    start = plan.setpoint[0] + shift + np.array([0.05, 0, 0])
+    r = generalised_replay(task, log, start, shift)
     res = _within(nominal, r["replays"][0].evaluation, 0.20)
     assert all(ok for _, ok in res.values()), res
+    # and the posture is what it corrects: the translated setpoints alone miss it
+    raw = generalised_replay(task, log, start, shift, repose=False)
+    res_raw = _within(nominal, raw["replays"][0].evaluation, 0.20)
+    assert not res_raw["force rms"][1] and res["force rms"][0] < 0.5 * res_raw["force rms"][0]
+
+
+def test_force_map_balances_the_joint_torques():
+    # A(q) = J_c^-T J^T: the controlled-axis force whose joint torques J_c^T F_c equal
+    # those of the 3-D tip force, J^T f (static balance (4.35)-(4.36)); identity on the
+    # controlled components
+    task, _, plan, _ = _task()
+    robot = task_robot(task)
+    axes = plan.controlled_axes
+    q = _path_configurations(robot, plan.setpoint[::50], axes)
+    A = force_map(robot, q, axes)
+    f = np.random.default_rng(3).normal(size=(q.shape[0], 3))
+    for k in range(q.shape[0]):
+        J = robot.jacobian(q[k])
+        np.testing.assert_allclose(J[list(axes)].T @ (A[k] @ f[k]), J.T @ f[k], atol=1e-12)
+        np.testing.assert_allclose(A[k][:, list(axes)], np.eye(2), atol=1e-12)
+
+
+def test_sliding_direction_is_the_tangent_of_the_kinematic_path():
+    # truth: forward kinematics along the path that moves the tip along x on the surface
+    task, _, plan, _ = _task()
+    robot = task_robot(task)
+    axes = plan.controlled_axes
+    n = np.array([0.0, 0.0, 1.0])
+    xs = np.column_stack([np.linspace(0.22, 0.33, 221), np.zeros(221), np.full(221, -0.4566)])
+    q = _path_configurations(robot, xs, axes)
+    p = np.array([robot.forward_kinematics(qk) for qk in q])
+    tangent = np.gradient(p, axis=0)
+    tangent /= np.linalg.norm(tangent, axis=1, keepdims=True)
+    s = _sliding_direction(robot, q, n, axes)
+    np.testing.assert_allclose(np.abs(np.sum(s * tangent, axis=1))[1:-1], 1.0, atol=1e-6)
+    assert np.ptp(np.degrees(np.arctan2(s[:, 1], s[:, 0]))) > 5.0  # the posture turns it
+    # the rotation taking one direction to another keeps the normal part and the length
+    f = np.array([[0.3, -1.2, -8.0]] * q.shape[0])
+    g = _rotate_about(n, s[:1].repeat(q.shape[0], 0), s, f)
+    np.testing.assert_allclose(g[:, 2], -8.0, atol=1e-12)
+    np.testing.assert_allclose(np.linalg.norm(g, axis=1), np.linalg.norm(f, axis=1), atol=1e-12)

@@ -42,8 +42,8 @@ BASES_PER_SECOND = 30.0
 #: natural frequency of the transformation system, Hz
 BANDWIDTH_HZ = 4.0
 
-__all__ = ["DMP", "PlanPrimitives", "encode_plan", "plan_motion", "write_primitives",
-           "read_primitives"]
+__all__ = ["DMP", "PlanPrimitives", "encode_plan", "plan_motion", "plan_force",
+           "force_map", "repose_setpoints", "write_primitives", "read_primitives"]
 
 
 @dataclass(frozen=True)
@@ -331,6 +331,164 @@ def plan_motion(task: Any, log: Any, plan: ReplayPlan) -> np.ndarray:
     return x
 
 
+def plan_force(task: Any, log: Any, plan: ReplayPlan) -> np.ndarray:
+    """The demonstrated force at the plan's samples: the design's smoothed force, downsampled.
+
+    Parameters
+    ----------
+    task : TaskScenario
+    log : DemonstrationLog
+    plan : ReplayPlan
+
+    Returns
+    -------
+    ndarray, shape (n, 3)
+        Force applied to the environment, N.
+    """
+    from impedance_pbd.pipeline._design import smooth_demonstration
+    from impedance_pbd.pipeline._run import plan_downsample
+    from impedance_pbd.signals import downsample
+
+    _, frc = smooth_demonstration(log, task.design.position_filter_hz,
+                                  task.design.force_filter_hz)
+    f = downsample(frc, plan_downsample(task, log.sample_time))
+    if f.shape != plan.setpoint.shape:
+        raise InputError("primitives: the log does not match the plan's samples")
+    return f
+
+
+def _path_configurations(robot: Any, x: np.ndarray, axes: tuple[int, ...]) -> np.ndarray:
+    """Link configurations (n, 2) putting the tip on ``x`` (n, 3) along ``axes``, rad."""
+    from impedance_pbd._geometry import AXIS_NAMES
+    from impedance_pbd.pipeline._build import on_workspace
+    from impedance_pbd.simulation import track_cartesian
+
+    q0 = robot.inverse_kinematics(on_workspace(robot, x[0], axes, "plan setpoint"),
+                                  branch=1, tol=1e-6)
+    zeros = np.zeros_like(x)
+    return track_cartesian(robot, x, zeros, zeros, tuple(AXIS_NAMES[i] for i in axes), q0).q
+
+
+def force_map(robot: Any, q: np.ndarray, axes: tuple[int, ...]) -> np.ndarray:
+    """``A(q) = J_c(q)^-T J(q)^T``: the force along the controlled axes equivalent to a 3-D one.
+
+    A 2-DOF arm balances a force ``f`` (3,) at its tip with the joint torques
+    ``J(q)^T f`` (the rest state (4.35)-(4.36)); its Cartesian controller
+    (4.24) acts only along the controlled axes ``c``, ``tau = J_c^T F_c``, so
+    it must supply ``F_c = A(q) f``.  ``A`` is the identity on the
+    controlled components and maps the uncontrolled one (the friction drag
+    across the controlled plane while the tip slides along the workspace
+    sphere) into them, by a posture-dependent amount (docs/theory.md §7).
+
+    Parameters
+    ----------
+    robot : Robot
+    q : array, shape (n, 2)
+        Link configurations, rad.
+    axes : tuple of int
+        The two controlled axes.
+
+    Returns
+    -------
+    ndarray, shape (n, 2, 3)
+        Dimensionless.
+    """
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    out = np.empty((q.shape[0], 2, 3))
+    c = list(axes)
+    for k in range(q.shape[0]):
+        J = robot.jacobian(q[k])
+        out[k] = np.linalg.solve(J[c].T, J.T)
+    return out
+
+
+def _sliding_direction(robot: Any, q: np.ndarray, normal: np.ndarray,
+                       axes: tuple[int, ...]) -> np.ndarray:
+    """Unit direction (n, 3) in which the tip slides for a motion along the surface's
+    tangent within the controlled plane: ``P_t J J_c^-1 t_c`` (the uncontrolled
+    coordinate follows from the kinematics), ``P_t = I - n n^T``."""
+    c = list(axes)
+    n = np.asarray(normal, dtype=float)
+    t_c = np.zeros(3)
+    t_c[c] = [-n[c[1]], n[c[0]]]  # in the controlled plane, perpendicular to n
+    t_c /= np.linalg.norm(t_c)
+    out = np.empty((q.shape[0], 3))
+    for k in range(q.shape[0]):
+        J = robot.jacobian(q[k])
+        v = J @ np.linalg.solve(J[c], t_c[c])
+        v -= (v @ n) * n
+        out[k] = v / np.linalg.norm(v)
+    return out
+
+
+def _rotate_about(normal: np.ndarray, a: np.ndarray, b: np.ndarray,
+                  v: np.ndarray) -> np.ndarray:
+    """Rotate the rows of ``v`` (n, 3) about ``normal`` by the angles taking ``a`` to ``b``
+    (unit rows in the plane perpendicular to ``normal``), Rodrigues' formula."""
+    n = np.asarray(normal, dtype=float)
+    cos = np.sum(a * b, axis=1)[:, None]
+    sin = (np.cross(a, b) @ n)[:, None]
+    return v * cos + np.cross(n, v) * sin + np.outer(v @ n, n) * (1.0 - cos)
+
+
+def repose_setpoints(plan: ReplayPlan, moved: ReplayPlan, robot: Any, force: np.ndarray,
+                     motion: np.ndarray, moved_motion: np.ndarray) -> ReplayPlan:
+    """Re-solve the (F.4) setpoints of a generalised plan for its new posture.
+
+    The nominal plan's constrained setpoints make the controller supply
+    ``F_c = A(q) f`` (:func:`force_map`) for the demonstrated force ``f`` at
+    the nominal posture ``q``.  At the moved plan's posture ``q'`` the tip
+    slides in another direction across the controlled plane (the
+    uncontrolled coordinate follows the kinematics), so the same normal
+    force and drag give ``f'``: ``f``'s tangential part turned about the
+    normal from the nominal sliding direction to the moved one.  So that the
+    moved replay presses and drags as the nominal one does, each constrained
+    setpoint is moved along the controlled axes by
+    ``K_c^-1 (A(q') f' - A(q) f)`` (``K_c`` the plan's stiffness (F.3)
+    there): the static balance (4.35)-(4.36) of the nominal replay carried
+    to the new posture (docs/theory.md §7).  Free samples are left as they are.
+
+    Parameters
+    ----------
+    plan : ReplayPlan
+        The nominal plan.
+    moved : ReplayPlan
+        Its generalisation (:meth:`PlanPrimitives.generalise`), same samples.
+    robot : Robot
+        The plan's arm.
+    force : array, shape (n, 3)
+        Demonstrated force at the plan's samples (:func:`plan_force`), N.
+    motion, moved_motion : array, shape (n, 3)
+        The demonstrated motion (:func:`plan_motion`) and the moved one (the
+        moved setpoints less the (F.4) offset), m: where the tip is.
+
+    Returns
+    -------
+    ReplayPlan
+        ``moved`` with the constrained setpoints re-solved.
+    """
+    axes = tuple(moved.controlled_axes)
+    c = list(axes)
+    q0 = _path_configurations(robot, np.asarray(motion, float), axes)
+    q1 = _path_configurations(robot, np.asarray(moved_motion, float), axes)
+    setpoint = np.array(moved.setpoint, dtype=float)
+    phase = np.asarray(moved.phase)
+    for rec in moved.contacts:
+        on = np.flatnonzero((phase == 1) & (moved.t >= rec["start"] - 1e-9)
+                            & (moved.t <= rec["end"] + 1e-9))
+        if on.size == 0:
+            continue
+        n = np.asarray(rec["normal"], dtype=float)
+        f = np.asarray(force, dtype=float)[on]
+        f1 = _rotate_about(n, _sliding_direction(robot, q0[on], n, axes),
+                           _sliding_direction(robot, q1[on], n, axes), f)
+        dF = (np.einsum("kij,kj->ki", force_map(robot, q1[on], axes), f1)
+              - np.einsum("kij,kj->ki", force_map(robot, q0[on], axes), f))
+        Kc = np.asarray(moved.stiffness, dtype=float)[on][:, c][:, :, c]
+        setpoint[np.ix_(on, c)] += np.linalg.solve(Kc, dF[:, :, None])[:, :, 0]
+    return replace(moved, setpoint=setpoint)
+
+
 def write_primitives(prims: PlanPrimitives, path: str | Path) -> None:
     """Write ``primitives.json`` (:meth:`PlanPrimitives.to_dict`)."""
     from impedance_pbd._io import write_json
@@ -368,8 +526,8 @@ def shifted_task_and_log(task: Any, log: Any, shift: np.ndarray) -> tuple[Any, A
 
 
 def generalised_replay(task: Any, log: Any, start: np.ndarray | None = None,
-                       shift: np.ndarray | None = None, progress: Any = None
-                       ) -> dict[str, Any]:
+                       shift: np.ndarray | None = None, progress: Any = None,
+                       repose: bool = True) -> dict[str, Any]:
     """Replay a task's plan from ``start`` on its surface moved by ``shift`` (no new demonstration).
 
     Parameters
@@ -382,6 +540,11 @@ def generalised_replay(task: Any, log: Any, start: np.ndarray | None = None,
     shift : array, shape (3,), optional
         Offset of the surface, m.
     progress : callable, optional
+    repose : bool
+        Re-solve the constrained setpoints for the moved posture
+        (:func:`repose_setpoints`; default).  ``False`` replays the primitives'
+        translated setpoints as they are (the arm's posture then changes how
+        the friction across the controlled plane loads the normal force).
 
     Returns
     -------
@@ -398,19 +561,25 @@ def generalised_replay(task: Any, log: Any, start: np.ndarray | None = None,
 
     d = np.zeros(3) if shift is None else np.asarray(shift, dtype=float)
     ident, plan = plan_from_log(task, log)
-    prims = encode_plan(plan, plan_motion(task, log, plan))
+    motion = plan_motion(task, log, plan)
+    prims = encode_plan(plan, motion)
+    robot = task_robot(task)
     plan2 = prims.generalise(start, d)
-    check_plan_reach(plan2, task_robot(task), f"{log.source} (generalised)")
+    check_plan_reach(plan2, robot, f"{log.source} (generalised)")
+    # the adapted motion: where the tip goes (the moved setpoints less the (F.4) offset)
+    moved_motion = plan2.setpoint - prims.offset
+    if repose:
+        plan2 = repose_setpoints(plan, plan2, robot, plan_force(task, log, plan), motion,
+                                 moved_motion)
     task2, log2 = shifted_task_and_log(task, log, d)
     # before the first contact the reference is the adapted approach (the primitive's
     # motion), not the demonstrated one: what the replay is compared with and what the
     # torque check assumes the arm follows
-    motion = plan2.setpoint - prims.offset
     t_split = float(plan.t[prims.split])
     early = log2.t < t_split
     pos2 = np.array(log2.position, dtype=float)
     for j in range(3):
-        pos2[early, j] = np.interp(log2.t[early], plan2.t, motion[:, j])
+        pos2[early, j] = np.interp(log2.t[early], plan2.t, moved_motion[:, j])
     log2 = replace(log2, position=pos2)
     replays, warnings = replay_task(task2, plan2, log2, progress)
     return {"identification": ident, "plan": plan, "primitives": prims,
