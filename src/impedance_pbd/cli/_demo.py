@@ -36,6 +36,10 @@ def register(subparsers) -> None:
     p.add_argument("--no-interactive", action="store_true",
                    help="leave the interactive (plotly) figures out of report.html "
                         "(about 4.7 MB smaller; default: include them)")
+    p.add_argument("--friction-compensation", action="store_true",
+                   help="identify the friction along the surface and replay the plan whose "
+                        "setpoints lead by the drag; summary.json's friction_compensation gives "
+                        "the nominal replay's errors with and without it (beyond the thesis)")
     add_output_options(p)
     p.set_defaults(func=run_demo)
 
@@ -48,14 +52,18 @@ def _progress(start: float):
     return stages
 
 
-def write_task_outputs(result, stage: Path, say, interactive: bool = True) -> dict:
-    """Write summary.json, report.html, identification.json, the log and the plan."""
+def write_task_outputs(result, stage: Path, say, interactive: bool = True,
+                       extra: dict | None = None) -> dict:
+    """Write summary.json, report.html, identification.json, the log and the plan.
+
+    ``extra`` (JSON-able) is added to summary.json (e.g. ``friction_compensation``)."""
     from impedance_pbd._io import write_json
     from impedance_pbd.logs import write_log
     from impedance_pbd.pipeline import summarize
     from impedance_pbd.report._pipeline_figures import write_pipeline_report
 
     summary = summarize(result)
+    summary.update(extra or {})
     say("writing the plan, the log and identification.json")
     result.plan.write(stage)
     write_log(result.log, stage / "demonstration.csv")
@@ -101,9 +109,18 @@ def run_demo(args: argparse.Namespace) -> int:
         compile_notice()
         out = Path(args.out)
         with staged_dir(out, [args.scenario]) as stage:
-            result = run_task(task, progress=say)
+            extra = None
+            if args.friction_compensation:
+                from impedance_pbd.pipeline._friction import (
+                    run_task_with_friction_compensation,
+                )
+
+                result, fc = run_task_with_friction_compensation(task, progress=say)
+                extra = {"friction_compensation": fc}
+            else:
+                result = run_task(task, progress=say)
             summary = write_task_outputs(result, stage, say,
-                                         interactive=not args.no_interactive)
+                                         interactive=not args.no_interactive, extra=extra)
         say("done")
     for k, v in result.timings.items():
         _log.debug("time %s: %.2f s", k, v)

@@ -45,6 +45,11 @@ def register(subparsers) -> None:
                         "and a task DMP, the stiffness schedule and force offset along the phase "
                         "variable), which 'replay --start/--shift' uses to replay from another "
                         "start or on a moved surface (beyond the thesis)")
+    p.add_argument("--friction-compensation", action="store_true",
+                   help="identify the Coulomb and viscous friction along the surface and lead "
+                        "the constrained setpoints by the drag over the tangential stiffness, "
+                        "f_fric/k_p, so the controller supplies it (beyond the thesis; default "
+                        "off: the thesis's (F.4) setpoints)")
     add_output_options(p)
     p.set_defaults(func=run_plan)
 
@@ -68,7 +73,12 @@ def run_plan(args: argparse.Namespace) -> int:
     # the task's arm must reach the plan when the plan is for that arm (a table log with no
     # --robot, as 'replay' checks); a bag from another arm is planned for that arm
     for_task_arm = args.robot is None and report.get("kind") == "table"
-    ident, plan = plan_from_log(task, log, check_reach=False)
+    if args.friction_compensation:
+        from impedance_pbd.pipeline._friction import friction_plan_from_log
+
+        ident, plan = friction_plan_from_log(task, log, check_reach=False)
+    else:
+        ident, plan = plan_from_log(task, log, check_reach=False)
     for w in ident.warnings:
         _log.warning("%s", w)
     if for_task_arm:

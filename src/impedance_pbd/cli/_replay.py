@@ -34,6 +34,11 @@ def register(subparsers) -> None:
                    help="replay on the task's surface moved by this offset (m), the plan moved "
                         "with it through its movement primitives; the replay is compared with "
                         "the demonstration moved likewise")
+    p.add_argument("--friction-compensation", action="store_true",
+                   help="replay the plan whose setpoints lead by the identified friction drag "
+                        "(see 'plan --friction-compensation'); summary.json's "
+                        "friction_compensation gives the nominal replay's tangential and force "
+                        "errors with and without it (not with --start/--shift)")
     add_source_options(p)
     add_output_options(p)
     p.set_defaults(func=run_replay)
@@ -71,11 +76,17 @@ def run_replay(args: argparse.Namespace) -> int:
     from impedance_pbd.pipeline._replay import check_plan_reach
 
     check_out_dir(args.out, [args.log, args.scenario])
+    if args.friction_compensation and (args.start is not None or args.shift is not None):
+        from impedance_pbd.errors import InputError
+
+        raise InputError("--friction-compensation: not available with --start/--shift (the "
+                         "generalised replay uses the thesis's setpoints)")
     configure(args)
     say = _progress(time.perf_counter())
     task = load_task(args.scenario)
     log, _report = read_source(args)  # any source, the force sign and sensor options applied
     say(f"read {log.n_samples} samples from {args.log}; identifying")
+    extra = None
     if args.start is not None or args.shift is not None:
         import numpy as np
 
@@ -90,6 +101,15 @@ def run_replay(args: argparse.Namespace) -> int:
         env = task_environment(task)
         checks = surface_cross_check(plan.contacts, env.plane.point, env.plane.normal)
         replays, warnings = g["replays"], g["warnings"]
+    elif args.friction_compensation:
+        from impedance_pbd.pipeline._friction import friction_compensated_replay
+
+        g = friction_compensated_replay(task, log, say)
+        ident, plan, replays, warnings = (g["identification"], g["plan"], g["replays"],
+                                          g["warnings"])
+        env = task_environment(task)
+        checks = surface_cross_check(plan.contacts, env.plane.point, env.plane.normal)
+        extra = {"friction_compensation": g["friction_compensation"]}
     else:
         ident, plan = plan_from_log(task, log)
         robot = task_robot(task)
@@ -103,6 +123,6 @@ def run_replay(args: argparse.Namespace) -> int:
                         plan=plan, replays=replays, warnings=warnings)
     out = Path(args.out)
     with staged_dir(out, [args.log, args.scenario]) as stage:
-        summary = write_task_outputs(result, stage, say)
+        summary = write_task_outputs(result, stage, say, extra=extra)
     _print_summary(summary, out)
     return 0

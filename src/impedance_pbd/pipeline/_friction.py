@@ -11,7 +11,7 @@ normal force error of each.
 
 from __future__ import annotations
 
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from typing import Any
 
 import numpy as np
@@ -32,7 +32,9 @@ from impedance_pbd.pipeline._run import (
 )
 from impedance_pbd.pipeline._task import TaskScenario
 
-__all__ = ["identify_with_friction", "plan_with_friction", "friction_compensation_effect"]
+__all__ = ["identify_with_friction", "plan_with_friction", "friction_compensation_effect",
+           "friction_plan_from_log", "friction_compensated_replay",
+           "run_task_with_friction_compensation"]
 
 
 def identify_with_friction(task: TaskScenario, log: DemonstrationLog) -> Identification:
@@ -109,3 +111,125 @@ def friction_compensation_effect(task: TaskScenario, log: DemonstrationLog) -> d
         out["t"] = sim.t[:m]
         out["contact"] = contact
     return out
+
+
+def friction_plan_from_log(task: TaskScenario, log: DemonstrationLog, check_reach: bool = True
+                           ) -> tuple[Identification, ReplayPlan]:
+    """:func:`impedance_pbd.pipeline.plan_from_log` with the friction fit and the friction lead.
+
+    Parameters
+    ----------
+    task : TaskScenario
+    log : DemonstrationLog
+    check_reach : bool
+        Refuse a plan whose setpoints the task's arm cannot reach.
+
+    Returns
+    -------
+    (Identification, ReplayPlan)
+        The identification carries ``quality["friction"]`` per sliding contact
+        segment; the plan's constrained setpoints lead by ``f_fric / k_p``.
+
+    Raises
+    ------
+    InputError
+        If a constrained span has no identified friction (its contact does not
+        slide), naming the log.
+    """
+    from impedance_pbd.pipeline._replay import check_plan_reach
+
+    ident = identify_with_friction(task, log)
+    plan = plan_with_friction(task, log, ident, True)
+    if check_reach:
+        check_plan_reach(plan, task_robot(task), log.source)
+    return ident, plan
+
+
+def _nominal_evaluation(task: TaskScenario, plan: ReplayPlan, log: DemonstrationLog
+                        ) -> dict[str, Any]:
+    """Tangential position error, normal force error and contact losses of ``plan``
+    replayed on the task's nominal surface (as ``summary.json`` reports them)."""
+    from impedance_pbd.pipeline._run import replay_task
+
+    ev = replay_task(replace(task, perturbation=()), plan, log)[0][0].evaluation
+    return {"position_error": asdict(ev.position_error), "force_error": asdict(ev.force_error),
+            "contact_losses": ev.contact_losses}
+
+
+def friction_compensated_replay(task: TaskScenario, log: DemonstrationLog,
+                                progress: Any = None) -> dict[str, Any]:
+    """Replay the friction-compensated plan on the task's surfaces; the plain one to compare.
+
+    Parameters
+    ----------
+    task : TaskScenario
+    log : DemonstrationLog
+    progress : callable, optional
+        Receives one line per replay.
+
+    Returns
+    -------
+    dict
+        ``identification`` and ``plan`` (:func:`friction_plan_from_log`),
+        ``replays`` and ``warnings`` (:func:`impedance_pbd.pipeline.replay_task`
+        of the compensated plan), ``friction_compensation``: ``mu`` (per
+        compensated span: the friction of its longest segment) and, on the
+        nominal surface, ``compensated`` and ``uncompensated`` (the thesis's
+        (F.4) setpoints, same identification and gains), each with
+        ``position_error`` (tangential, m), ``force_error`` (normal, N) and
+        ``contact_losses``.
+    """
+    from impedance_pbd.pipeline._run import replay_task
+
+    say = progress or (lambda _m: None)
+    ident, plan = friction_plan_from_log(task, log)
+    replays, warnings = replay_task(task, plan, log, say)
+    say("replay without friction compensation on the nominal surface (for comparison)")
+    plain = plan_with_friction(task, log, ident, False)
+    comp = replays[0].evaluation
+    mus = []
+    for rec in plan.contacts:
+        segs = [s for s in ident.contact_segments
+                if s.index in rec["segments"] and s.normal is not None]
+        best = max(segs, key=lambda s: s.end_time - s.start_time)  # the design's segment
+        mus.append(float(best.quality["friction"]["mu"]))
+    report = {"mu": mus,
+              "compensated": {"position_error": asdict(comp.position_error),
+                              "force_error": asdict(comp.force_error),
+                              "contact_losses": comp.contact_losses},
+              "uncompensated": _nominal_evaluation(task, plain, log)}
+    return {"identification": ident, "plan": plan, "replays": replays, "warnings": warnings,
+            "friction_compensation": report}
+
+
+def run_task_with_friction_compensation(task: TaskScenario, progress: Any = None
+                                        ) -> tuple[Any, dict[str, Any]]:
+    """:func:`impedance_pbd.pipeline.run_task` with the friction-compensated plan.
+
+    Returns
+    -------
+    (TaskResult, dict)
+        The result (identification with friction, compensated plan and its
+        replays) and the ``friction_compensation`` report of
+        :func:`friction_compensated_replay`.
+    """
+    import time
+
+    from impedance_pbd.pipeline._demonstrate import demonstrate
+    from impedance_pbd.pipeline._run import TaskResult
+
+    say = progress or (lambda _m: None)
+    t0 = time.perf_counter()
+    say(f"demonstration: the virtual hand guides the {task.task.robot} arm")
+    demo = demonstrate(task)
+    t1 = time.perf_counter()
+    say("identification with friction, design with the friction lead, replays")
+    g = friction_compensated_replay(task, demo.log, say)
+    timings = {"demonstration": t1 - t0, "identification_design_replay":
+               time.perf_counter() - t1}
+    result = TaskResult(task=task, demonstration=demo, log=demo.log,
+                        identification=g["identification"], plan=g["plan"],
+                        replays=g["replays"],
+                        warnings=list(g["identification"].warnings) + list(g["warnings"]),
+                        timings=timings)
+    return result, g["friction_compensation"]
