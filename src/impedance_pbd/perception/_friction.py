@@ -512,13 +512,11 @@ def friction_aware_fit(
     -------
     FrictionAwareFit
     """
-    from scipy.optimize import minimize
-
     pos_full = np.asarray(position, dtype=float)
     f_full = np.asarray(force, dtype=float)
     ax = list(range(pos_full.shape[1])) if axes is None else list(axes)
     pos, f = pos_full[:, ax], f_full[:, ax]
-    n_all, d = pos.shape
+    d = pos.shape[1]
     ts = float(sample_time)
     vel = tip_velocity(pos_full, ts)
     p = pos + virtual_soft_finger(f, K_v, B_v, ts)
@@ -541,14 +539,48 @@ def friction_aware_fit(
                            min_speed=min_speed, velocity=vel)
     if v_eps is None:
         v_eps = first.v_eps if first is not None else V_EPS
-    _, f_t0, _, speed0 = friction_regressors(f_full, vel, full(n0), v_eps)
-    f_n0 = -(f_full @ full(n0))
+    keep = _sliding_rows(f_full, vel, full(n0), v_eps, min_speed, static_tolerance, noise,
+                         k0, k1)
+    solve = _joint_solver(psi[keep], phi[keep], keep, f_full, vel, ax, full, v_eps, k0, k1)
+    n_d = n0
+    # without friction to remove the linear normal stands (a one-way slide lets a tilt
+    # trade for a change of mu, so the residual alone cannot place the normal there)
+    if d > 1 and iterations > 0 and first is not None and abs(first.mu) >= NEGLIGIBLE_MU:
+        n_d = _residual_normal(solve, n0, iterations)
+    sol, e = solve(n_d)
+    theta_I = sol[:-2].reshape(d, n_par).T
+    rms = np.sqrt(np.mean(e.reshape(-1, d) ** 2, axis=0))
+    fr = friction_batch(pos_full, f_full, full(n_d), ts, start, stop, v_eps=None,
+                        min_speed=min_speed, velocity=vel)
+    return FrictionAwareFit(theta_I=theta_I, normal=n_d, friction=fr, mu_joint=float(sol[-2]),
+                            b_t_joint=float(sol[-1]), n_rows=int(keep.sum()), residual_rms=rms)
+
+
+def _sliding_rows(f_full: np.ndarray, vel: np.ndarray, n_full: np.ndarray, v_eps: float,
+                  min_speed: float, static_tolerance: float, noise: float, k0: int,
+                  k1: int) -> np.ndarray:
+    """Tustin rows ``k0..k1-1`` (bool mask) none of whose three samples sticks under a
+    tangential load (speed below ``min_speed`` and ``|f_t|`` above
+    ``static_tolerance f_n`` plus three times the force ``noise``)."""
+    _, f_t0, _, speed0 = friction_regressors(f_full, vel, n_full, v_eps)
+    f_n0 = -(f_full @ n_full)
     static = (speed0 < min_speed) & (np.linalg.norm(f_t0, axis=1)
                                      > static_tolerance * np.abs(f_n0) + 3.0 * noise)
-    keep = ~(static[k0:k1] | static[k0 - 1 : k1 - 1] | static[k0 - 2 : k1 - 2])
-    ps = psi[keep]
-    m = ps.shape[0]
-    y = phi[keep].reshape(-1)
+    return ~(static[k0:k1] | static[k0 - 1 : k1 - 1] | static[k0 - 2 : k1 - 2])
+
+
+def _joint_solver(ps: np.ndarray, phi: np.ndarray, keep: np.ndarray, f_full: np.ndarray,
+                  vel: np.ndarray, ax: list[int], full: Any, v_eps: float, k0: int, k1: int):
+    """The joint least squares for a given normal: ``solve(n_d) -> (sol, residual)``.
+
+    ``sol`` is ``Theta_I`` (column by column, ``d (1 + 3d)``) followed by ``mu`` and
+    ``b_t``; the rows are the kept Tustin rows ``ps`` (m, 1 + 3d), ``phi`` (m, d) of
+    every force component, the two friction columns shared by the components (their
+    Tustin sums of :func:`_design`'s regressors along ``n_d``); columns equilibrated.
+    """
+    m, n_par = ps.shape
+    d = phi.shape[1]
+    y = phi.reshape(-1)
     A = np.zeros((m * d, n_par * d + 2))
     for b in range(d):
         A[b::d, b * n_par : (b + 1) * n_par] = ps
@@ -565,7 +597,15 @@ def friction_aware_fit(
         sol = sol / cn
         return sol, y - A @ sol
 
-    # the normal minimises the joint residual (tangent-plane parameters around n0)
+    return solve
+
+
+def _residual_normal(solve: Any, n0: np.ndarray, iterations: int) -> np.ndarray:
+    """The normal within :data:`MAX_TILT_DEG` of ``n0`` minimising the joint residual:
+    a bounded Nelder-Mead search over the tangent-plane parameters around ``n0``."""
+    from scipy.optimize import minimize
+
+    d = n0.size
     _, _, vt0 = np.linalg.svd(n0[None, :])
     tangents = vt0[1:]  # (d-1, d)
 
@@ -576,25 +616,13 @@ def friction_aware_fit(
     def cost(a: np.ndarray) -> float:
         return float(np.sum(solve(normal_of(a))[1] ** 2))
 
-    n_d = n0
-    # without friction to remove the linear normal stands (a one-way slide lets a tilt
-    # trade for a change of mu, so the residual alone cannot place the normal there)
-    if d > 1 and iterations > 0 and first is not None and abs(first.mu) >= NEGLIGIBLE_MU:
-        lim = math.tan(math.radians(MAX_TILT_DEG))
-        res = minimize(cost, np.zeros(d - 1), method="Nelder-Mead",
-                       bounds=[(-lim, lim)] * (d - 1),
-                       options={"xatol": 1e-6, "fatol": 1e-12, "initial_simplex":
-                                np.vstack([np.zeros(d - 1), 0.02 * np.eye(d - 1)]),
-                                "maxiter": 100 * iterations})
-        n_d = normal_of(np.asarray(res.x))
-    sol, e = solve(n_d)
-    theta_I = sol[:-2].reshape(d, n_par).T
-    mu_j, b_j = float(sol[-2]), float(sol[-1])
-    rms = np.sqrt(np.mean(e.reshape(m, d) ** 2, axis=0))
-    fr = friction_batch(pos_full, f_full, full(n_d), ts, start, stop, v_eps=None,
-                        min_speed=min_speed, velocity=vel)
-    return FrictionAwareFit(theta_I=theta_I, normal=n_d, friction=fr, mu_joint=mu_j,
-                            b_t_joint=b_j, n_rows=int(keep.sum()), residual_rms=rms)
+    lim = math.tan(math.radians(MAX_TILT_DEG))
+    res = minimize(cost, np.zeros(d - 1), method="Nelder-Mead",
+                   bounds=[(-lim, lim)] * (d - 1),
+                   options={"xatol": 1e-6, "fatol": 1e-12, "initial_simplex":
+                            np.vstack([np.zeros(d - 1), 0.02 * np.eye(d - 1)]),
+                            "maxiter": 100 * iterations})
+    return normal_of(np.asarray(res.x))
 
 
 def friction_setpoint_offset(segment: Any, position: np.ndarray, force: np.ndarray,
