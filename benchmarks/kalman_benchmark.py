@@ -9,7 +9,7 @@ inertia estimates over seeds, for ``identify`` (Tustin, no prefilter: the
 library default), ``identify`` after the 50 Hz prefilter (the CLI's default)
 and ``identify(..., velocity="kalman")``.
 
-    python benchmarks/kalman_benchmark.py [--seeds 8] [--out docs/kalman_velocity.png]
+    python benchmarks/kalman_benchmark.py [--seeds 12] [--out docs/kalman_velocity.png]
 """
 
 from __future__ import annotations
@@ -68,8 +68,9 @@ def estimates(log: DemonstrationLog) -> dict[str, tuple[float, float]]:
     return out
 
 
-def run(seeds: int) -> dict:
-    table = {}
+def run(seeds: int) -> tuple[dict, dict]:
+    """RMS errors (B, M) per quantum and method, and the raw errors (seeds, 2)."""
+    table, raw = {}, {}
     for quantum in QUANTA:
         errs = {m: [] for m in METHODS}
         for seed in range(seeds):
@@ -77,19 +78,27 @@ def run(seeds: int) -> dict:
             for m in METHODS:
                 errs[m].append((est[m][0] - TRUTH["B"], est[m][1] - TRUTH["M"]))
         table[quantum] = {m: np.sqrt(np.mean(np.square(errs[m]), axis=0)) for m in METHODS}
-    return table
+        raw[quantum] = {m: np.asarray(errs[m]) for m in METHODS}
+    return table, raw
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--seeds", type=int, default=8)
+    ap.add_argument("--seeds", type=int, default=12)
     ap.add_argument("--out", default=str(ROOT / "docs" / "kalman_velocity.png"))
     args = ap.parse_args()
-    table = run(args.seeds)
+    table, raw = run(args.seeds)
     print(f"RMS error over {args.seeds} seeds (B = {TRUTH['B']} N s/m, M = {TRUTH['M']} kg)")
     for quantum, row in table.items():
         print(f"quantum {quantum * 1e3:.2f} mm: " + "; ".join(
             f"{m}: B {e[0]:.3f} N s/m, M {e[1]:.4f} kg" for m, e in row.items()))
+        for m, e in raw[quantum].items():  # bias and scatter over the seeds
+            print(f"    {m}: B bias {e[:, 0].mean():+.4f} std {e[:, 0].std(ddof=1):.4f}; "
+                  f"M bias {e[:, 1].mean():+.4f} std {e[:, 1].std(ddof=1):.4f}")
+        # paired over the seeds (same logs): |B error| of Kalman less the prefiltered Tustin's
+        dd = np.abs(raw[quantum]["kalman"][:, 0]) - np.abs(raw[quantum][METHODS[1]][:, 0])
+        print(f"    paired |B error| kalman - prefiltered: {dd.mean():+.4f} "
+              f"+- {dd.std(ddof=1) / np.sqrt(dd.size):.4f} (standard error)")
     fig = Figure(figsize=(10, 4), layout="constrained")
     axs = fig.subplots(1, 2)
     x = np.arange(len(QUANTA))

@@ -194,17 +194,38 @@ def test_plan_without_compensation_is_the_default_plan():
     comp = plan_with_friction(task, log, ident, True)
     np.testing.assert_array_equal(plain.setpoint, default.setpoint)
     np.testing.assert_array_equal(plain.stiffness, default.stiffness)
-    # the compensation moves the setpoint along the surface only
-    n = np.asarray(default.contacts[0]["normal"])
-    d = comp.setpoint - plain.setpoint
-    assert np.max(np.abs(d @ n)) < 1e-12
-    # ... by at most mu max(f_n) / k_p (plus the small viscous part), and nearly that
+    # the compensation: the controller's static force K_c (x_ref - x) along the
+    # controlled axes balances, through the arm (J_c^T F_c = J^T f), the demonstrated
+    # normal force plus the identified drag in the whole tangent plane, where the
+    # design is at full weight (after the fade-in)
+    from impedance_pbd.perception import friction_force
     from impedance_pbd.pipeline import smooth_demonstration
+    from impedance_pbd.pipeline._build import task_robot
+    from impedance_pbd.pipeline._primitives import _path_configurations, plan_motion
+    from impedance_pbd.signals import downsample
 
-    q = max(ident.contact_segments, key=lambda s: s.n_samples).quality["friction"]
+    main = max(ident.contact_segments, key=lambda s: s.n_samples)
+    q = main.quality["friction"]
+    n = np.asarray(default.contacts[0]["normal"])
     pos, frc = smooth_demonstration(log, task.design.position_filter_hz,
                                     task.design.force_filter_hz)
-    v_max = float(np.max(np.linalg.norm(np.gradient(pos, log.sample_time, axis=0), axis=1)))
-    bound = q["mu"] * float(np.max(-(frc @ n))) / task.design.k_p
-    big = float(np.max(np.linalg.norm(d, axis=1)))
-    assert 0.8 * bound <= big <= bound + abs(q["b_t"]) * v_max / task.design.k_p + 1e-9
+    fr = friction_force(frc, np.gradient(pos, log.sample_time, axis=0), n, q["mu"], q["b_t"],
+                        q["v_eps"])
+    factor = round(plain.sample_time / log.sample_time)
+    f_model = downsample(np.outer(frc @ n, n) + fr, factor)  # normal part + drag, N
+    motion = plan_motion(task, log, comp)
+    c = list(comp.controlled_axes)
+    robot = task_robot(task)
+    qs = _path_configurations(robot, motion, comp.controlled_axes)
+    rec = default.contacts[0]
+    full = np.flatnonzero((comp.t > rec["start"] + 1.0) & (comp.t < rec["end"] - 1.0))
+    worst = 0.0
+    for k in full:
+        J = robot.jacobian(qs[k])
+        F_c = comp.stiffness[k][np.ix_(c, c)] @ (comp.setpoint[k] - motion[k])[c]
+        worst = max(worst, float(np.max(np.abs(J[c].T @ F_c - J.T @ f_model[k]))))
+    tau_scale = float(np.max(np.abs(robot.jacobian(qs[full[0]]).T @ f_model[full[0]])))
+    assert worst < 1e-6 * tau_scale + 1e-9
+    # and it is more than the in-plane lead: the drag across the plane moves the normal
+    d = comp.setpoint - plain.setpoint
+    assert np.max(np.abs(d @ n)) > 1e-4

@@ -97,12 +97,14 @@ def test_plan_and_replay_with_friction_compensation(wipe, tmp_path):
     assert main(["plan", str(log), "--scenario", str(scen), "--out", str(tmp_path / "p1"),
                  "--friction-compensation"]) == 0
     p1 = read_plan_json(tmp_path / "p1" / "plan.json")
-    n = np.asarray(p0.contacts[0]["normal"])
     lead = p1.setpoint - p0.setpoint
-    assert np.max(np.abs(lead @ n)) < 1e-9  # along the surface only
-    # the lead is the drag over k_p: about mu f_n / k_p = 0.2 x 8 N / 2000 N/m = 0.8 mm
+    # along the surface about the drag over k_p, mu f_n / k_p = 0.2 x 8 N / 2000 N/m = 0.8 mm
     big = float(np.max(np.abs(lead[:, 0])))
     assert 0.5e-3 < big < 2.0 * task.environment.friction * 12.0 / task.design.k_p
+    # along the normal the drag across the controlled plane (y) through the arm: at most
+    # a friction force over k_f (0.2 x 12 N / 150 N/m = 16 mm), and present
+    dz = float(np.max(np.abs(lead[:, 2])))
+    assert 1e-4 < dz < task.environment.friction * 12.0 / task.design.k_f
     assert main(["replay", str(log), "--scenario", str(scen), "--out", str(tmp_path / "r"),
                  "--friction-compensation"]) == 0
     s = json.loads((tmp_path / "r" / "summary.json").read_text())
@@ -114,6 +116,8 @@ def test_plan_and_replay_with_friction_compensation(wipe, tmp_path):
     lag = task.environment.friction * 8.0 / task.design.k_p
     assert unc["position_error"]["steady"] > 0.5 * lag
     assert comp["position_error"]["steady"] < 0.6 * unc["position_error"]["steady"]
+    # the drag across the plane loaded the normal force; compensated, it no longer does
+    assert comp["force_error"]["steady"] < 0.5 * unc["force_error"]["steady"]
     assert comp["contact_losses"] == 0
     # the uncompensated figures are those of the default plan's replay
     ev = replay_task(task, p0, demo)[0][0].evaluation

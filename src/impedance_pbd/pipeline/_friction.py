@@ -33,7 +33,7 @@ from impedance_pbd.pipeline._run import (
 from impedance_pbd.pipeline._task import TaskScenario
 
 __all__ = ["identify_with_friction", "plan_with_friction", "friction_compensation_effect",
-           "friction_plan_from_log", "friction_compensated_replay",
+           "cross_plane_lead", "friction_plan_from_log", "friction_compensated_replay",
            "run_task_with_friction_compensation"]
 
 
@@ -47,17 +47,81 @@ def identify_with_friction(task: TaskScenario, log: DemonstrationLog) -> Identif
 def plan_with_friction(task: TaskScenario, log: DemonstrationLog, ident: Identification,
                        compensate: bool) -> ReplayPlan:
     """The task's plan (:func:`impedance_pbd.pipeline.plan_from_log`'s design), optionally
-    with the friction lead of the setpoint."""
+    with the friction compensation of the setpoint.
+
+    With ``compensate`` the constrained setpoints lead along the surface by the
+    identified drag over the tangential stiffness, ``f_fric / k_p``
+    (:func:`impedance_pbd.perception.friction_setpoint_offset`, faded like the
+    (F.4) offset), and the drag across the controlled plane is compensated
+    through the arm (:func:`cross_plane_lead`).
+    """
     ds = task.design
-    return design_plan(
-        log, ident, free_gain_set(task), task.replay.damping_normal,
-        task.replay.damping_tangent, np.asarray(task.replay.inertia_scaling, dtype=float),
-        k_f=ds.k_f, k_p=ds.k_p, controlled_axes=axis_indices(task.task.axes),
-        robot=task.task.robot, f_high=task.replay.transition.force_high,
-        f_low=task.replay.transition.force_low, position_hz=ds.position_filter_hz,
-        force_hz=ds.force_filter_hz, factor=plan_downsample(task, log.sample_time),
-        merge_gap=ds.merge_gap, min_contact=ds.min_contact, ramp=ds.setpoint_ramp,
-        ramp_out=ds.setpoint_ramp_out, friction_compensation=compensate)
+
+    def design(comp: bool) -> ReplayPlan:
+        return design_plan(
+            log, ident, free_gain_set(task), task.replay.damping_normal,
+            task.replay.damping_tangent, np.asarray(task.replay.inertia_scaling, dtype=float),
+            k_f=ds.k_f, k_p=ds.k_p, controlled_axes=axis_indices(task.task.axes),
+            robot=task.task.robot, f_high=task.replay.transition.force_high,
+            f_low=task.replay.transition.force_low, position_hz=ds.position_filter_hz,
+            force_hz=ds.force_filter_hz, factor=plan_downsample(task, log.sample_time),
+            merge_gap=ds.merge_gap, min_contact=ds.min_contact, ramp=ds.setpoint_ramp,
+            ramp_out=ds.setpoint_ramp_out, friction_compensation=comp)
+
+    plain = design(False)
+    if not compensate:
+        return plain
+    led = design(True)
+    # the design's lead is the faded drag over k_p, in the whole tangent plane
+    drag = (led.setpoint - plain.setpoint) * ds.k_p
+    return cross_plane_lead(task, log, led, drag)
+
+
+def cross_plane_lead(task: TaskScenario, log: DemonstrationLog, plan: ReplayPlan,
+                     drag: np.ndarray) -> ReplayPlan:
+    """Compensate the drag across the controlled plane through the arm's kinematics.
+
+    A 2-DOF arm's tip slides along its workspace sphere, so the drag has a
+    component ``f_u`` along the uncontrolled axis; the joints balance it with
+    ``J_u^T f_u``, which the Cartesian law (4.24) must supply along the
+    controlled axes as ``J_c^-T J_u^T f_u`` (the force map ``A(q)``,
+    :func:`impedance_pbd.pipeline._primitives.force_map`).  Uncompensated it
+    loads the normal force and the tangential tracking by a posture-dependent
+    amount (docs/theory.md §7); here each constrained setpoint moves by
+    ``K_c^-1 J_c^-T J_u^T f_u`` along the controlled axes (``K_c`` the plan's
+    stiffness (F.3)), so the controller's static force is ``A(q)`` of the
+    demonstrated normal force plus the identified drag.
+
+    Parameters
+    ----------
+    task : TaskScenario
+    log : DemonstrationLog
+        The demonstration (its smoothed motion gives the posture).
+    plan : ReplayPlan
+        With the in-plane friction lead.
+    drag : array, shape (n, 3)
+        The faded friction drag at the plan's samples, N.
+
+    Returns
+    -------
+    ReplayPlan
+    """
+    from impedance_pbd.pipeline._primitives import _path_configurations, force_map, plan_motion
+
+    axes = tuple(plan.controlled_axes)
+    c = list(axes)
+    on = np.flatnonzero(np.asarray(plan.phase) == 1)
+    if on.size == 0 or len(c) == 3:
+        return plan
+    robot = task_robot(task)
+    q = _path_configurations(robot, plan_motion(task, log, plan), axes)[on]
+    f_u = np.array(drag, dtype=float)[on]
+    f_u[:, c] = 0.0  # the uncontrolled component only: the in-plane part is led already
+    dF = np.einsum("kij,kj->ki", force_map(robot, q, axes), f_u)
+    Kc = np.asarray(plan.stiffness, dtype=float)[on][:, c][:, :, c]
+    setpoint = np.array(plan.setpoint, dtype=float)
+    setpoint[np.ix_(on, c)] += np.linalg.solve(Kc, dF[:, :, None])[:, :, 0]
+    return replace(plan, setpoint=setpoint)
 
 
 def friction_compensation_effect(task: TaskScenario, log: DemonstrationLog) -> dict[str, Any]:
