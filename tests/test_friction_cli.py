@@ -75,7 +75,23 @@ def test_plan_friction_compensation_needs_a_sliding_contact(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["plan", str(log), "--out", str(out), "--friction-compensation"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "press.csv" in err[0] and "slide" in err[0]
+    assert len(err) == 1 and "press.csv" in err[0] and "slides" in err[0]
+    assert not out.exists()
+
+
+def test_demo_friction_compensation_on_a_task_that_does_not_slide(tmp_path, capsys):
+    toml, _ = _wipe_log_text()
+    a = toml.index("[[demonstration.waypoint]]    # wipe back and forth")
+    b = toml.index("[[demonstration.waypoint]]    # lift off")
+    press = (toml[:a] + "[[demonstration.waypoint]]\nposition = [0.26, 0.0, -0.4833]\n"
+             "duration = 2.0\n" + toml[b:]).replace("tremor = 2.0e-4", "tremor = 0.0")
+    scen = tmp_path / "press.toml"
+    scen.write_text(press)
+    out = tmp_path / "demo"
+    assert main(["demo", "--scenario", str(scen), "--out", str(out), "--no-interactive",
+                 "--friction-compensation"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "does not" in err[0] and "slides" in err[0]
     assert not out.exists()
 
 

@@ -661,8 +661,11 @@ def friction_setpoint_offset(segment: Any, position: np.ndarray, force: np.ndarr
 
     q = (segment.quality or {}).get("friction") if segment is not None else None
     if not q or q.get("mu") is None:
-        raise InputError(f"{source}: friction compensation needs the identified friction "
-                         "(identify with friction=True; the segment must slide)")
+        where = ("" if segment is None else
+                 f"; the contact at {segment.start_time:.3f}-{segment.end_time:.3f} s does not")
+        raise InputError(f"{source}: friction compensation needs the friction along the "
+                         "surface, identified only where the contact slides (faster than "
+                         f"{MIN_SPEED * 1e3:g} mm/s; identify(..., friction=True)){where}")
     vel = np.gradient(np.asarray(position, dtype=float), sample_time, axis=0)
     f_fr = friction_force(force, vel, normal, float(q["mu"]), float(q["b_t"]),
                           float(q["v_eps"]))
