@@ -105,7 +105,11 @@ def test_replay_friction_compensation_with_a_shift_exits_2(wipe, tmp_path, capsy
     assert not out.exists()
 
 
-def test_plan_and_replay_with_friction_compensation(wipe, tmp_path):
+def test_plan_and_replay_with_friction_compensation(wipe, tmp_path, monkeypatch):
+    # report.html is not under test here (and its figures take most of the time)
+    import impedance_pbd.report._pipeline_figures as figures
+
+    monkeypatch.setattr(figures, "write_pipeline_report", lambda *a, **k: None)
     scen, log = wipe
     task = load_task(str(scen))
     demo = read_log(log)
