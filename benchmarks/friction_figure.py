@@ -120,18 +120,29 @@ def main() -> None:
               f"{pe['rms'] * 1e3:.2f} mm, steady {pe['steady'] * 1e3:.2f} mm; normal force "
               f"error rms {fe['rms']:.2f} N, steady {fe['steady']:.2f} N, "
               f"{r[key]['contact_losses']} contact losses")
-    fig = Figure(figsize=(10, 4), layout="constrained")
-    a = fig.subplots()
+    from impedance_pbd.pipeline import smooth_demonstration
+
+    _, frc_demo = smooth_demonstration(log, task.design.position_filter_hz,
+                                       task.design.force_filter_hz)
+    n = np.asarray(task.environment.normal, dtype=float)
+    fig = Figure(figsize=(10, 6.5), layout="constrained")
+    a, b = fig.subplots(2, 1, sharex=True)
     t0, t1 = r["contact"]
-    for key, style in (("uncompensated", "-"), ("compensated", "-")):
+    for key in ("uncompensated", "compensated"):
         e = r["tangential_error"][key]
-        a.plot(r["t"], 1e3 * np.linalg.norm(e, axis=1), style, lw=1,
-               label=f"{key} (steady RMS {r[key]['position_error']['steady'] * 1e3:.2f} mm)")
-    a.axvspan(t0, t1, color="0.93", label="constrained phase")
-    a.set(xlabel="t (s)", ylabel="|tangential error| (mm)", xlim=(t0 - 0.5, t1 + 0.5),
-          title=f"wipe-laboratory replay (mu = {task.environment.friction}): setpoint lead "
-                f"f_fric / k_p (identified mu = {r['mu']:.3f})")
-    a.legend(fontsize=8)
+        a.plot(r["t"], 1e3 * np.linalg.norm(e, axis=1), lw=1,
+               label=f"{key} (steady {r[key]['position_error']['steady'] * 1e3:.2f} mm)")
+        sim = r["sims"][key]
+        m = r["t"].size
+        b.plot(r["t"], -(sim.force[:m] - frc_demo[:m]) @ n, lw=1,
+               label=f"{key} (steady {r[key]['force_error']['steady']:.2f} N)")
+    for ax in (a, b):
+        ax.axvspan(t0, t1, color="0.93", label="constrained phase")
+        ax.legend(fontsize=8)
+    a.set(ylabel="|tangential error| (mm)", xlim=(t0 - 0.5, t1 + 0.5),
+          title=f"wipe-laboratory replay (mu = {task.environment.friction}, identified "
+                f"{r['mu']:.3f}): setpoint lead by the drag, in the plane and across it")
+    b.set(xlabel="t (s)", ylabel="normal force error (N)", ylim=(-4, 6))
     out2 = str(Path(args.out).with_name("friction_compensation.png"))
     fig.savefig(out2, dpi=110)
     print(f"wrote {out2}")
