@@ -95,13 +95,15 @@ def test_demo_friction_compensation_on_a_task_that_does_not_slide(tmp_path, caps
     assert not out.exists()
 
 
-def test_replay_friction_compensation_with_a_shift_exits_2(wipe, tmp_path, capsys):
-    scen, log = wipe
+def test_replay_friction_compensation_with_a_shift_needs_a_sliding_contact(tmp_path, capsys):
+    # the generalised replay designs the friction-compensated plan: nothing to compensate
+    log = tmp_path / "press.csv"
+    _pressing_log(log)
     out = tmp_path / "rep"
-    assert main(["replay", str(log), "--scenario", str(scen), "--out", str(out),
+    assert main(["replay", str(log), "--scenario", "wipe-laboratory", "--out", str(out),
                  "--friction-compensation", "--shift", "0.01,0,0"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--friction-compensation" in err[0] and "--shift" in err[0]
+    assert len(err) == 1 and "press.csv" in err[0] and "slides" in err[0]
     assert not out.exists()
 
 

@@ -165,3 +165,17 @@ def test_sliding_direction_is_the_tangent_of_the_kinematic_path():
     g = _rotate_about(n, s[:1].repeat(q.shape[0], 0), s, f)
     np.testing.assert_allclose(g[:, 2], -8.0, atol=1e-12)
     np.testing.assert_allclose(np.linalg.norm(g, axis=1), np.linalg.norm(f, axis=1), atol=1e-12)
+
+
+def test_friction_compensated_plan_generalises():
+    # the friction-compensated plan moved +3 cm from a start 5 cm away keeps most of its
+    # gain over the thesis's setpoints (measured: 0.17 mm and 0.18 N steady, against the
+    # nominal thesis replay's 0.87 mm and 1.13 N)
+    task, log, plan, nominal = _task()
+    shift = np.array([0.03, 0.0, 0.0])
+    r = generalised_replay(task, log, plan.setpoint[0] + shift + np.array([0.05, 0, 0]), shift,
+                           friction_compensation=True)
+    ev = r["replays"][0].evaluation
+    assert ev.position_error.steady < 0.4 * nominal.position_error.steady
+    assert ev.force_error.steady < 0.4 * nominal.force_error.steady
+    assert ev.force_error.rms < 0.5 * nominal.force_error.rms

@@ -37,8 +37,8 @@ def register(subparsers) -> None:
     p.add_argument("--friction-compensation", action="store_true",
                    help="replay the plan whose setpoints lead by the identified friction drag "
                         "(see 'plan --friction-compensation'); summary.json's "
-                        "friction_compensation gives the nominal replay's tangential and force "
-                        "errors with and without it (not with --start/--shift)")
+                        "friction_compensation gives the tangential and force errors on the "
+                        "nominal surface (moved with --shift) with and without it")
     add_source_options(p)
     add_output_options(p)
     p.set_defaults(func=run_replay)
@@ -76,11 +76,6 @@ def run_replay(args: argparse.Namespace) -> int:
     from impedance_pbd.pipeline._replay import check_plan_reach
 
     check_out_dir(args.out, [args.log, args.scenario])
-    if args.friction_compensation and (args.start is not None or args.shift is not None):
-        from impedance_pbd.errors import InputError
-
-        raise InputError("--friction-compensation: not available with --start/--shift (the "
-                         "generalised replay uses the thesis's setpoints)")
     configure(args)
     say = _progress(time.perf_counter())
     task = load_task(args.scenario)
@@ -95,8 +90,20 @@ def run_replay(args: argparse.Namespace) -> int:
         say("generalising the plan through its movement primitives"
             + (f"; start {args.start} m" if args.start is not None else "")
             + (f"; surface moved by {args.shift} m" if args.shift is not None else ""))
-        g = generalised_replay(task, log, None if args.start is None else np.array(args.start),
-                               None if args.shift is None else np.array(args.shift), say)
+        start = None if args.start is None else np.array(args.start)
+        shift = None if args.shift is None else np.array(args.shift)
+        g = generalised_replay(task, log, start, shift, say,
+                               friction_compensation=args.friction_compensation)
+        if args.friction_compensation:  # the same generalisation of the thesis's plan
+            from dataclasses import replace
+
+            from impedance_pbd.pipeline._friction import compensation_report
+
+            say("generalised replay without friction compensation (for comparison)")
+            g0 = generalised_replay(replace(task, perturbation=()), log, start, shift)
+            extra = {"friction_compensation": compensation_report(
+                g["identification"], g["generalised_plan"], g["replays"][0].evaluation,
+                g0["replays"][0].evaluation)}
         ident, plan, task, log = g["identification"], g["generalised_plan"], g["task"], g["log"]
         env = task_environment(task)
         checks = surface_cross_check(plan.contacts, env.plane.point, env.plane.normal)

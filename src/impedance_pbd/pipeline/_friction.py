@@ -34,6 +34,7 @@ from impedance_pbd.pipeline._task import TaskScenario
 
 __all__ = ["identify_with_friction", "plan_with_friction", "friction_compensation_effect",
            "cross_plane_lead", "friction_plan_from_log", "friction_compensated_replay",
+           "compensation_report",
            "run_task_with_friction_compensation"]
 
 
@@ -209,15 +210,40 @@ def friction_plan_from_log(task: TaskScenario, log: DemonstrationLog, check_reac
     return ident, plan
 
 
-def _nominal_evaluation(task: TaskScenario, plan: ReplayPlan, log: DemonstrationLog
-                        ) -> dict[str, Any]:
-    """Tangential position error, normal force error and contact losses of ``plan``
-    replayed on the task's nominal surface (as ``summary.json`` reports them)."""
-    from impedance_pbd.pipeline._run import replay_task
-
-    ev = replay_task(replace(task, perturbation=()), plan, log)[0][0].evaluation
+def _evaluation(ev: Any) -> dict[str, Any]:
+    """Tangential position error, normal force error and contact losses of an evaluation."""
     return {"position_error": asdict(ev.position_error), "force_error": asdict(ev.force_error),
             "contact_losses": ev.contact_losses}
+
+
+def compensation_report(ident: Identification, plan: ReplayPlan, compensated: Any,
+                        uncompensated: Any) -> dict[str, Any]:
+    """The ``friction_compensation`` entry of ``summary.json``.
+
+    Parameters
+    ----------
+    ident : Identification
+        With the friction fit.
+    plan : ReplayPlan
+        The compensated plan.
+    compensated, uncompensated : ReplayEvaluation
+        Of the compensated plan and of the thesis's plan on the same surface.
+
+    Returns
+    -------
+    dict
+        ``mu`` (per constrained span: the friction of the segment its design
+        used), ``compensated`` and ``uncompensated`` (``position_error``,
+        tangential, m; ``force_error``, normal, N; ``contact_losses``).
+    """
+    mus = []
+    for rec in plan.contacts:
+        segs = [s for s in ident.contact_segments
+                if s.index in rec["segments"] and s.normal is not None]
+        best = max(segs, key=lambda s: s.end_time - s.start_time)  # the design's segment
+        mus.append(float(best.quality["friction"]["mu"]))
+    return {"mu": mus, "compensated": _evaluation(compensated),
+            "uncompensated": _evaluation(uncompensated)}
 
 
 def friction_compensated_replay(task: TaskScenario, log: DemonstrationLog,
@@ -236,12 +262,9 @@ def friction_compensated_replay(task: TaskScenario, log: DemonstrationLog,
     dict
         ``identification`` and ``plan`` (:func:`friction_plan_from_log`),
         ``replays`` and ``warnings`` (:func:`impedance_pbd.pipeline.replay_task`
-        of the compensated plan), ``friction_compensation``: ``mu`` (per
-        compensated span: the friction of its longest segment) and, on the
-        nominal surface, ``compensated`` and ``uncompensated`` (the thesis's
-        (F.4) setpoints, same identification and gains), each with
-        ``position_error`` (tangential, m), ``force_error`` (normal, N) and
-        ``contact_losses``.
+        of the compensated plan) and ``friction_compensation``
+        (:func:`compensation_report` on the nominal surface, against the
+        thesis's (F.4) setpoints with the same identification and gains).
     """
     from impedance_pbd.pipeline._run import replay_task
 
@@ -250,20 +273,10 @@ def friction_compensated_replay(task: TaskScenario, log: DemonstrationLog,
     replays, warnings = replay_task(task, plan, log, say)
     say("replay without friction compensation on the nominal surface (for comparison)")
     plain = plan_with_friction(task, log, ident, False)
-    comp = replays[0].evaluation
-    mus = []
-    for rec in plan.contacts:
-        segs = [s for s in ident.contact_segments
-                if s.index in rec["segments"] and s.normal is not None]
-        best = max(segs, key=lambda s: s.end_time - s.start_time)  # the design's segment
-        mus.append(float(best.quality["friction"]["mu"]))
-    report = {"mu": mus,
-              "compensated": {"position_error": asdict(comp.position_error),
-                              "force_error": asdict(comp.force_error),
-                              "contact_losses": comp.contact_losses},
-              "uncompensated": _nominal_evaluation(task, plain, log)}
+    unc = replay_task(replace(task, perturbation=()), plain, log)[0][0].evaluation
     return {"identification": ident, "plan": plan, "replays": replays, "warnings": warnings,
-            "friction_compensation": report}
+            "friction_compensation": compensation_report(ident, plan, replays[0].evaluation,
+                                                         unc)}
 
 
 def run_task_with_friction_compensation(task: TaskScenario, progress: Any = None

@@ -527,7 +527,8 @@ def shifted_task_and_log(task: Any, log: Any, shift: np.ndarray) -> tuple[Any, A
 
 def generalised_replay(task: Any, log: Any, start: np.ndarray | None = None,
                        shift: np.ndarray | None = None, progress: Any = None,
-                       repose: bool = True) -> dict[str, Any]:
+                       repose: bool = True, friction_compensation: bool = False
+                       ) -> dict[str, Any]:
     """Replay a task's plan from ``start`` on its surface moved by ``shift`` (no new demonstration).
 
     Parameters
@@ -545,6 +546,10 @@ def generalised_replay(task: Any, log: Any, start: np.ndarray | None = None,
         (:func:`repose_setpoints`; default).  ``False`` replays the primitives'
         translated setpoints as they are (the arm's posture then changes how
         the friction across the controlled plane loads the normal force).
+    friction_compensation : bool
+        Generalise the friction-compensated plan
+        (:func:`impedance_pbd.pipeline._friction.friction_plan_from_log`)
+        instead of the thesis's.
 
     Returns
     -------
@@ -560,7 +565,12 @@ def generalised_replay(task: Any, log: Any, start: np.ndarray | None = None,
     from impedance_pbd.pipeline._run import plan_from_log, replay_task
 
     d = np.zeros(3) if shift is None else np.asarray(shift, dtype=float)
-    ident, plan = plan_from_log(task, log)
+    if friction_compensation:
+        from impedance_pbd.pipeline._friction import friction_plan_from_log
+
+        ident, plan = friction_plan_from_log(task, log)
+    else:
+        ident, plan = plan_from_log(task, log)
     motion = plan_motion(task, log, plan)
     prims = encode_plan(plan, motion)
     robot = task_robot(task)
