@@ -20,6 +20,10 @@ sample of each primitive with its ``s``).
 and on a surface moved by a known offset: the approach runs from the new
 start to the shifted first contact setpoint, the task primitive is shifted as
 a whole (which, by the invariance, translates it exactly).
+:func:`generalised_replay` then re-solves the constrained setpoints for the
+moved posture (:func:`repose_setpoints`): a 2-DOF arm balances the drag across
+its controlled plane through ``A(q) = J_c^-T J^T`` (:func:`force_map`), which
+changes with the posture (docs/theory.md §7).
 
 Units: m, s, N/m, N s/m.
 """
