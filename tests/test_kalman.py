@@ -89,7 +89,7 @@ def test_kalman_damping_and_inertia_beat_the_default(quantum):
     assert kal[0] < tustin[0], f"damping: kalman {kal[0]:.3f} vs tustin {tustin[0]:.3f}"
     assert kal[1] < tustin[1], f"inertia: kalman {kal[1]:.4f} vs tustin {tustin[1]:.4f}"
     # against the prefiltered Tustin fit (the CLI's default) the inertia is better too,
-    # the damping comparable (measured 1.1-1.3x over 12 seeds; README)
+    # the damping comparable (measured 1.0-1.35x over 12 seeds; README)
     assert kal[1] < pre[1]
     assert kal[0] < 2.0 * pre[0]
     # and absolute: within 1 % of B and 5 % of M
