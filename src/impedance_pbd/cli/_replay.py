@@ -34,6 +34,11 @@ def register(subparsers) -> None:
                    help="replay on the task's surface moved by this offset (m), the plan moved "
                         "with it through its movement primitives; the replay is compared with "
                         "the demonstration moved likewise")
+    p.add_argument("--friction-compensation", action="store_true",
+                   help="replay the plan whose setpoints lead by the identified friction drag "
+                        "(see 'plan --friction-compensation'); summary.json's "
+                        "friction_compensation gives the tangential and force errors on the "
+                        "nominal surface (moved with --shift) with and without it")
     add_source_options(p)
     add_output_options(p)
     p.set_defaults(func=run_replay)
@@ -76,6 +81,7 @@ def run_replay(args: argparse.Namespace) -> int:
     task = load_task(args.scenario)
     log, _report = read_source(args)  # any source, the force sign and sensor options applied
     say(f"read {log.n_samples} samples from {args.log}; identifying")
+    extra = None
     if args.start is not None or args.shift is not None:
         import numpy as np
 
@@ -84,12 +90,33 @@ def run_replay(args: argparse.Namespace) -> int:
         say("generalising the plan through its movement primitives"
             + (f"; start {args.start} m" if args.start is not None else "")
             + (f"; surface moved by {args.shift} m" if args.shift is not None else ""))
-        g = generalised_replay(task, log, None if args.start is None else np.array(args.start),
-                               None if args.shift is None else np.array(args.shift), say)
+        start = None if args.start is None else np.array(args.start)
+        shift = None if args.shift is None else np.array(args.shift)
+        g = generalised_replay(task, log, start, shift, say,
+                               friction_compensation=args.friction_compensation)
+        if args.friction_compensation:  # the same generalisation of the thesis's plan
+            from dataclasses import replace
+
+            from impedance_pbd.pipeline._friction import compensation_report
+
+            say("generalised replay without friction compensation (for comparison)")
+            g0 = generalised_replay(replace(task, perturbation=()), log, start, shift)
+            extra = {"friction_compensation": compensation_report(
+                g["identification"], g["generalised_plan"], g["replays"][0].evaluation,
+                g0["replays"][0].evaluation)}
         ident, plan, task, log = g["identification"], g["generalised_plan"], g["task"], g["log"]
         env = task_environment(task)
         checks = surface_cross_check(plan.contacts, env.plane.point, env.plane.normal)
         replays, warnings = g["replays"], g["warnings"]
+    elif args.friction_compensation:
+        from impedance_pbd.pipeline._friction import friction_compensated_replay
+
+        g = friction_compensated_replay(task, log, say)
+        ident, plan, replays, warnings = (g["identification"], g["plan"], g["replays"],
+                                          g["warnings"])
+        env = task_environment(task)
+        checks = surface_cross_check(plan.contacts, env.plane.point, env.plane.normal)
+        extra = {"friction_compensation": g["friction_compensation"]}
     else:
         ident, plan = plan_from_log(task, log)
         robot = task_robot(task)
@@ -103,6 +130,6 @@ def run_replay(args: argparse.Namespace) -> int:
                         plan=plan, replays=replays, warnings=warnings)
     out = Path(args.out)
     with staged_dir(out, [*source_inputs(args), args.scenario]) as stage:
-        summary = write_task_outputs(result, stage, say)
+        summary = write_task_outputs(result, stage, say, extra=extra)
     _print_summary(summary, out)
     return 0

@@ -11,7 +11,7 @@ normal force error of each.
 
 from __future__ import annotations
 
-from dataclasses import asdict
+from dataclasses import asdict, replace
 from typing import Any
 
 import numpy as np
@@ -32,7 +32,10 @@ from impedance_pbd.pipeline._run import (
 )
 from impedance_pbd.pipeline._task import TaskScenario
 
-__all__ = ["identify_with_friction", "plan_with_friction", "friction_compensation_effect"]
+__all__ = ["identify_with_friction", "plan_with_friction", "friction_compensation_effect",
+           "cross_plane_lead", "friction_plan_from_log", "friction_compensated_replay",
+           "compensation_report",
+           "run_task_with_friction_compensation"]
 
 
 def identify_with_friction(task: TaskScenario, log: DemonstrationLog) -> Identification:
@@ -45,17 +48,81 @@ def identify_with_friction(task: TaskScenario, log: DemonstrationLog) -> Identif
 def plan_with_friction(task: TaskScenario, log: DemonstrationLog, ident: Identification,
                        compensate: bool) -> ReplayPlan:
     """The task's plan (:func:`impedance_pbd.pipeline.plan_from_log`'s design), optionally
-    with the friction lead of the setpoint."""
+    with the friction compensation of the setpoint.
+
+    With ``compensate`` the constrained setpoints lead along the surface by the
+    identified drag over the tangential stiffness, ``f_fric / k_p``
+    (:func:`impedance_pbd.perception.friction_setpoint_offset`, faded like the
+    (F.4) offset), and the drag across the controlled plane is compensated
+    through the arm (:func:`cross_plane_lead`).
+    """
     ds = task.design
-    return design_plan(
-        log, ident, free_gain_set(task), task.replay.damping_normal,
-        task.replay.damping_tangent, np.asarray(task.replay.inertia_scaling, dtype=float),
-        k_f=ds.k_f, k_p=ds.k_p, controlled_axes=axis_indices(task.task.axes),
-        robot=task.task.robot, f_high=task.replay.transition.force_high,
-        f_low=task.replay.transition.force_low, position_hz=ds.position_filter_hz,
-        force_hz=ds.force_filter_hz, factor=plan_downsample(task, log.sample_time),
-        merge_gap=ds.merge_gap, min_contact=ds.min_contact, ramp=ds.setpoint_ramp,
-        ramp_out=ds.setpoint_ramp_out, friction_compensation=compensate)
+
+    def design(comp: bool) -> ReplayPlan:
+        return design_plan(
+            log, ident, free_gain_set(task), task.replay.damping_normal,
+            task.replay.damping_tangent, np.asarray(task.replay.inertia_scaling, dtype=float),
+            k_f=ds.k_f, k_p=ds.k_p, controlled_axes=axis_indices(task.task.axes),
+            robot=task.task.robot, f_high=task.replay.transition.force_high,
+            f_low=task.replay.transition.force_low, position_hz=ds.position_filter_hz,
+            force_hz=ds.force_filter_hz, factor=plan_downsample(task, log.sample_time),
+            merge_gap=ds.merge_gap, min_contact=ds.min_contact, ramp=ds.setpoint_ramp,
+            ramp_out=ds.setpoint_ramp_out, friction_compensation=comp)
+
+    plain = design(False)
+    if not compensate:
+        return plain
+    led = design(True)
+    # the design's lead is the faded drag over k_p, in the whole tangent plane
+    drag = (led.setpoint - plain.setpoint) * ds.k_p
+    return cross_plane_lead(task, log, led, drag)
+
+
+def cross_plane_lead(task: TaskScenario, log: DemonstrationLog, plan: ReplayPlan,
+                     drag: np.ndarray) -> ReplayPlan:
+    """Compensate the drag across the controlled plane through the arm's kinematics.
+
+    A 2-DOF arm's tip slides along its workspace sphere, so the drag has a
+    component ``f_u`` along the uncontrolled axis; the joints balance it with
+    ``J_u^T f_u``, which the Cartesian law (4.24) must supply along the
+    controlled axes as ``J_c^-T J_u^T f_u`` (the force map ``A(q)``,
+    :func:`impedance_pbd.pipeline._primitives.force_map`).  Uncompensated it
+    loads the normal force and the tangential tracking by a posture-dependent
+    amount (docs/theory.md §7); here each constrained setpoint moves by
+    ``K_c^-1 J_c^-T J_u^T f_u`` along the controlled axes (``K_c`` the plan's
+    stiffness (F.3)), so the controller's static force is ``A(q)`` of the
+    demonstrated normal force plus the identified drag.
+
+    Parameters
+    ----------
+    task : TaskScenario
+    log : DemonstrationLog
+        The demonstration (its smoothed motion gives the posture).
+    plan : ReplayPlan
+        With the in-plane friction lead.
+    drag : array, shape (n, 3)
+        The faded friction drag at the plan's samples, N.
+
+    Returns
+    -------
+    ReplayPlan
+    """
+    from impedance_pbd.pipeline._primitives import _path_configurations, force_map, plan_motion
+
+    axes = tuple(plan.controlled_axes)
+    c = list(axes)
+    on = np.flatnonzero(np.asarray(plan.phase) == 1)
+    if on.size == 0 or len(c) == 3:
+        return plan
+    robot = task_robot(task)
+    q = _path_configurations(robot, plan_motion(task, log, plan), axes)[on]
+    f_u = np.array(drag, dtype=float)[on]
+    f_u[:, c] = 0.0  # the uncontrolled component only: the in-plane part is led already
+    dF = np.einsum("kij,kj->ki", force_map(robot, q, axes), f_u)
+    Kc = np.asarray(plan.stiffness, dtype=float)[on][:, c][:, :, c]
+    setpoint = np.array(plan.setpoint, dtype=float)
+    setpoint[np.ix_(on, c)] += np.linalg.solve(Kc, dF[:, :, None])[:, :, 0]
+    return replace(plan, setpoint=setpoint)
 
 
 def friction_compensation_effect(task: TaskScenario, log: DemonstrationLog) -> dict[str, Any]:
@@ -110,3 +177,137 @@ def friction_compensation_effect(task: TaskScenario, log: DemonstrationLog) -> d
         out["t"] = sim.t[:m]
         out["contact"] = contact
     return out
+
+
+def friction_plan_from_log(task: TaskScenario, log: DemonstrationLog, check_reach: bool = True
+                           ) -> tuple[Identification, ReplayPlan]:
+    """:func:`impedance_pbd.pipeline.plan_from_log` with the friction fit and the friction lead.
+
+    Parameters
+    ----------
+    task : TaskScenario
+    log : DemonstrationLog
+    check_reach : bool
+        Refuse a plan whose setpoints the task's arm cannot reach.
+
+    Returns
+    -------
+    (Identification, ReplayPlan)
+        The identification carries ``quality["friction"]`` per sliding contact
+        segment; the plan's constrained setpoints lead by ``f_fric / k_p``.
+
+    Raises
+    ------
+    InputError
+        If a constrained span has no identified friction (its contact does not
+        slide), naming the log.
+    """
+    from impedance_pbd.pipeline._replay import check_plan_reach
+
+    ident = identify_with_friction(task, log)
+    plan = plan_with_friction(task, log, ident, True)
+    if check_reach:
+        check_plan_reach(plan, task_robot(task), log.source)
+    return ident, plan
+
+
+def _evaluation(ev: Any) -> dict[str, Any]:
+    """Tangential position error, normal force error and contact losses of an evaluation."""
+    return {"position_error": asdict(ev.position_error), "force_error": asdict(ev.force_error),
+            "contact_losses": ev.contact_losses}
+
+
+def compensation_report(ident: Identification, plan: ReplayPlan, compensated: Any,
+                        uncompensated: Any) -> dict[str, Any]:
+    """The ``friction_compensation`` entry of ``summary.json``.
+
+    Parameters
+    ----------
+    ident : Identification
+        With the friction fit.
+    plan : ReplayPlan
+        The compensated plan.
+    compensated, uncompensated : ReplayEvaluation
+        Of the compensated plan and of the thesis's plan on the same surface.
+
+    Returns
+    -------
+    dict
+        ``mu`` (per constrained span: the friction of the segment its design
+        used), ``compensated`` and ``uncompensated`` (``position_error``,
+        tangential, m; ``force_error``, normal, N; ``contact_losses``).
+    """
+    mus = []
+    for rec in plan.contacts:
+        segs = [s for s in ident.contact_segments
+                if s.index in rec["segments"] and s.normal is not None]
+        best = max(segs, key=lambda s: s.end_time - s.start_time)  # the design's segment
+        mus.append(float(best.quality["friction"]["mu"]))
+    return {"mu": mus, "compensated": _evaluation(compensated),
+            "uncompensated": _evaluation(uncompensated)}
+
+
+def friction_compensated_replay(task: TaskScenario, log: DemonstrationLog,
+                                progress: Any = None) -> dict[str, Any]:
+    """Replay the friction-compensated plan on the task's surfaces; the plain one to compare.
+
+    Parameters
+    ----------
+    task : TaskScenario
+    log : DemonstrationLog
+    progress : callable, optional
+        Receives one line per replay.
+
+    Returns
+    -------
+    dict
+        ``identification`` and ``plan`` (:func:`friction_plan_from_log`),
+        ``replays`` and ``warnings`` (:func:`impedance_pbd.pipeline.replay_task`
+        of the compensated plan) and ``friction_compensation``
+        (:func:`compensation_report` on the nominal surface, against the
+        thesis's (F.4) setpoints with the same identification and gains).
+    """
+    from impedance_pbd.pipeline._run import replay_task
+
+    say = progress or (lambda _m: None)
+    ident, plan = friction_plan_from_log(task, log)
+    replays, warnings = replay_task(task, plan, log, say)
+    say("replay without friction compensation on the nominal surface (for comparison)")
+    plain = plan_with_friction(task, log, ident, False)
+    unc = replay_task(replace(task, perturbation=()), plain, log)[0][0].evaluation
+    return {"identification": ident, "plan": plan, "replays": replays, "warnings": warnings,
+            "friction_compensation": compensation_report(ident, plan, replays[0].evaluation,
+                                                         unc)}
+
+
+def run_task_with_friction_compensation(task: TaskScenario, progress: Any = None
+                                        ) -> tuple[Any, dict[str, Any]]:
+    """:func:`impedance_pbd.pipeline.run_task` with the friction-compensated plan.
+
+    Returns
+    -------
+    (TaskResult, dict)
+        The result (identification with friction, compensated plan and its
+        replays) and the ``friction_compensation`` report of
+        :func:`friction_compensated_replay`.
+    """
+    import time
+
+    from impedance_pbd.pipeline._demonstrate import demonstrate
+    from impedance_pbd.pipeline._run import TaskResult
+
+    say = progress or (lambda _m: None)
+    t0 = time.perf_counter()
+    say(f"demonstration: the virtual hand guides the {task.task.robot} arm")
+    demo = demonstrate(task)
+    t1 = time.perf_counter()
+    say("identification with friction, design with the friction lead, replays")
+    g = friction_compensated_replay(task, demo.log, say)
+    timings = {"demonstration": t1 - t0, "identification_design_replay":
+               time.perf_counter() - t1}
+    result = TaskResult(task=task, demonstration=demo, log=demo.log,
+                        identification=g["identification"], plan=g["plan"],
+                        replays=g["replays"],
+                        warnings=list(g["identification"].warnings) + list(g["warnings"]),
+                        timings=timings)
+    return result, g["friction_compensation"]
