@@ -121,7 +121,7 @@ def cross_plane_lead(task: TaskScenario, log: DemonstrationLog, plan: ReplayPlan
     dF = np.einsum("kij,kj->ki", force_map(robot, q, axes), f_u)
     Kc = np.asarray(plan.stiffness, dtype=float)[on][:, c][:, :, c]
     setpoint = np.array(plan.setpoint, dtype=float)
-    setpoint[np.ix_(on, c)] += np.linalg.solve(Kc, dF[:, :, None])[:, :, 0]
+    setpoint[np.ix_(on, np.asarray(c))] += np.linalg.solve(Kc, dF[:, :, None])[:, :, 0]
     return replace(plan, setpoint=setpoint)
 
 
@@ -242,6 +242,7 @@ def compensation_report(ident: Identification, plan: ReplayPlan, compensated: An
         segs = [s for s in ident.contact_segments
                 if s.index in rec["segments"] and s.normal is not None]
         best = max(segs, key=lambda s: s.end_time - s.start_time)  # the design's segment
+        assert best.quality is not None  # identified with friction=True (checked upstream)
         mus.append(float(best.quality["friction"]["mu"]))
     return {"mu": mus, "compensated": _evaluation(compensated),
             "uncompensated": _evaluation(uncompensated)}

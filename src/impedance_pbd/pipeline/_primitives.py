@@ -489,7 +489,7 @@ def repose_setpoints(plan: ReplayPlan, moved: ReplayPlan, robot: Any, force: np.
         dF = (np.einsum("kij,kj->ki", force_map(robot, q1[on], axes), f1)
               - np.einsum("kij,kj->ki", force_map(robot, q0[on], axes), f))
         Kc = np.asarray(moved.stiffness, dtype=float)[on][:, c][:, :, c]
-        setpoint[np.ix_(on, c)] += np.linalg.solve(Kc, dF[:, :, None])[:, :, 0]
+        setpoint[np.ix_(on, np.asarray(c))] += np.linalg.solve(Kc, dF[:, :, None])[:, :, 0]
     return replace(moved, setpoint=setpoint)
 
 
