@@ -18,7 +18,8 @@ __all__ = [
     "K_V", "B_V", "X_H", "T_H", "A_EXPERIMENT", "U", "FORCE_THRESHOLD",
     "NOISE_FLOOR_FRACTION", "PREFILTER_HZ", "K_F", "K_P", "HYSTERESIS_HIGH", "HYSTERESIS_LOW",
     "POSITION_FILTER_HZ", "FORCE_FILTER_HZ", "PLAN_RATE_HZ", "MERGE_GAP", "MIN_CONTACT",
-    "SETPOINT_RAMP", "SETPOINT_RAMP_OUT", "EXCITATION_SNR", "EXCITATION_MIN",
+    "SETPOINT_RAMP", "SETPOINT_RAMP_OUT", "APPROACH_SPEED", "APPROACH_BAND", "APPROACH_DEPTH",
+    "APPROACH_CATCH_UP", "EXCITATION_SNR", "EXCITATION_MIN",
     "FRICTION_CONE_MU", "CONFIDENCE", "SAMPLE_TIME",
 ]
 
@@ -53,3 +54,10 @@ MERGE_GAP = 0.1  # s, contact segments closer than this form one constrained spa
 MIN_CONTACT = 0.2  # s, shorter constrained spans are touches, replayed as free motion
 SETPOINT_RAMP = 0.5  # s, fade-in of the (F.4) offset
 SETPOINT_RAMP_OUT = 0.03  # s, fade-out of the (F.4) offset
+# guarded approach (beyond the thesis, docs/theory.md §4.6): the setpoint crosses the band
+# [-APPROACH_BAND, +APPROACH_DEPTH] around the identified surface at APPROACH_SPEED at most,
+# then catches up with the designed setpoint at APPROACH_CATCH_UP at most; 0 = off
+APPROACH_SPEED = 0.0  # m/s, normal approach speed within the band (0: the literal design)
+APPROACH_BAND = 0.002  # m, band above the identified surface
+APPROACH_DEPTH = 0.001  # m, band below it
+APPROACH_CATCH_UP = 0.1  # m/s, largest normal speed of the catch-up after the band

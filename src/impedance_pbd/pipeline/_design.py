@@ -23,7 +23,8 @@ from impedance_pbd.pipeline._plan import GainSet, ReplayPlan
 from impedance_pbd.signals import butter_lowpass, derivative, downsample
 
 # directional_matrix lives in impedance_pbd._geometry and is re-exported here
-__all__ = ["smooth_demonstration", "design_plan", "directional_matrix", "contact_spans"]
+__all__ = ["smooth_demonstration", "design_plan", "directional_matrix", "contact_spans",
+           "guarded_approach"]
 
 
 def _ramp(t: np.ndarray, ramp_in: float, ramp_out: float) -> np.ndarray:
@@ -38,6 +39,74 @@ def _ramp(t: np.ndarray, ramp_in: float, ramp_out: float) -> np.ndarray:
     if ramp_out > 0:
         w = np.minimum(w, minimum_jerk((t[-1] - t) / ramp_out)[0])
     return w
+
+
+def guarded_approach(t: np.ndarray, setpoint: np.ndarray, velocity: np.ndarray,
+                     normal: np.ndarray, surface_point: np.ndarray, speed: float,
+                     band: float = D.APPROACH_BAND, depth: float = D.APPROACH_DEPTH,
+                     catch_up: float = D.APPROACH_CATCH_UP) -> tuple[np.ndarray, np.ndarray]:
+    """Cap the setpoint's normal approach speed near the identified surface (docs/theory.md §4.6).
+
+    Beyond the thesis.  With ``d(t) = n^T (p_s - x_ref(t))`` the setpoint's depth
+    below the identified surface (``n`` outward, ``p_s`` a point of it), the
+    guarded depth follows ``d`` except that it grows by at most ``speed`` while
+    it lies in the band ``-band <= d < depth`` and by at most ``catch_up`` below
+    it, until it has caught up with ``d``; from then on it is ``d`` again.  It
+    never exceeds ``d`` (the guard only slows the way in) and never acts above
+    the band.  Inside the band the velocity reference's inward normal component
+    is capped at ``speed`` too, so that the damping does not drive the tip at the
+    demonstrated speed.  The tip then lands at about ``speed``: the impact
+    excites the link's oscillation on the stiff surface (period about 20 ms) with
+    a force amplitude of about ``v sqrt(k_E m)``, and landing slowly keeps its
+    first trough above ``f_low`` (README, "Programming by demonstration").
+
+    Parameters
+    ----------
+    t : array, shape (n,)
+        Times, s (uniform).
+    setpoint, velocity : array, shape (n, 3)
+        Setpoint (m) and its velocity reference (m/s) over the samples to guard.
+    normal : array, shape (3,)
+        Outward unit normal of the identified surface.
+    surface_point : array, shape (3,)
+        A point of it, m.
+    speed : float
+        Largest normal approach speed within the band, m/s (> 0).
+    band, depth : float
+        Extent of the band above and below the identified surface, m.
+    catch_up : float
+        Largest normal speed of the way in below the band, m/s.
+
+    Returns
+    -------
+    setpoint, velocity : arrays, shape (n, 3)
+        Guarded copies.
+    """
+    if speed <= 0.0 or catch_up <= 0.0:
+        raise InputError(f"approach_speed, approach_catch_up: expected numbers > 0, got "
+                         f"{speed!r}, {catch_up!r}")
+    nrm = np.asarray(normal, dtype=float)
+    sp = np.array(setpoint, dtype=float)
+    vel = np.array(velocity, dtype=float)
+    if t.size < 2:
+        return sp, vel
+    dt = float(t[1] - t[0])
+    d = (np.asarray(surface_point, dtype=float) - sp) @ nrm
+    g = d.copy()
+    for j in range(1, d.size):
+        prev = g[j - 1]
+        if prev < -band:
+            continue  # above the band: the demonstrated approach
+        in_band = prev < depth
+        g[j] = min(d[j], prev + (speed if in_band else catch_up) * dt)
+        if in_band:
+            inward = -float(vel[j] @ nrm)
+            if inward > speed:
+                vel[j] += (inward - speed) * nrm
+        if not in_band and g[j] >= d[j]:
+            break  # past the band and caught up: the designed setpoint from here on
+    sp += (d - g)[:, None] * nrm[None, :]
+    return sp, vel
 
 
 def contact_spans(segments, merge_gap: float) -> list[list]:
@@ -93,6 +162,10 @@ def design_plan(
     ramp: float = D.SETPOINT_RAMP,
     ramp_out: float = D.SETPOINT_RAMP_OUT,
     friction_compensation: bool = False,
+    approach_speed: float = D.APPROACH_SPEED,
+    approach_band: float = D.APPROACH_BAND,
+    approach_depth: float = D.APPROACH_DEPTH,
+    approach_catch_up: float = D.APPROACH_CATCH_UP,
 ) -> ReplayPlan:
     """Build the replay plan.
 
@@ -147,6 +220,14 @@ def design_plan(
         tangential spring supplies the drag instead of lagging behind by it.
         Needs the identification's ``quality["friction"]``
         (``identify(..., friction=True)``).
+    approach_speed, approach_band, approach_depth, approach_catch_up : float
+        Guarded approach (:func:`guarded_approach`), beyond the thesis: from
+        0.5 s before each constrained span (or the previous span's end) the
+        setpoint crosses the band from ``approach_band`` above to
+        ``approach_depth`` below the span's identified surface (m) at
+        ``approach_speed`` at most (m/s), then catches up with the designed
+        setpoint at ``approach_catch_up`` at most (m/s).  ``approach_speed =
+        0`` (the default) leaves the design as above.
 
     Returns
     -------
@@ -169,6 +250,8 @@ def design_plan(
     K = np.repeat(free_gains.stiffness[None], n, axis=0)
     D = np.repeat(free_gains.damping[None], n, axis=0)
     records = []
+    velocity = derivative(pos, log.sample_time)
+    previous_end = -np.inf
     for span in contact_spans(contacts, merge_gap):
         if span[-1].end_time - span[0].start_time < min_contact:
             continue  # a touch, not a constrained phase: keep free-motion gains
@@ -196,6 +279,13 @@ def design_plan(
 
             setpoint[sl] += w[:, None] * friction_setpoint_offset(
                 best, pos[sl], frc[sl], nrm, log.sample_time, k_p, log.source)
+        if approach_speed > 0.0:
+            g0 = max(previous_end, span[0].start_time - 0.5)
+            gs = slice(int(np.searchsorted(t, g0, side="right")), sl.stop)
+            setpoint[gs], velocity[gs] = guarded_approach(
+                t[gs], setpoint[gs], velocity[gs], nrm, best.surface_point, approach_speed,
+                approach_band, approach_depth, approach_catch_up)
+        previous_end = span[-1].end_time
         phase[sl] = 1
         K[sl] = directional_matrix(nrm, k_f, k_p)  # (F.3)
         D[sl] = directional_matrix(nrm, damping_normal, damping_tangent)
@@ -212,8 +302,8 @@ def design_plan(
     # The velocity reference is that of the demonstrated motion only.  The (F.4)
     # offset n n^T F / k_f encodes a force, not a motion: the surface stops the
     # tip, so feeding its rate forward would turn D_x (xd - xd_ref) into a
-    # force-rate term that amplifies the demonstrated force's ripple.
-    velocity = derivative(pos, log.sample_time)
+    # force-rate term that amplifies the demonstrated force's ripple (the guarded
+    # approach caps its normal component in its band, see guarded_approach).
     return ReplayPlan(
         t=downsample(t, factor), setpoint=downsample(setpoint, factor),
         setpoint_velocity=downsample(velocity, factor), phase=downsample(phase, factor),

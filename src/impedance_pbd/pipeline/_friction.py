@@ -55,7 +55,7 @@ def plan_with_friction(task: TaskScenario, log: DemonstrationLog, ident: Identif
         f_low=task.replay.transition.force_low, position_hz=ds.position_filter_hz,
         force_hz=ds.force_filter_hz, factor=plan_downsample(task, log.sample_time),
         merge_gap=ds.merge_gap, min_contact=ds.min_contact, ramp=ds.setpoint_ramp,
-        ramp_out=ds.setpoint_ramp_out, friction_compensation=compensate)
+        ramp_out=ds.setpoint_ramp_out, friction_compensation=compensate, **ds.approach())
 
 
 def friction_compensation_effect(task: TaskScenario, log: DemonstrationLog) -> dict[str, Any]:

@@ -254,7 +254,7 @@ def plan_from_log(task: TaskScenario, log: DemonstrationLog, check_reach: bool =
         f_low=task.replay.transition.force_low, position_hz=ds.position_filter_hz,
         force_hz=ds.force_filter_hz, factor=plan_downsample(task, log.sample_time),
         merge_gap=ds.merge_gap, min_contact=ds.min_contact, ramp=ds.setpoint_ramp,
-        ramp_out=ds.setpoint_ramp_out)
+        ramp_out=ds.setpoint_ramp_out, **ds.approach())
     from impedance_pbd.pipeline._replay import check_plan_reach
 
     if check_reach:

@@ -452,7 +452,7 @@ def _build_plans(ctx: _Context, source_index: int) -> list:
                 position_hz=ds.position_filter_hz, force_hz=ds.force_filter_hz,
                 factor=plan_downsample(tg, log.sample_time), merge_gap=ds.merge_gap,
                 min_contact=ds.min_contact, ramp=ds.setpoint_ramp,
-                ramp_out=ds.setpoint_ramp_out)
+                ramp_out=ds.setpoint_ramp_out, **ds.approach())
             check_plan_reach(plan, task_robot(tg), log.source)
             contact, steady = _window(plan, rp.settle)
             out.append(_Bundle(plan, pos, frc, contact, steady, float(ds.k_f)))

@@ -33,7 +33,9 @@ the file, table and key):
                       setpoint_ramp, setpoint_ramp_out (s; fade-in/out of
                       the (F.4) offset, 0 = the thesis's literal design),
                       merge_gap (s; impact bounces closer than this are one
-                      contact), min_contact (s; shorter touches stay free)
+                      contact), min_contact (s; shorter touches stay free),
+                      approach_speed (m/s; guarded approach, 0 = off),
+                      approach_band, approach_depth (m), approach_catch_up (m/s)
 ``[replay]``          free gains table (stiffness, damping per controlled
                       axis, inertia_scaling), damping_normal, damping_tangent
                       (N s/m) and inertia_scaling of constrained motion,
@@ -184,6 +186,21 @@ class DesignSpec:
                                                                 unit="s"))
     min_contact: float = field(default=D.MIN_CONTACT, metadata=spec("float", minimum=0.0,
                                                                     unit="s"))
+    # guarded approach (pipeline._design.guarded_approach); 0 = off
+    approach_speed: float = field(default=D.APPROACH_SPEED, metadata=spec(
+        "float", minimum=0.0, unit="m/s"))
+    approach_band: float = field(default=D.APPROACH_BAND, metadata=spec(
+        "float", minimum=0.0, unit="m"))
+    approach_depth: float = field(default=D.APPROACH_DEPTH, metadata=spec(
+        "float", minimum=0.0, unit="m"))
+    approach_catch_up: float = field(default=D.APPROACH_CATCH_UP, metadata=spec(
+        "float", minimum=0.0, exclusive_minimum=True, unit="m/s"))
+
+    def approach(self) -> dict:
+        """The guarded-approach keyword arguments of ``design_plan``."""
+        return {"approach_speed": self.approach_speed, "approach_band": self.approach_band,
+                "approach_depth": self.approach_depth,
+                "approach_catch_up": self.approach_catch_up}
 
 
 @dataclass(frozen=True)
