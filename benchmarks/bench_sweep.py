@@ -6,9 +6,14 @@ once on a local pool of 2 worker processes.  The pool's start-up (spawning the
 workers, importing the package and loading the compiled kernels) is timed
 separately from the replays: ``points_per_s`` counts the sweep after start-up,
 ``points_per_s_wall`` includes it.  Efficiency = (rate on 2) / (2 x rate on 1).
-The CPU time of each run (this process and its workers) shows what the
-scheduling costs beyond the replays: on a machine whose cores are busy with
-other work the rates measure the cores left, the CPU seconds per point do not.
+The CPU time of each run (this process and its workers, the pool's start-up
+measured on its own and taken off) shows what the parallel run costs beyond the
+replays: on a machine whose cores are busy with other work the wall-clock rates
+measure the cores left, the CPU seconds per point do not.  ``cpu_efficiency`` =
+(CPU per point on 1) / (CPU per point on 2, start-up excluded) is the parallel
+efficiency the 2 workers reach on 2 otherwise idle cores, less the serial part of
+the sweep (the plan's design in this process), which ``amdahl_efficiency`` adds back
+from the serial run's share of CPU outside the replays.
 
 Usage: ``python benchmarks/bench_sweep.py [--points 500] [--json PATH]``.
 """
@@ -50,28 +55,34 @@ def main() -> None:
     spec = SweepSpec(grid=tuple(parse_axes(_grid(args.points), "--grid",
                                            PERTURBATION_VARIABLES)))
     # warm the kernels in this process (the 1-worker run should not pay compilation)
-    run_sweep(task, "log", log, SweepSpec(grid=tuple(parse_axes("offset=0", "--grid",
-                                                                PERTURBATION_VARIABLES))),
-              workers=1)
+    one = SweepSpec(grid=tuple(parse_axes("offset=0", "--grid", PERTURBATION_VARIABLES)))
+    run_sweep(task, "log", log, one, workers=1)
     # start-up of a 2-process pool (spawn, import, kernels) measured on its own
     import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-
-    t = time.perf_counter()
-    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn"),
-                             initializer=_init_worker, initargs=(None,)) as ex:
-        list(ex.map(abs, [1, 2]))
-    startup = time.perf_counter() - t
-    out: dict = {"task": "wipe-laboratory", "grid": _grid(args.points),
-                 "cpu_count": os.cpu_count(), "pool_startup_s": startup}
-    rows = None
     import resource
+    from concurrent.futures import ProcessPoolExecutor
 
     def cpu() -> float:
         a = resource.getrusage(resource.RUSAGE_SELF)
         b = resource.getrusage(resource.RUSAGE_CHILDREN)
         return a.ru_utime + a.ru_stime + b.ru_utime + b.ru_stime
 
+    # the serial part of every sweep (identification and the plan's design, in this
+    # process) plus one point, once warm
+    c0 = cpu()
+    run_sweep(task, "log", log, one, workers=1)
+    one_point_cpu = cpu() - c0
+    t = time.perf_counter()
+    c0 = cpu()
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn"),
+                             initializer=_init_worker, initargs=(None,)) as ex:
+        list(ex.map(abs, [1, 2]))
+    startup = time.perf_counter() - t
+    startup_cpu = cpu() - c0  # spawning and importing in 2 workers (their exit reaped)
+    out: dict = {"task": "wipe-laboratory", "grid": _grid(args.points),
+                 "cpu_count": os.cpu_count(), "pool_startup_s": startup,
+                 "pool_startup_cpu_s": startup_cpu}
+    rows = None
     for w in (1, 2):
         t = time.perf_counter()
         c = cpu()
@@ -80,24 +91,40 @@ def main() -> None:
         cpu_s = cpu() - c
         n = len(res.rows)
         sweep_s = wall - (startup if w > 1 else 0.0)
+        sweep_cpu = cpu_s - (startup_cpu if w > 1 else 0.0)
         out[f"workers_{w}"] = {"points": n, "wall_s": wall, "points_per_s_wall": n / wall,
                                "points_per_s": n / sweep_s,
                                "failed": sum(1 for r in res.rows if r["error"]),
-                               "cpu_s": cpu_s, "cpu_s_per_point": cpu_s / n}
+                               "cpu_s": cpu_s, "cpu_s_per_point": cpu_s / n,
+                               "cpu_ms_per_point_sweep": 1e3 * sweep_cpu / n}
         if rows is None:
             rows = json.dumps(res.rows, sort_keys=True)
         else:
             out["identical_rows"] = rows == json.dumps(res.rows, sort_keys=True)
         print(f"{w} worker(s): {n} points in {wall:.1f} s = {n / wall:.2f} points/s "
               f"({n / sweep_s:.2f} after start-up); CPU {cpu_s:.1f} s "
-              f"({cpu_s / n * 1e3:.0f} ms per point, start-up included)", flush=True)
+              f"({cpu_s / n * 1e3:.1f} ms per point, {1e3 * sweep_cpu / n:.1f} without the "
+              f"start-up)", flush=True)
     r1, r2 = out["workers_1"]["points_per_s"], out["workers_2"]["points_per_s"]
     out["parallel_efficiency"] = r2 / (2 * r1)
     out["parallel_efficiency_wall"] = (out["workers_2"]["points_per_s_wall"]
                                        / (2 * out["workers_1"]["points_per_s_wall"]))
-    print(f"pool start-up {startup:.1f} s; parallel efficiency on 2 workers "
-          f"{out['parallel_efficiency'] * 100:.0f} % ({out['parallel_efficiency_wall'] * 100:.0f} "
-          f"% with start-up); identical rows: {out['identical_rows']}")
+    c1 = out["workers_1"]["cpu_ms_per_point_sweep"]
+    c2 = out["workers_2"]["cpu_ms_per_point_sweep"]
+    out["cpu_efficiency"] = c1 / c2
+    # Amdahl: the serial part (the plan's design in this process) does not shrink on 2
+    # workers; on idle cores the 2-worker run takes serial + (rest) (c2 / c1) / 2
+    serial_s = max(0.0, one_point_cpu - c1 / 1e3)
+    t1 = out["workers_1"]["cpu_s"]
+    t2 = serial_s + (t1 - serial_s) * (c2 / c1) / 2.0
+    out["serial_cpu_s"] = serial_s
+    out["amdahl_efficiency"] = t1 / (2.0 * t2)
+    print(f"pool start-up {startup:.1f} s ({startup_cpu:.1f} s CPU); parallel efficiency on 2 "
+          f"workers {out['parallel_efficiency'] * 100:.0f} % wall "
+          f"({out['parallel_efficiency_wall'] * 100:.0f} % with start-up), "
+          f"{out['cpu_efficiency'] * 100:.0f} % from CPU per point, "
+          f"{out['amdahl_efficiency'] * 100:.0f} % on idle cores with the serial "
+          f"{serial_s:.1f} s; identical rows: {out['identical_rows']}")
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(out, fh, indent=1, sort_keys=True)

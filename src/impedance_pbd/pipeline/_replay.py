@@ -31,7 +31,8 @@ from impedance_pbd.simulation import (
     track_cartesian,
 )
 
-__all__ = ["replay", "upsample_plan", "check_torque_limits", "check_plan_reach"]
+__all__ = ["replay", "replay_inputs", "upsample_plan", "check_torque_limits",
+           "check_plan_reach"]
 
 _NAMES = "xyz"
 
@@ -144,6 +145,57 @@ def check_torque_limits(robot: Robot, plant: FlexibleJointPlant, plan: ReplayPla
             f"torque limit {limit[j]:.3g} N m" for j in range(2) if tau_max[j] > limit[j]]
 
 
+def replay_inputs(plan: ReplayPlan, robot: Robot, environment: Environment,
+                  plant: FlexibleJointPlant | None = None, time_step: float = 1e-3,
+                  timing: str = "sampled", omega_n: float = 30.0, zeta: float = 1.0,
+                  tail: float = 1.0
+                  ) -> tuple[SimulationSetup, InitialState, ReferenceInputs]:
+    """The simulation inputs of :func:`replay` (arguments as there).
+
+    Only the returned setup depends on ``environment``: a sweep over surfaces
+    builds the references once and replaces the setup's environment.
+
+    Returns
+    -------
+    (SimulationSetup, InitialState, ReferenceInputs)
+    """
+    if plan.robot != robot.name:
+        raise InputError(f"plan was made for the {plan.robot!r} arm, not {robot.name!r}")
+    check_plan_reach(plan, robot)
+    axes = tuple(_NAMES[i] for i in plan.controlled_axes)
+    t, x, xd, K, D, phase_k = upsample_plan(plan, time_step, tail)
+    n = t.size
+    xdd = np.zeros_like(xd)  # no acceleration feed-forward from a 100 Hz plan
+    q_start = robot.inverse_kinematics(
+        on_workspace(robot, x[0], plan.controlled_axes, "plan setpoint"), branch=1, tol=1e-6)
+    lr = track_cartesian(robot, x, xd, xdd, axes, q_start)
+    theta, thetad, thetadd = motor_side_reference(robot, lr.q, lr.qd, lr.qdd)
+    fg, cg = plan.free_gains, plan.constrained_gains
+    free = ImpedanceGains(stiffness_x=fg.stiffness, damping_x=fg.damping,
+                          inertia_scaling=fg.inertia_scaling)
+    con = ImpedanceGains(stiffness_x=cg.stiffness, damping_x=cg.damping,
+                         inertia_scaling=cg.inertia_scaling)
+    # per-sample constrained design (one per contact segment): constrained samples of the
+    # plan carry their segment's design; free samples carry the nearest contact design
+    Kc = np.repeat(cg.stiffness[None], n, axis=0)
+    Dc = np.repeat(cg.damping[None], n, axis=0)
+    if np.any(phase_k == 1):
+        on = np.flatnonzero(phase_k == 1)
+        nearest = on[np.clip(np.searchsorted(on, np.arange(n)), 0, on.size - 1)]
+        Kc, Dc = K[nearest], D[nearest]
+    ctrl = ControllerConfig(
+        law="cartesian", gravity="motor", error_at="link", axes=axes, free=free,
+        constrained=con,
+        transition=Transition(plan.f_high, plan.f_low, omega_n, zeta),
+        timing=timing, sample_time=time_step)
+    setup = SimulationSetup(robot=robot, controller=ctrl, environment=environment,
+                            plant=plant or FlexibleJointPlant(), time_step=time_step)
+    refs = ReferenceInputs(
+        t=t, x=lr.x, xd=lr.xd, theta=theta, thetad=thetad, thetadd=thetadd,
+        constrained_schedule=GainSchedule(stiffness_x=Kc, damping_x=Dc))
+    return setup, InitialState(q=lr.q[0]), refs
+
+
 def replay(
     plan: ReplayPlan,
     robot: Robot,
@@ -182,39 +234,7 @@ def replay(
     -------
     SimResult
     """
-    if plan.robot != robot.name:
-        raise InputError(f"plan was made for the {plan.robot!r} arm, not {robot.name!r}")
-    check_plan_reach(plan, robot)
-    axes = tuple(_NAMES[i] for i in plan.controlled_axes)
-    t, x, xd, K, D, phase_k = upsample_plan(plan, time_step, tail)
-    n = t.size
-    xdd = np.zeros_like(xd)  # no acceleration feed-forward from a 100 Hz plan
-    q_start = robot.inverse_kinematics(
-        on_workspace(robot, x[0], plan.controlled_axes, "plan setpoint"), branch=1, tol=1e-6)
-    lr = track_cartesian(robot, x, xd, xdd, axes, q_start)
-    theta, thetad, thetadd = motor_side_reference(robot, lr.q, lr.qd, lr.qdd)
-    fg, cg = plan.free_gains, plan.constrained_gains
-    free = ImpedanceGains(stiffness_x=fg.stiffness, damping_x=fg.damping,
-                          inertia_scaling=fg.inertia_scaling)
-    con = ImpedanceGains(stiffness_x=cg.stiffness, damping_x=cg.damping,
-                         inertia_scaling=cg.inertia_scaling)
-    # per-sample constrained design (one per contact segment): constrained samples of the
-    # plan carry their segment's design; free samples carry the nearest contact design
-    Kc = np.repeat(cg.stiffness[None], n, axis=0)
-    Dc = np.repeat(cg.damping[None], n, axis=0)
-    if np.any(phase_k == 1):
-        on = np.flatnonzero(phase_k == 1)
-        nearest = on[np.clip(np.searchsorted(on, np.arange(n)), 0, on.size - 1)]
-        Kc, Dc = K[nearest], D[nearest]
-    ctrl = ControllerConfig(
-        law="cartesian", gravity="motor", error_at="link", axes=axes, free=free,
-        constrained=con,
-        transition=Transition(plan.f_high, plan.f_low, omega_n, zeta),
-        timing=timing, sample_time=time_step)
-    setup = SimulationSetup(robot=robot, controller=ctrl, environment=environment,
-                            plant=plant or FlexibleJointPlant(), time_step=time_step)
-    refs = ReferenceInputs(
-        t=t, x=lr.x, xd=lr.xd, theta=theta, thetad=thetad, thetadd=thetadd,
-        constrained_schedule=GainSchedule(stiffness_x=Kc, damping_x=Dc))
-    return simulate(setup, InitialState(q=lr.q[0]), refs, metadata=metadata or {})
+    setup, initial, refs = replay_inputs(plan, robot, environment, plant, time_step, timing,
+                                         omega_n, zeta, tail)
+    return simulate(setup, initial, refs, metadata=metadata or {})
 

@@ -477,10 +477,39 @@ def _nan_metrics() -> dict[str, float]:
     return {k: float("nan") for k in METRIC_COLUMNS}
 
 
-def _run_point(ctx: _Context, bundle: _Bundle, point: dict) -> dict[str, Any]:
+def _prepare(ctx: _Context, bundle: _Bundle):
+    """The replay inputs of ``bundle``'s plan, packed once for all its surfaces.
+
+    Returns ``(setup, packed)`` of :func:`~impedance_pbd.pipeline._replay.replay_inputs`
+    and :func:`~impedance_pbd.simulation.pack_inputs` on the task's nominal surface
+    (only ``setup.environment`` and ``packed["env"]`` change per point), or the
+    exception they raised, which every point of the chunk then reports.
+    """
     from impedance_pbd.pipeline._build import task_environment, task_plant, task_robot
+    from impedance_pbd.pipeline._replay import replay_inputs
+    from impedance_pbd.simulation._runner import pack_inputs
+
+    task = ctx.task
+    tr = task.replay.transition
+    try:
+        setup, initial, refs = replay_inputs(
+            bundle.plan, task_robot(task), task_environment(task), task_plant(task),
+            time_step=task.task.time_step, timing=task.replay.timing, omega_n=tr.omega_n,
+            zeta=tr.zeta, tail=task.replay.tail)
+        return setup, pack_inputs(setup, initial, refs)
+    except Exception as exc:
+        return exc
+
+
+def _run_point(ctx: _Context, bundle: _Bundle, point: dict, prepared=None) -> dict[str, Any]:
+    """Replay and evaluate one surface; ``prepared``: :func:`_prepare`'s (made here if None).
+
+    The same figures, bit for bit, as ``replay`` on the point's surface: the
+    references and gains do not depend on the surface.
+    """
+    from impedance_pbd.pipeline._build import task_environment
     from impedance_pbd.pipeline._evaluate import evaluate_replay
-    from impedance_pbd.pipeline._replay import replay
+    from impedance_pbd.simulation._runner import simulate_packed
 
     task = ctx.task
     p = _perturbation(task, point)
@@ -489,11 +518,13 @@ def _run_point(ctx: _Context, bundle: _Bundle, point: dict) -> dict[str, Any]:
     if not -45.0 <= p.tilt <= 45.0:
         raise InputError(f"tilt {p.tilt} deg is outside -45..45 deg")
     env = task_environment(task, p)
-    tr = task.replay.transition
     plan = bundle.plan
-    sim = replay(plan, task_robot(task), env, task_plant(task), time_step=task.task.time_step,
-                 timing=task.replay.timing, omega_n=tr.omega_n, zeta=tr.zeta,
-                 tail=task.replay.tail)
+    prepared = _prepare(ctx, bundle) if prepared is None else prepared
+    if isinstance(prepared, Exception):
+        raise prepared
+    setup, packed = prepared
+    sim = simulate_packed(dataclasses.replace(setup, environment=env),
+                          {**packed, "env": env.kernel_params()})
     m = min(sim.t.size, bundle.position_ref.shape[0])
     if not (np.all(np.isfinite(sim.x[:m])) and np.all(np.isfinite(sim.force[:m]))):
         raise FloatingPointError("the simulation diverged (non-finite state)")
@@ -530,12 +561,15 @@ def _init_worker(ctx: _Context) -> None:
 def _task_chunk(ctx: _Context | None, bundle, points: list[tuple[int, dict]]) -> list[dict]:
     ctx = ctx if ctx is not None else _WORKER_CTX
     rows = []
+    # the references and gains of the chunk's plan, built once for all its surfaces
+    prepared = None if isinstance(bundle, str) else _prepare(ctx, bundle)
     for pid, point in points:
         if isinstance(bundle, str):
             rows.append({"point": pid, **_nan_metrics(), "error": f"plan: {bundle}"})
             continue
         try:
-            rows.append({"point": pid, **_run_point(ctx, bundle, point), "error": None})
+            rows.append({"point": pid, **_run_point(ctx, bundle, point, prepared),
+                         "error": None})
         except Exception as exc:
             msg = str(exc).splitlines()[0] if str(exc) else ""
             rows.append({"point": pid, **_nan_metrics(), "error": f"{type(exc).__name__}: {msg}"})
@@ -752,6 +786,54 @@ def run_sweep(task, source_kind: str, source, spec: SweepSpec, *, workers: int |
     SweepResult
     """
     t_start = time.perf_counter()
+    _check_request(source_kind, spec)
+    nominal, g0 = _nominal_settings(task, source_kind, source)
+    gain_axes = tuple(SweepAxis(a.name, tuple(sorted(set(a.values) | {g0[a.name]})), a.log)
+                      for a in spec.gains)
+    spec = dataclasses.replace(spec, gains=gain_axes)
+    gain_settings = tuple(grid_points(gain_axes))
+    surfaces = (lhs_points(spec.grid, spec.lhs, spec.lhs_seed) if spec.lhs is not None
+                else grid_points(spec.grid))
+    base_seed = int(task.demonstration.seed)
+    seeds = (None,) + tuple(base_seed + k for k in range(1, spec.seeds + 1))
+    ctx = _Context(task=task, kind=source_kind, source=source, seeds=seeds,
+                   gain_settings=gain_settings, f_high=g0["f_high"], f_low=g0["f_low"])
+    meta = _point_table(task, seeds, gain_settings, surfaces, g0, nominal)
+    src_hash = hashlib.sha256(repr(_source_digest(source_kind, source)).encode()).hexdigest()
+    config = _config_hash(task_text or repr(task), src_hash, spec)
+    ck = Path(checkpoint) if checkpoint is not None else None
+    done = _open_checkpoint(ck, config, len(meta), resume)
+    todo: dict[tuple[int, int], list[int]] = {}
+    for m in meta:
+        if m["point"] not in done:
+            todo.setdefault((m["source"], m["gain_setting"]), []).append(m["point"])
+    n_workers = os.cpu_count() or 1 if workers is None else int(workers)
+    if n_workers < 1:
+        raise InputError(f"--workers: expected a positive integer, got {n_workers}")
+    computed, workers_used = 0, 0
+    if todo:
+        if client is not None or scheduler is not None:
+            ex: Any = _Dask(ctx, n_workers, client, scheduler)
+        elif n_workers == 1:
+            ex = _Serial(ctx)
+        else:
+            ex = _Pool(ctx, n_workers)
+        try:
+            computed = _execute(ex, ctx, todo, surfaces, done, ck, len(meta), progress)
+        finally:
+            ex.close()
+        workers_used = ex.workers
+    rows = [{**m, **{k: (float(done[m["point"]][k]) if done[m["point"]][k] is not None
+                         else float("nan")) for k in METRIC_COLUMNS},
+             "error": done[m["point"]].get("error")} for m in meta]
+    return SweepResult(rows=rows, spec=spec, variables=[a.name for a in spec.grid],
+                       gain_names=[a.name for a in gain_axes], nominal=nominal, task=task,
+                       source=source_name, computed=computed,
+                       seconds=time.perf_counter() - t_start, workers=workers_used)
+
+
+def _check_request(source_kind: str, spec: SweepSpec) -> None:
+    """Refuse what a sweep cannot do: design gains on a plan, ``--lhs`` without ranges."""
     if source_kind == "plan":
         bad = [a.name for a in spec.gains if a.name in _DESIGN_GAINS]
         if bad:
@@ -759,6 +841,11 @@ def run_sweep(task, source_kind: str, source, spec: SweepSpec, *, workers: int |
                              f"the demonstration log instead of a plan")
     if spec.lhs is not None and not spec.grid:
         raise InputError("--lhs: needs --grid ranges to sample")
+
+
+def _nominal_settings(task, source_kind: str, source) -> tuple[dict[str, float],
+                                                                dict[str, float]]:
+    """The nominal surface and gains (``nominal``) and the nominal gains alone (``g0``)."""
     env = task.environment
     nominal: dict[str, float] = {"offset": 0.0, "stiffness": float(env.stiffness),
                                  "stiffness_scale": 1.0, "tilt": 0.0,
@@ -771,18 +858,13 @@ def run_sweep(task, source_kind: str, source, spec: SweepSpec, *, workers: int |
     g0.update({"k_f": float(task.design.k_f), "k_p": float(task.design.k_p),
                "damping_normal": float(task.replay.damping_normal),
                "damping_tangent": float(task.replay.damping_tangent)})
-    gain_axes = tuple(SweepAxis(a.name, tuple(sorted(set(a.values) | {g0[a.name]})), a.log)
-                      for a in spec.gains)
-    spec = dataclasses.replace(spec, gains=gain_axes)
     nominal.update(g0)
-    gain_settings = tuple(grid_points(gain_axes))
-    surfaces = (lhs_points(spec.grid, spec.lhs, spec.lhs_seed) if spec.lhs is not None
-                else grid_points(spec.grid))
-    base_seed = int(task.demonstration.seed)
-    seeds = (None,) + tuple(base_seed + k for k in range(1, spec.seeds + 1))
-    ctx = _Context(task=task, kind=source_kind, source=source, seeds=seeds,
-                   gain_settings=gain_settings, f_high=g0["f_high"], f_low=g0["f_low"])
-    # the point list: source-major, then gain setting, then surface
+    return nominal, g0
+
+
+def _point_table(task, seeds, gain_settings, surfaces, g0: dict, nominal: dict
+                 ) -> list[dict[str, Any]]:
+    """One row of inputs per point: source-major, then gain setting, then surface."""
     meta: list[dict[str, Any]] = []
     for si, sd in enumerate(seeds):
         for gi, g in enumerate(gain_settings):
@@ -795,84 +877,64 @@ def run_sweep(task, source_kind: str, source, spec: SweepSpec, *, workers: int |
                                  "stiffness"], "stiffness_scale": p.stiffness_scale,
                              "tilt": p.tilt, "friction": nominal["friction"] if p.friction < 0
                              else p.friction})
-    n_total = len(meta)
-    src_hash = hashlib.sha256(repr(_source_digest(source_kind, source)).encode()).hexdigest()
-    config = _config_hash(task_text or repr(task), src_hash, spec)
+    return meta
+
+
+def _open_checkpoint(ck: Path | None, config: str, n_total: int, resume: bool
+                     ) -> dict[int, dict]:
+    """The finished points of a resumed sweep; (re)writes the checkpoint's header."""
     done: dict[int, dict] = {}
-    ck = Path(checkpoint) if checkpoint is not None else None
-    if ck is not None:
-        if resume:
-            done = _load_checkpoint(ck, config)
-        tmp = ck.with_name(ck.name + ".tmp")
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(json.dumps({"config": config, "points": n_total}) + "\n")
-            by = sorted(done)
-            for i in range(0, len(by), 64):
-                fh.write(json.dumps([done[k] for k in by[i:i + 64]]) + "\n")
-        os.replace(tmp, ck)
-    todo: dict[tuple[int, int], list[int]] = {}
-    for m in meta:
-        if m["point"] not in done:
-            todo.setdefault((m["source"], m["gain_setting"]), []).append(m["point"])
-    n_workers = os.cpu_count() or 1 if workers is None else int(workers)
-    if n_workers < 1:
-        raise InputError(f"--workers: expected a positive integer, got {n_workers}")
+    if ck is None:
+        return done
+    if resume:
+        done = _load_checkpoint(ck, config)
+    tmp = ck.with_name(ck.name + ".tmp")
+    with open(tmp, "w", encoding="utf-8") as fh:
+        fh.write(json.dumps({"config": config, "points": n_total}) + "\n")
+        by = sorted(done)
+        for i in range(0, len(by), 64):
+            fh.write(json.dumps([done[k] for k in by[i:i + 64]]) + "\n")
+    os.replace(tmp, ck)
+    return done
+
+
+def _execute(ex, ctx: _Context, todo: dict[tuple[int, int], list[int]], surfaces: list,
+             done: dict[int, dict], ck: Path | None, n_total: int,
+             progress: Callable[[int, int], None] | None) -> int:
+    """Run the ``todo`` points on ``ex`` in chunks; fills ``done``, returns how many ran."""
+    n_todo = sum(len(v) for v in todo.values())
+    chunk = max(1, min(25, math.ceil(n_todo / (4 * ex.workers))))
+    fh = open(ck, "a", encoding="utf-8") if ck is not None else None
+    pending: dict = {}
     computed = 0
-    if todo:
-        if client is not None or scheduler is not None:
-            ex: Any = _Dask(ctx, n_workers, client, scheduler)
-        elif n_workers == 1:
-            ex = _Serial(ctx)
-        else:
-            ex = _Pool(ctx, n_workers)
-        try:
-            n_todo = sum(len(v) for v in todo.values())
-            chunk = max(1, min(25, math.ceil(n_todo / (4 * ex.workers))))
-            fh = open(ck, "a", encoding="utf-8") if ck is not None else None
-            pending: dict = {}
-            try:
-                # plans are designed here, once, and sent to the workers: a worker only
-                # replays and evaluates, so its figures cannot depend on where it runs
-                for si in sorted({k[0] for k in todo}):
-                    bundles = ex.share(_build_plans(ctx, si))
-                    for (s2, gi), pids in sorted(todo.items()):
-                        if s2 != si:
-                            continue
-                        for i in range(0, len(pids), chunk):
-                            part = [(p, surfaces[p % len(surfaces)]) for p in pids[i:i + chunk]]
-                            pending[ex.submit(_task_chunk, bundles[gi], part)] = part[0][0]
-                while pending:
-                    finished, _ = ex.wait(set(pending))
-                    for f in sorted(finished, key=lambda f: pending[f]):
-                        pending.pop(f)
-                        res = f.result()
-                        for r in res:
-                            done[int(r["point"])] = r
-                        computed += len(res)
-                        if fh is not None:
-                            fh.write(json.dumps(res) + "\n")
-                            fh.flush()
-                        if progress is not None:
-                            progress(len(done), n_total)
-            finally:
+    try:
+        # plans are designed here, once, and sent to the workers: a worker only
+        # replays and evaluates, so its figures cannot depend on where it runs
+        for si in sorted({k[0] for k in todo}):
+            bundles = ex.share(_build_plans(ctx, si))
+            for (s2, gi), pids in sorted(todo.items()):
+                if s2 != si:
+                    continue
+                for i in range(0, len(pids), chunk):
+                    part = [(p, surfaces[p % len(surfaces)]) for p in pids[i:i + chunk]]
+                    pending[ex.submit(_task_chunk, bundles[gi], part)] = part[0][0]
+        while pending:
+            finished, _ = ex.wait(set(pending))
+            for f in sorted(finished, key=lambda f: pending[f]):
+                pending.pop(f)
+                res = f.result()
+                for r in res:
+                    done[int(r["point"])] = r
+                computed += len(res)
                 if fh is not None:
-                    fh.close()
-        finally:
-            ex.close()
-        workers_used = ex.workers
-    else:
-        workers_used = 0
-    rows = []
-    for m in meta:
-        r = done[m["point"]]
-        row = {**m, **{k: (float(r[k]) if r[k] is not None else float("nan"))
-                       for k in METRIC_COLUMNS}, "error": r.get("error")}
-        rows.append(row)
-    variables = [a.name for a in spec.grid]
-    return SweepResult(rows=rows, spec=spec, variables=variables,
-                       gain_names=[a.name for a in gain_axes], nominal=nominal, task=task,
-                       source=source_name, computed=computed,
-                       seconds=time.perf_counter() - t_start, workers=workers_used)
+                    fh.write(json.dumps(res) + "\n")
+                    fh.flush()
+                if progress is not None:
+                    progress(len(done), n_total)
+    finally:
+        if fh is not None:
+            fh.close()
+    return computed
 
 
 def _source_digest(kind: str, source) -> tuple:

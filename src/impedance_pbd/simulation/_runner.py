@@ -16,7 +16,7 @@ from impedance_pbd.simulation._plant import FlexibleJointPlant, HandGuide
 from impedance_pbd.simulation._result import SimResult
 
 __all__ = ["SimulationSetup", "InitialState", "GainSchedule", "ReferenceInputs", "simulate",
-           "pack_inputs", "static_motor_position"]
+           "pack_inputs", "simulate_packed", "static_motor_position"]
 
 
 @dataclass(frozen=True)
@@ -307,9 +307,33 @@ def simulate(setup: SimulationSetup, initial: InitialState, refs: ReferenceInput
     -------
     SimResult
     """
+    return simulate_packed(setup, pack_inputs(setup, initial, refs), metadata)
+
+
+def simulate_packed(setup: SimulationSetup, packed: dict, metadata: dict | None = None
+                    ) -> SimResult:
+    """:func:`simulate` on inputs already packed by :func:`pack_inputs`.
+
+    A sweep over surfaces packs the references and gains once and replaces
+    ``packed["env"]`` (``Environment.kernel_params``) and ``setup`` per surface;
+    ``packed`` is only read.
+
+    Parameters
+    ----------
+    setup : SimulationSetup
+        The setup ``packed`` describes (its environment names the result's).
+    packed : dict
+        :func:`pack_inputs`' output.
+    metadata : dict, optional
+        Extra JSON-able entries for ``SimResult.metadata``.
+
+    Returns
+    -------
+    SimResult
+    """
     from impedance_pbd.simulation._kernel import simulate_kernel
 
-    p = pack_inputs(setup, initial, refs)
+    p = packed
     out = simulate_kernel(p["arm"], p["prm"], p["plant"], p["env"], p["ctrl"], p["gains"],
                           p["refs"], p["y0"], p["dt"], p["n"])
     meta = _metadata(setup)
