@@ -552,10 +552,43 @@ def _run_point(ctx: _Context, bundle: _Bundle, point: dict, prepared=None) -> di
 _WORKER_CTX: _Context | None = None
 
 
+def _warm_kernels() -> None:
+    """Load the compiled kernels a replay calls (numba loads a cached kernel at its first
+    call, about a second per worker): three samples of a replay-like simulation."""
+    from impedance_pbd.contact import Environment
+    from impedance_pbd.control import ControllerConfig, ImpedanceGains, Transition
+    from impedance_pbd.robots import SimulationArm
+    from impedance_pbd.simulation import (
+        GainSchedule,
+        InitialState,
+        ReferenceInputs,
+        SimulationSetup,
+        motor_side_reference,
+        simulate,
+        track_cartesian,
+    )
+
+    robot = SimulationArm()
+    q0 = np.array([0.6, -0.9])
+    x = np.tile(robot.forward_kinematics(q0), (3, 1))
+    z = np.zeros_like(x)
+    lr = track_cartesian(robot, x, z, z, ("x", "y"), q0)
+    th, thd, thdd = motor_side_reference(robot, lr.q, lr.qd, lr.qdd)
+    g = ImpedanceGains(stiffness_x=1000.0, damping_x=10.0, inertia_scaling=0.1)
+    ctrl = ControllerConfig(law="cartesian", axes=("x", "y"), free=g, constrained=g,
+                            transition=Transition(), timing="sampled")
+    refs = ReferenceInputs(t=np.arange(3) * 1e-3, x=lr.x, xd=lr.xd, theta=th, thetad=thd,
+                           thetadd=thdd, constrained_schedule=GainSchedule(
+                               stiffness_x=np.tile(np.eye(3), (3, 1, 1))))
+    simulate(SimulationSetup(robot, ctrl, Environment(law=None)), InitialState(q=lr.q[0]),
+             refs)
+
+
 def _init_worker(ctx: _Context) -> None:
+    """Pool initializer: keep the context and load the compiled kernels, once per worker."""
     global _WORKER_CTX
     _WORKER_CTX = ctx
-    import impedance_pbd.pipeline._replay  # noqa: F401  (import the package and kernels once)
+    _warm_kernels()
 
 
 def _task_chunk(ctx: _Context | None, bundle, points: list[tuple[int, dict]]) -> list[dict]:
