@@ -90,7 +90,10 @@ def main() -> None:
         wall = time.perf_counter() - t
         cpu_s = cpu() - c
         n = len(res.rows)
+        # the pool's start-up as measured on its own; under other jobs' load it can exceed
+        # this run's own start-up, and the rate after start-up is then not measurable
         sweep_s = wall - (startup if w > 1 else 0.0)
+        sweep_s = sweep_s if sweep_s > 0.0 else float("nan")
         sweep_cpu = cpu_s - (startup_cpu if w > 1 else 0.0)
         out[f"workers_{w}"] = {"points": n, "wall_s": wall, "points_per_s_wall": n / wall,
                                "points_per_s": n / sweep_s,
