@@ -19,7 +19,7 @@ __all__ = [
     "NOISE_FLOOR_FRACTION", "PREFILTER_HZ", "K_F", "K_P", "HYSTERESIS_HIGH", "HYSTERESIS_LOW",
     "POSITION_FILTER_HZ", "FORCE_FILTER_HZ", "PLAN_RATE_HZ", "MERGE_GAP", "MIN_CONTACT",
     "SETPOINT_RAMP", "SETPOINT_RAMP_OUT", "APPROACH_SPEED", "APPROACH_BAND", "APPROACH_DEPTH",
-    "APPROACH_CATCH_UP", "EXCITATION_SNR", "EXCITATION_MIN",
+    "APPROACH_CATCH_UP", "APPROACH_LOOKBACK", "EXCITATION_SNR", "EXCITATION_MIN",
     "FRICTION_CONE_MU", "CONFIDENCE", "SAMPLE_TIME",
 ]
 
@@ -61,3 +61,4 @@ APPROACH_SPEED = 0.0  # m/s, normal approach speed within the band (0: the liter
 APPROACH_BAND = 0.002  # m, band above the identified surface
 APPROACH_DEPTH = 0.001  # m, band below it
 APPROACH_CATCH_UP = 0.1  # m/s, largest normal speed of the catch-up after the band
+APPROACH_LOOKBACK = 0.5  # s, the guard starts this long before a span (or at the previous end)

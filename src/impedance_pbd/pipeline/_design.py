@@ -23,6 +23,9 @@ from impedance_pbd.pipeline._plan import GainSet, ReplayPlan
 from impedance_pbd.signals import butter_lowpass, derivative, downsample
 
 # directional_matrix lives in impedance_pbd._geometry and is re-exported here
+# (design_plan's local D is the damping schedule)
+_LOOKBACK = D.APPROACH_LOOKBACK
+
 __all__ = ["smooth_demonstration", "design_plan", "directional_matrix", "contact_spans",
            "guarded_approach"]
 
@@ -222,8 +225,8 @@ def design_plan(
         (``identify(..., friction=True)``).
     approach_speed, approach_band, approach_depth, approach_catch_up : float
         Guarded approach (:func:`guarded_approach`), beyond the thesis: from
-        0.5 s before each constrained span (or the previous span's end) the
-        setpoint crosses the band from ``approach_band`` above to
+        ``defaults.APPROACH_LOOKBACK`` (0.5 s) before each constrained span (or
+        the previous span's end) the setpoint crosses the band from ``approach_band`` above to
         ``approach_depth`` below the span's identified surface (m) at
         ``approach_speed`` at most (m/s), then catches up with the designed
         setpoint at ``approach_catch_up`` at most (m/s).  ``approach_speed =
@@ -280,7 +283,7 @@ def design_plan(
             setpoint[sl] += w[:, None] * friction_setpoint_offset(
                 best, pos[sl], frc[sl], nrm, log.sample_time, k_p, log.source)
         if approach_speed > 0.0:
-            g0 = max(previous_end, span[0].start_time - 0.5)
+            g0 = max(previous_end, span[0].start_time - _LOOKBACK)
             gs = slice(int(np.searchsorted(t, g0, side="right")), sl.stop)
             setpoint[gs], velocity[gs] = guarded_approach(
                 t[gs], setpoint[gs], velocity[gs], nrm, best.surface_point, approach_speed,
