@@ -6,7 +6,9 @@ noise's).  The touch-down rebound is fixed by the guarded approach of the task f
 13 of the 80 replays lost contact (11 of them within 12 ms of touch-down), with it none
 loses contact at touch-down.  Two replays on the lowered surface of ``wipe-simulation``
 (seeds 2 and 6) still lose contact once, 1.6-2.2 s after touch-down, in the middle of the
-wipe (README, "Programming by demonstration"): the goal, 0 losses in 80 of 80, stays a
+wipe, where the replayed force dips about 2.5 N below the demonstrated one on every surface
+while the wipe decelerates and the lowered surface is pressed about 4 N less, as (6.8)
+predicts (README, "Programming by demonstration"): the goal, 0 losses in 80 of 80, stays a
 strict expected failure until that is fixed too.
 """
 
