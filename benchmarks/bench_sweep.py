@@ -7,13 +7,13 @@ workers, importing the package and loading the compiled kernels) is timed
 separately from the replays: ``points_per_s`` counts the sweep after start-up,
 ``points_per_s_wall`` includes it.  Efficiency = (rate on 2) / (2 x rate on 1).
 The CPU time of each run (this process and its workers, the pool's start-up
-measured on its own and taken off) shows what the parallel run costs beyond the
-replays: on a machine whose cores are busy with other work the wall-clock rates
-measure the cores left, the CPU seconds per point do not.  ``cpu_efficiency`` =
-(CPU per point on 1) / (CPU per point on 2, start-up excluded) is the parallel
-efficiency the 2 workers reach on 2 otherwise idle cores, less the serial part of
-the sweep (the plan's design in this process), which ``amdahl_efficiency`` adds back
-from the serial run's share of CPU outside the replays.
+measured on its own and taken off for ``cpu_ms_per_point_sweep``, an estimate) shows
+what the parallel run costs beyond the replays: on a machine whose cores are busy
+with other work the wall-clock rates measure the cores left, the CPU seconds do not.
+``cpu_efficiency`` = (CPU s on 1) / (CPU s on 2, start-up included) is the share of
+the 2-worker run's CPU that the serial run needs too; ``amdahl_efficiency`` is the
+wall-clock efficiency that implies on 2 idle cores, given the sweep's serial part
+(identification and design in this process, measured on a 1-point sweep).
 
 Usage: ``python benchmarks/bench_sweep.py [--points 500] [--json PATH]``.
 """
@@ -112,20 +112,20 @@ def main() -> None:
     out["parallel_efficiency"] = r2 / (2 * r1)
     out["parallel_efficiency_wall"] = (out["workers_2"]["points_per_s_wall"]
                                        / (2 * out["workers_1"]["points_per_s_wall"]))
-    c1 = out["workers_1"]["cpu_ms_per_point_sweep"]
-    c2 = out["workers_2"]["cpu_ms_per_point_sweep"]
-    out["cpu_efficiency"] = c1 / c2
-    # Amdahl: the serial part (the plan's design in this process) does not shrink on 2
-    # workers; on idle cores the 2-worker run takes serial + (rest) (c2 / c1) / 2
-    serial_s = max(0.0, one_point_cpu - c1 / 1e3)
-    t1 = out["workers_1"]["cpu_s"]
-    t2 = serial_s + (t1 - serial_s) * (c2 / c1) / 2.0
+    # from CPU time (start-up included: the probe's start-up CPU is only an estimate of the
+    # run's own): the CPU the 2 workers spend beyond the serial run
+    cpu1, cpu2 = out["workers_1"]["cpu_s"], out["workers_2"]["cpu_s"]
+    out["cpu_efficiency"] = cpu1 / cpu2
+    # Amdahl: the serial part (identification and the plan's design in this process) does
+    # not shrink on 2 workers; on 2 idle cores the 2-worker run would take
+    # serial + (cpu2 - serial) / 2, against cpu1 on one
+    serial_s = max(0.0, one_point_cpu - 1e-3 * out["workers_1"]["cpu_ms_per_point_sweep"])
     out["serial_cpu_s"] = serial_s
-    out["amdahl_efficiency"] = t1 / (2.0 * t2)
+    out["amdahl_efficiency"] = cpu1 / (2.0 * (serial_s + (cpu2 - serial_s) / 2.0))
     print(f"pool start-up {startup:.1f} s ({startup_cpu:.1f} s CPU); parallel efficiency on 2 "
           f"workers {out['parallel_efficiency'] * 100:.0f} % wall "
           f"({out['parallel_efficiency_wall'] * 100:.0f} % with start-up), "
-          f"{out['cpu_efficiency'] * 100:.0f} % from CPU per point, "
+          f"{out['cpu_efficiency'] * 100:.0f} % from CPU time, "
           f"{out['amdahl_efficiency'] * 100:.0f} % on idle cores with the serial "
           f"{serial_s:.1f} s; identical rows: {out['identical_rows']}")
     if args.json:
