@@ -46,6 +46,46 @@ def _ramp(t: np.ndarray, ramp_in: float, ramp_out: float) -> np.ndarray:
     return w
 
 
+def guard_plan(plan: ReplayPlan, speed: float, band: float = D.APPROACH_BAND,
+               depth: float = D.APPROACH_DEPTH, catch_up: float = D.APPROACH_CATCH_UP
+               ) -> ReplayPlan:
+    """:func:`guarded_approach` applied to a finished plan, at the plan's samples.
+
+    For setpoints changed after :func:`design_plan` (the friction compensation's
+    cross-plane lead, :func:`impedance_pbd.pipeline._friction.cross_plane_lead`),
+    which would otherwise step into the surface past the guard.  Each contact
+    record is guarded from ``defaults.APPROACH_LOOKBACK`` before its start (or
+    the previous record's end) to its end, as :func:`design_plan` does.
+
+    Parameters
+    ----------
+    plan : ReplayPlan
+    speed, band, depth, catch_up : float
+        As :func:`guarded_approach` (m/s, m, m, m/s); ``speed <= 0`` leaves the plan.
+
+    Returns
+    -------
+    ReplayPlan
+    """
+    from dataclasses import replace
+
+    if speed <= 0.0 or not plan.contacts:
+        return plan
+    t = np.asarray(plan.t, dtype=float)
+    setpoint = np.array(plan.setpoint, dtype=float)
+    velocity = np.array(plan.setpoint_velocity, dtype=float)
+    previous_end = -np.inf
+    for rec in plan.contacts:
+        g0 = max(previous_end, rec["start"] - _LOOKBACK)
+        gs = slice(int(np.searchsorted(t, g0, side="right")),
+                   int(np.searchsorted(t, rec["end"], side="right")))
+        setpoint[gs], velocity[gs] = guarded_approach(
+            t[gs], setpoint[gs], velocity[gs], np.asarray(rec["normal"], dtype=float),
+            np.asarray(rec["surface_point"], dtype=float), speed, band, depth, catch_up)
+        previous_end = rec["end"]
+    return replace(plan, setpoint=setpoint, setpoint_velocity=velocity)
+
+
 def guarded_approach(t: np.ndarray, setpoint: np.ndarray, velocity: np.ndarray,
                      normal: np.ndarray, surface_point: np.ndarray, speed: float,
                      band: float = D.APPROACH_BAND, depth: float = D.APPROACH_DEPTH,

@@ -19,7 +19,7 @@ import numpy as np
 from impedance_pbd.logs import DemonstrationLog
 from impedance_pbd.perception import Identification, identify
 from impedance_pbd.pipeline._build import axis_indices, task_environment, task_plant, task_robot
-from impedance_pbd.pipeline._design import design_plan, smooth_demonstration
+from impedance_pbd.pipeline._design import design_plan, guard_plan, smooth_demonstration
 from impedance_pbd.pipeline._evaluate import evaluate_replay
 from impedance_pbd.pipeline._plan import ReplayPlan
 from impedance_pbd.pipeline._replay import replay
@@ -73,9 +73,14 @@ def plan_with_friction(task: TaskScenario, log: DemonstrationLog, ident: Identif
     if not compensate:
         return plain
     led = design(True)
-    # the design's lead is the faded drag over k_p, in the whole tangent plane
+    # the design's lead is the faded drag over k_p, in the whole tangent plane (the
+    # guarded approach acts on the normal depth only, the same in both designs)
     drag = (led.setpoint - plain.setpoint) * ds.k_p
-    return cross_plane_lead(task, log, led, drag)
+    # the cross-plane lead moves the setpoints along the normal too: guarded again, or it
+    # would step into the surface past the guard (2 touch-down losses on wipe-laboratory)
+    a = ds.approach()
+    return guard_plan(cross_plane_lead(task, log, led, drag), a["approach_speed"],
+                      a["approach_band"], a["approach_depth"], a["approach_catch_up"])
 
 
 def cross_plane_lead(task: TaskScenario, log: DemonstrationLog, plan: ReplayPlan,

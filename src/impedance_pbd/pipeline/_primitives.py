@@ -565,6 +565,7 @@ def generalised_replay(task: Any, log: Any, start: np.ndarray | None = None,
         generalised plan on the moved task).
     """
     from impedance_pbd.pipeline._build import task_robot
+    from impedance_pbd.pipeline._design import guard_plan
     from impedance_pbd.pipeline._replay import check_plan_reach
     from impedance_pbd.pipeline._run import plan_from_log, replay_task
 
@@ -585,6 +586,11 @@ def generalised_replay(task: Any, log: Any, start: np.ndarray | None = None,
     if repose:
         plan2 = repose_setpoints(plan, plan2, robot, plan_force(task, log, plan), motion,
                                  moved_motion)
+    # the adapted approach lands where the moved surface is: guarded as the design is
+    # (docs/theory.md §4.6), or a start further away lands faster and rebounds
+    a = task.design.approach()
+    plan2 = guard_plan(plan2, a["approach_speed"], a["approach_band"], a["approach_depth"],
+                       a["approach_catch_up"])
     task2, log2 = shifted_task_and_log(task, log, d)
     # before the first contact the reference is the adapted approach (the primitive's
     # motion), not the demonstrated one: what the replay is compared with and what the
