@@ -21,11 +21,19 @@ Per sample ``k`` (``d`` identified components, ``n = 1 + 3d``):
    of the models of the last ``W`` samples, and the mismatch ``e`` (3.41)
    with that stored model;
 8. detection (model mismatch or force threshold), reset of ``R, Q, F``.
+
+Each step is a small function inlined (``inline="always"``) into the loop
+:func:`_samples`; the state crosses in named arrays (``C_*`` configuration,
+``S_*``/``I_*`` float/integer state, ``H_*`` history rows) and three named
+tuples (:data:`_Ring`, :data:`_Out`, :data:`_Work`).  The loop is compiled
+without reference counting (it allocates nothing), so the split costs no
+per-sample ``incref``/``decref`` of the arrays the steps take.
 """
 
 from __future__ import annotations
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
@@ -60,7 +68,7 @@ DET_MODEL, DET_THRESHOLD = 0, 1
 _LN2 = math.log(2.0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def reset_rls(R, Q, F, eps):
     """``R = eps I``, ``Q = 0``, ``F = eps I`` (docs/theory.md §2.7, §8.7)."""
     n = R.shape[0]
@@ -87,6 +95,434 @@ def _emit(ev, n_ev, kind, onset, det, onset_t, det_t):
     return n_ev + 1
 
 
+# --- step 1: virtual soft finger ------------------------------------------------
+@njit(cache=True, inline="always")
+def _soft_finger(pos, frc, i, axes, k, K_v, va, vb, hist, f, p):
+    """Read ``f_k`` and form the virtual position ``p_k = x_k + dp_v,k`` (3.6)-(3.7), Tustin.
+
+    The first sample starts at static equilibrium, ``dp_v = f / K_v``.
+    """
+    d = axes.shape[0]
+    for j in range(d):
+        f[j] = frc[i, axes[j]]
+    if k == 0:
+        for j in range(d):
+            hist[H_DPV, j] = f[j] / K_v
+    else:
+        for j in range(d):
+            hist[H_DPV, j] = (f[j] + hist[H_F1, j] + va * hist[H_DPV, j]) / vb
+    for j in range(d):
+        p[j] = pos[i, axes[j]] + hist[H_DPV, j]
+
+
+@njit(cache=True, inline="always")
+def _shift_history(hist, f, p):
+    """``f_{k-2} <- f_{k-1} <- f_k`` and the same for ``p``."""
+    for j in range(f.shape[0]):
+        hist[H_F2, j] = hist[H_F1, j]
+        hist[H_F1, j] = f[j]
+        hist[H_P2, j] = hist[H_P1, j]
+        hist[H_P1, j] = p[j]
+
+
+# --- step 3: speed-dependent forgetting -------------------------------------------
+@njit(cache=True, inline="always")
+def _forgetting_step(p, hist, ts, inv_xh, du_max):
+    """Path increment ``du_k = min(|p_k - p_{k-1}| / x_h, T_s / t_h)`` (3.31) and speed, m/s."""
+    dist2 = 0.0
+    for j in range(p.shape[0]):
+        dd = p[j] - hist[H_P1, j]
+        dist2 += dd * dd
+    dist = math.sqrt(dist2)
+    du = dist * inv_xh
+    if du > du_max:
+        du = du_max
+    return du, dist / ts
+
+
+# --- steps 2 and 4: regression data and recursive sums ----------------------------
+@njit(cache=True, inline="always")
+def _regression_data(f, p, hist, c2, c4, phi, psi):
+    """``phi_k`` (3.14) and ``psi_I,k = T^T psi_k`` (docs/theory.md §2.3)."""
+    d = f.shape[0]
+    psi[0] = 4.0
+    for j in range(d):
+        phi[j] = f[j] + 2.0 * hist[H_F1, j] + hist[H_F2, j]
+        psi[1 + j] = p[j] + 2.0 * hist[H_P1, j] + hist[H_P2, j]
+        psi[1 + d + j] = c2 * (p[j] - hist[H_P2, j])
+        psi[1 + 2 * d + j] = c4 * (p[j] - 2.0 * hist[H_P1, j] + hist[H_P2, j])
+
+
+@njit(cache=True, inline="always")
+def _rls_update(R, Q, F, psi, phi, r):
+    """``X <- r X + (1 - r) a b^T`` for ``R, Q, F`` (3.33)-(3.35); lower triangles of R and F."""
+    n = psi.shape[0]
+    d = phi.shape[0]
+    w = 1.0 - r
+    for a in range(n):
+        wa = w * psi[a]
+        for b in range(a + 1):
+            R[a, b] = r * R[a, b] + wa * psi[b]
+        for b in range(d):
+            Q[a, b] = r * Q[a, b] + wa * phi[b]
+    for a in range(d):
+        wa = w * phi[a]
+        for b in range(a + 1):
+            F[a, b] = r * F[a, b] + wa * phi[b]
+
+
+# --- step 5: factorisations and the least-squares solution ------------------------
+@njit(cache=True, inline="always")
+def _cholesky_floor(M, scale, add, floor, L):
+    """Lower Cholesky factor ``L`` of ``D M D + add I`` (``D = diag(scale)``, lower triangle of M).
+
+    A pivot that is not above ``floor`` is set to ``floor`` (docs/theory.md §2.11),
+    which keeps the factor regular for a rank-deficient ``M``.
+    """
+    n = M.shape[0]
+    for jj in range(n):
+        s = M[jj, jj] * scale[jj] * scale[jj] + add
+        for kk in range(jj):
+            s -= L[jj, kk] * L[jj, kk]
+        if not (s > floor):
+            s = floor
+        ljj = math.sqrt(s)
+        L[jj, jj] = ljj
+        for ii in range(jj + 1, n):
+            s = M[ii, jj] * scale[ii] * scale[jj]
+            for kk in range(jj):
+                s -= L[ii, kk] * L[jj, kk]
+            L[ii, jj] = s / ljj
+
+
+@njit(cache=True, inline="always")
+def _lower_inverse(L, Linv):
+    """Inverse of the lower-triangular ``L`` (lower triangle of ``Linv``)."""
+    n = L.shape[0]
+    for jj in range(n):
+        Linv[jj, jj] = 1.0 / L[jj, jj]
+        for ii in range(jj + 1, n):
+            s = 0.0
+            for kk in range(jj, ii):
+                s += L[ii, kk] * Linv[kk, jj]
+            Linv[ii, jj] = -s / L[ii, ii]
+
+
+@njit(cache=True, inline="always")
+def _equilibrate(R, Dsc):
+    """Unit-diagonal scaling ``D = diag(R)^{-1/2}`` (1 where a diagonal entry is not positive)."""
+    for a in range(R.shape[0]):
+        raa = R[a, a]
+        Dsc[a] = 1.0 / math.sqrt(raa) if raa > 1e-300 else 1.0
+
+
+@njit(cache=True, inline="always")
+def _solve_theta(L, Dsc, Q, Y, Z, theta):
+    """``Theta_I = R^{-1} Q`` (3.23) from ``L L^T = D R D``.
+
+    Forward ``L Y = D Q``, back ``L^T Z = Y``, then ``Theta_I = D Z``.
+    """
+    n, d = Q.shape
+    for a in range(n):
+        for b in range(d):
+            s = Dsc[a] * Q[a, b]
+            for kk in range(a):
+                s -= L[a, kk] * Y[kk, b]
+            Y[a, b] = s / L[a, a]
+    for a in range(n - 1, -1, -1):
+        for b in range(d):
+            s = Y[a, b]
+            for kk in range(a + 1, n):
+                s -= L[kk, a] * Z[kk, b]
+            Z[a, b] = s / L[a, a]
+    for a in range(n):
+        for b in range(d):
+            theta[a, b] = Dsc[a] * Z[a, b]
+
+
+@njit(cache=True, inline="always")
+def _residual(F, Y, S, sfloor0, srel):
+    """``S = F - Q^T R^{-1} Q = F - Y^T Y`` (3.25); returns the pivot floor of ``S``.
+
+    The floor is absolute plus relative to the weighted force power ``tr(F)/d``.
+    """
+    n, d = Y.shape
+    for a in range(d):
+        for b in range(a + 1):
+            s = F[a, b]
+            for kk in range(n):
+                s -= Y[kk, a] * Y[kk, b]
+            S[a, b] = s
+            S[b, a] = s
+    trF = 0.0
+    for jj in range(d):
+        trF += F[jj, jj]
+    return sfloor0 + srel * trF / d
+
+
+@njit(cache=True, inline="always")
+def _gram_factor(Linv, Dsc, G, dR):
+    """``G = L^{-1} D``, so ``psi^T R^{-1} psi = |G psi|^2`` and ``[R^{-1}]_rr = sum_i G_ir^2``."""
+    n = Linv.shape[0]
+    for a in range(n):
+        for b in range(a + 1):
+            G[a, b] = Linv[a, b] * Dsc[b]
+    for b in range(n):
+        s = 0.0
+        for a in range(b, n):
+            s += G[a, b] * G[a, b]
+        dR[b] = s
+
+
+# --- step 6: uncertainty and the output check --------------------------------------
+@njit(cache=True, inline="always")
+def _uncertainty(S, sfloor, A, dR, sigma):
+    """``sigma_rb = sqrt(A S_bb [R^{-1}]_rr)`` (3.29, docs/theory.md §2.5)."""
+    n, d = sigma.shape
+    for b in range(d):
+        sbb = S[b, b]
+        if sbb < 0.0:
+            sbb = 0.0
+        sbb += sfloor
+        for a in range(n):
+            sigma[a, b] = math.sqrt(A * sbb * dR[a])
+
+
+@njit(cache=True, inline="always")
+def _predict(theta, psi, phihat):
+    """Output check ``phi_hat = Theta_I^T psi_I`` (2.9)."""
+    n, d = theta.shape
+    for b in range(d):
+        s = 0.0
+        for a in range(n):
+            s += theta[a, b] * psi[a]
+        phihat[b] = s
+
+
+@njit(cache=True, inline="always")
+def _clear_estimate(theta, sigma, phi, phihat):
+    """No estimate before the third sample: NaN."""
+    n, d = theta.shape
+    for a in range(n):
+        for b in range(d):
+            theta[a, b] = np.nan
+            sigma[a, b] = np.nan
+    for b in range(d):
+        phi[b] = np.nan
+        phihat[b] = np.nan
+
+
+# --- step 7: referential instant and mismatch ---------------------------------------
+@njit(cache=True, inline="always")
+def _referential_instant(ist, k, W, ucum, ring_u, U):
+    """Latest stored ``kappa < k`` with ``u_k - u_kappa >= U`` (3.36), or -1.
+
+    A monotone pointer ``ist[I_KP]`` into the ring of the last ``W`` models.
+    """
+    kappa = -1
+    lo = k - W
+    if lo < ist[I_I0]:
+        lo = ist[I_I0]
+    if k - 1 >= lo:
+        kp = ist[I_KP]
+        if kp < lo:
+            kp = lo
+        if ucum - ring_u[kp % W] >= U:
+            while kp + 1 <= k - 1 and ucum - ring_u[(kp + 1) % W] >= U:
+                kp += 1
+            kappa = kp
+        ist[I_KP] = kp
+    return kappa
+
+
+@njit(cache=True, inline="always")
+def _mismatch(slot, phi, psi, ring, res, A):
+    """Mismatch with the model stored at ``kappa`` (3.41).
+
+    ``e = |L_S^{-1} (phi - Theta_kappa^T psi)|^2 / (A |G_kappa psi|^2)``.
+    """
+    n = psi.shape[0]
+    d = phi.shape[0]
+    for b in range(d):
+        s = phi[b]
+        for a in range(n):
+            s -= ring.theta[slot, a, b] * psi[a]
+        res[b] = s
+    num = 0.0
+    for a in range(d):
+        s = 0.0
+        for b in range(a + 1):
+            s += ring.ls[slot, a, b] * res[b]
+        num += s * s
+    den = 0.0
+    for a in range(n):
+        s = 0.0
+        for b in range(a + 1):
+            s += ring.g[slot, a, b] * psi[b]
+        den += s * s
+    return num / (A * den)
+
+
+@njit(cache=True, inline="always")
+def _store_model(ring, slot, ucum, tk, theta, G, Lsinv):
+    """Keep the model of this sample (path, time, ``Theta``, ``G``, ``L_S^{-1}``) in the ring."""
+    n, d = theta.shape
+    ring.u[slot] = ucum
+    ring.t[slot] = tk
+    for a in range(n):
+        for b in range(d):
+            ring.theta[slot, a, b] = theta[a, b]
+        for b in range(a + 1):
+            ring.g[slot, a, b] = G[a, b]
+    for a in range(d):
+        for b in range(a + 1):
+            ring.ls[slot, a, b] = Lsinv[a, b]
+
+
+# --- step 8': Method 1, force-norm threshold -----------------------------------------
+@njit(cache=True, inline="always")
+def _norm(f):
+    s = 0.0
+    for j in range(f.shape[0]):
+        s += f[j] * f[j]
+    return math.sqrt(s)
+
+
+@njit(cache=True, inline="always")
+def _noise_level(fs, floor_fixed, nsig, level_min, thr):
+    """No-contact force level, N: fixed, or mean + ``nsig`` std of the free phase.
+
+    Clipped to ``[level_min, thr]``.
+    """
+    if floor_fixed >= 0.0:
+        level = floor_fixed
+    elif fs[S_FCOUNT] >= 1.0:
+        level = fs[S_FMEAN] + nsig * math.sqrt(fs[S_FM2] / fs[S_FCOUNT])
+    else:
+        level = 0.0
+    # a no-contact level of exactly 0 (noise-free data) would place a
+    # release at the end of any filter tail: keep the physical minimum
+    if level < level_min:
+        level = level_min
+    if level > thr:
+        level = thr
+    return level
+
+
+@njit(cache=True, inline="always")
+def _free_phase(ist, fs, nf, level, k, tk, floor_fixed, warm):
+    """Below the threshold out of contact: last floor instant and Welford noise statistics."""
+    if nf <= level:
+        ist[I_LASTFLOOR] = k
+        fs[S_LASTFLOOR_T] = tk
+    if floor_fixed < 0.0 and ist[I_PENDING] == 0 and (fs[S_FCOUNT] < warm or nf <= level):
+        fs[S_FCOUNT] += 1.0
+        delta = nf - fs[S_FMEAN]
+        fs[S_FMEAN] += delta / fs[S_FCOUNT]
+        fs[S_FM2] += delta * (nf - fs[S_FMEAN])
+
+
+@njit(cache=True, inline="always")
+def _threshold_events(ist, fs, nf, k, tk, thr, level, floor_fixed, warm, ev, n_ev):
+    """Contact gain and loss by ``|f| > thr``, boundaries at the noise floor.
+
+    Returns ``(n_ev, reset)``: the event count and whether ``R, Q, F`` are reset.
+    """
+    detected = False
+    if k == 0:
+        ist[I_CONTACT] = 1 if nf > thr else 0
+    elif ist[I_CONTACT] == 1 and not (nf > thr):
+        # contact lost: reset now, boundary when the force is back at the floor
+        ist[I_CONTACT] = 0
+        ist[I_PENDING] = 1
+        ist[I_PEND_DET] = k
+        fs[S_PEND_T] = tk
+        fs[S_PENDMIN_V] = nf
+        ist[I_PENDMIN] = k
+        fs[S_PENDMIN_T] = tk
+        detected = True
+    if ist[I_CONTACT] == 0:
+        if ist[I_PENDING] == 1:
+            if nf <= level:
+                # release confirmed now (onset k-1, the last sample above the
+                # no-contact level; detection k, always after the onset); the
+                # estimator is reset again so that no contact fit carries
+                # over into the free motion
+                n_ev = _emit(ev, n_ev, EV_LOSS, k - 1, k, fs[S_TPREV], tk)
+                ist[I_PENDING] = 0
+                ist[I_LASTB] = k - 1
+                fs[S_LASTB_T] = fs[S_TPREV]
+                detected = True
+            elif nf < fs[S_PENDMIN_V]:
+                fs[S_PENDMIN_V] = nf
+                ist[I_PENDMIN] = k
+                fs[S_PENDMIN_T] = tk
+        if nf > thr and k > 0:
+            if ist[I_PENDING] == 1:
+                # back above the threshold before the force returned to the
+                # no-contact level: contact was never lost (threshold chatter);
+                # reset as the thesis does, but report no discontinuity
+                ist[I_PENDING] = 0
+            else:
+                onset = ist[I_LASTFLOOR]
+                onset_t = fs[S_LASTFLOOR_T]
+                if ist[I_LASTB] > onset:
+                    onset = ist[I_LASTB]
+                    onset_t = fs[S_LASTB_T]
+                if onset < 0:
+                    onset = 0
+                    onset_t = fs[S_T0]
+                n_ev = _emit(ev, n_ev, EV_GAIN, onset, k, onset_t, tk)
+            ist[I_CONTACT] = 1
+            detected = True
+        elif not (nf > thr):
+            _free_phase(ist, fs, nf, level, k, tk, floor_fixed, warm)
+    return n_ev, detected
+
+
+# Models of the last ``W`` samples (step 7): path ``u``, time, ``Theta``, ``G``, ``L_S^{-1}``.
+_Ring = namedtuple("_Ring", "u t theta g ls")
+# Per-sample output arrays (rows ``o_start..``), the fields of ``RecursiveResult``.
+_Out = namedtuple("_Out", "k t theta sigma e du speed phi phihat kappa contact pos")
+# Scratch of one sample: vectors, factors and the current estimate (``d`` axes, ``n = 1 + 3d``).
+_Work = namedtuple(
+    "_Work", "p f phi psi Dsc ones L Linv G Y Z theta sigma S Ls Lsinv dR res phihat"
+)
+
+
+@njit(cache=True, inline="always")
+def _work(d):  # pragma: no cover - compiled
+    n = 1 + 3 * d
+    return _Work(
+        np.empty(d), np.empty(d), np.empty(d), np.empty(n), np.empty(n), np.ones(d),
+        np.zeros((n, n)), np.zeros((n, n)), np.zeros((n, n)), np.empty((n, d)), np.empty((n, d)),
+        np.full((n, d), np.nan), np.full((n, d), np.nan),
+        np.empty((d, d)), np.zeros((d, d)), np.zeros((d, d)), np.empty(n), np.empty(d),
+        np.full(d, np.nan),
+    )
+
+
+@njit(cache=True, inline="always")
+def _write_row(out, o, k, tk, theta, sigma, e, du, speed, phi, phihat, p, kappa, contact):
+    """Row ``o`` of the outputs (``phi`` is NaN before the third sample)."""
+    n, d = theta.shape
+    out.k[o] = k
+    out.t[o] = tk
+    for a in range(n):
+        for b in range(d):
+            out.theta[o, a, b] = theta[a, b]
+            out.sigma[o, a, b] = sigma[a, b]
+    out.e[o] = e
+    out.du[o] = du
+    out.speed[o] = speed
+    for b in range(d):
+        out.phi[o, b] = phi[b] if k >= 2 else np.nan
+        out.phihat[o, b] = phihat[b]
+        out.pos[o, b] = p[b]
+    out.kappa[o] = kappa
+    out.contact[o] = contact
+
+
 @njit(cache=True)
 def process(
     t, pos, frc, axes, i_start, i_end, dec,
@@ -100,340 +536,104 @@ def process(
 
     ``pos`` and ``frc`` are the full (n, 3) base-frame arrays; ``axes`` selects
     the identified components.  Stops early (after a sample) when the event
-    buffer is nearly full.
+    buffer is nearly full.  Allocates the scratch and runs :func:`_samples`.
     """
-    d = axes.shape[0]
-    n = 1 + 3 * d
+    ring = _Ring(ring_u, ring_t, ring_theta, ring_g, ring_ls)
+    out = _Out(out_k, out_t, out_theta, out_sigma, out_e, out_du, out_speed, out_phi,
+               out_phihat, out_kappa, out_contact, out_pos)
+    return _samples(t, pos, frc, axes, i_start, i_end, dec, cfg, fs, ist, hist, R, Q, F,
+                    ring, out, o_start, ev, ev_cap, _work(axes.shape[0]))
+
+
+# The loop holds no reference counts (``_nrt=False``: it allocates nothing; the
+# arrays are owned by ``process`` and the caller); the steps are inlined into it
+# at the numba-IR level, so the compiled loop is that of one hand-written function.
+@njit(cache=True, _nrt=False)
+def _samples(t, pos, frc, axes, i_start, i_end, dec, cfg, fs, ist, hist, R, Q, F,
+             ring, out, o_start, ev, ev_cap, w):  # pragma: no cover - compiled
+    """The per-sample loop of :func:`process`, steps numbered as in the module docstring."""
     K_v = cfg[C_KV]
     ts = cfg[C_TS]
     va, vb = vsf_coefficients(K_v, cfg[C_BV], ts)
     du_max = ts / cfg[C_TH]
     inv_xh = 1.0 / cfg[C_XH]
     A = cfg[C_A]
+    detector = int(cfg[C_DET])
+    W = int(cfg[C_W])
+    c2 = 2.0 / ts
+    c4 = 4.0 / (ts * ts)
+    damp = cfg[C_DAMP]
+    rcond = cfg[C_RCOND]
+    sfloor0 = cfg[C_SFLOOR]
+    srel = cfg[C_SREL]
     U = cfg[C_U]
+    margin = cfg[C_MARGIN]
     thr = cfg[C_FTH]
     floor_fixed = cfg[C_FLOOR]
     nsig = cfg[C_NSIG]
+    level_min = cfg[C_FMIN]
     warm = cfg[C_WARM]
     eps = cfg[C_EPS]
-    sfloor0 = cfg[C_SFLOOR]
-    srel = cfg[C_SREL]
-    damp = cfg[C_DAMP]
-    rcond = cfg[C_RCOND]
-    margin = cfg[C_MARGIN]
-    detector = int(cfg[C_DET])
-    W = int(cfg[C_W])
-    level_min = cfg[C_FMIN]
-    c2 = 2.0 / ts
-    c4 = 4.0 / (ts * ts)
-
-    p = np.empty(d)
-    f = np.empty(d)
-    phi = np.empty(d)
-    psi = np.empty(n)
-    Dsc = np.empty(n)
-    L = np.zeros((n, n))
-    Linv = np.zeros((n, n))
-    G = np.zeros((n, n))
-    Y = np.empty((n, d))
-    Z = np.empty((n, d))
-    theta = np.full((n, d), np.nan)
-    sigma = np.full((n, d), np.nan)
-    S = np.empty((d, d))
-    Ls = np.zeros((d, d))
-    Lsinv = np.zeros((d, d))
-    dR = np.empty(n)
-    res = np.empty(d)
-    phihat = np.full(d, np.nan)
-
+    p, f, phi, psi, Dsc, ones, L, Linv, G = w.p, w.f, w.phi, w.psi, w.Dsc, w.ones, w.L, w.Linv, w.G
+    Y, Z, theta, sigma, S, Ls, Lsinv = w.Y, w.Z, w.theta, w.sigma, w.S, w.Ls, w.Lsinv
+    dR, res, phihat = w.dR, w.res, w.phihat
     o = o_start
     n_ev = 0
     i = i_start
     while i < i_end:
         k = ist[I_K]
         tk = t[i]
-        for j in range(d):
-            f[j] = frc[i, axes[j]]
-        # 1. virtual soft finger (3.6)-(3.7), Tustin (start at static equilibrium)
-        if k == 0:
-            for j in range(d):
-                hist[H_DPV, j] = f[j] / K_v
-        else:
-            for j in range(d):
-                hist[H_DPV, j] = (f[j] + hist[H_F1, j] + va * hist[H_DPV, j]) / vb
-        for j in range(d):
-            p[j] = pos[i, axes[j]] + hist[H_DPV, j]
-        # 3. speed-dependent forgetting (3.31)-(3.32)
+        _soft_finger(pos, frc, i, axes, k, K_v, va, vb, hist, f, p)  # 1.
         du = np.nan
         speed = np.nan
-        if k >= 1:
-            dist2 = 0.0
-            for j in range(d):
-                dd = p[j] - hist[H_P1, j]
-                dist2 += dd * dd
-            dist = math.sqrt(dist2)
-            speed = dist / ts
-            du = dist * inv_xh
-            if du > du_max:
-                du = du_max
+        if k >= 1:  # 3.
+            du, speed = _forgetting_step(p, hist, ts, inv_xh, du_max)
             fs[S_UCUM] += du
         ucum = fs[S_UCUM]
         e = np.nan
         kappa = -1
         detected = False
         if k >= 2:
-            r = math.exp(-du * _LN2)  # r_k = 2^(-du_k)
-            w = 1.0 - r
-            # 2. regression data (3.14) and psi_I = T^T psi (docs/theory.md §2.3)
-            psi[0] = 4.0
-            for j in range(d):
-                phi[j] = f[j] + 2.0 * hist[H_F1, j] + hist[H_F2, j]
-                psi[1 + j] = p[j] + 2.0 * hist[H_P1, j] + hist[H_P2, j]
-                psi[1 + d + j] = c2 * (p[j] - hist[H_P2, j])
-                psi[1 + 2 * d + j] = c4 * (p[j] - 2.0 * hist[H_P1, j] + hist[H_P2, j])
-            # 4. recursive sums (3.33)-(3.35); lower triangles of R and F
-            for a in range(n):
-                wa = w * psi[a]
-                for b in range(a + 1):
-                    R[a, b] = r * R[a, b] + wa * psi[b]
-                for b in range(d):
-                    Q[a, b] = r * Q[a, b] + wa * phi[b]
-            for a in range(d):
-                wa = w * phi[a]
-                for b in range(a + 1):
-                    F[a, b] = r * F[a, b] + wa * phi[b]
-            # 5. equilibrate, Cholesky with pivot floor (+ damping)
-            for a in range(n):
-                raa = R[a, a]
-                Dsc[a] = 1.0 / math.sqrt(raa) if raa > 1e-300 else 1.0
-            for jj in range(n):
-                s = R[jj, jj] * Dsc[jj] * Dsc[jj] + damp
-                for kk in range(jj):
-                    s -= L[jj, kk] * L[jj, kk]
-                if not (s > rcond):
-                    s = rcond
-                ljj = math.sqrt(s)
-                L[jj, jj] = ljj
-                for ii in range(jj + 1, n):
-                    s = R[ii, jj] * Dsc[ii] * Dsc[jj]
-                    for kk in range(jj):
-                        s -= L[ii, kk] * L[jj, kk]
-                    L[ii, jj] = s / ljj
-            # forward substitution: L Y = D Q
-            for a in range(n):
-                for b in range(d):
-                    s = Dsc[a] * Q[a, b]
-                    for kk in range(a):
-                        s -= L[a, kk] * Y[kk, b]
-                    Y[a, b] = s / L[a, a]
-            # back substitution: L^T Z = Y ; Theta_I = D Z (3.23)
-            for a in range(n - 1, -1, -1):
-                for b in range(d):
-                    s = Y[a, b]
-                    for kk in range(a + 1, n):
-                        s -= L[kk, a] * Z[kk, b]
-                    Z[a, b] = s / L[a, a]
-            for a in range(n):
-                for b in range(d):
-                    theta[a, b] = Dsc[a] * Z[a, b]
-            # residual matrix S = F - Q^T R^-1 Q = F - Y^T Y (3.25)
-            for a in range(d):
-                for b in range(a + 1):
-                    s = F[a, b]
-                    for kk in range(n):
-                        s -= Y[kk, a] * Y[kk, b]
-                    S[a, b] = s
-                    S[b, a] = s
-            # Cholesky of S + floor I (pivot floor keeps it positive definite); the
-            # floor is absolute plus relative to the weighted force power tr(F)/d
-            trF = 0.0
-            for jj in range(d):
-                trF += F[jj, jj]
-            sfloor = sfloor0 + srel * trF / d
-            for jj in range(d):
-                s = S[jj, jj] + sfloor
-                for kk in range(jj):
-                    s -= Ls[jj, kk] * Ls[jj, kk]
-                if not (s > sfloor):
-                    s = sfloor
-                ljj = math.sqrt(s)
-                Ls[jj, jj] = ljj
-                for ii in range(jj + 1, d):
-                    s = S[ii, jj]
-                    for kk in range(jj):
-                        s -= Ls[ii, kk] * Ls[jj, kk]
-                    Ls[ii, jj] = s / ljj
-            for jj in range(d):
-                Lsinv[jj, jj] = 1.0 / Ls[jj, jj]
-                for ii in range(jj + 1, d):
-                    s = 0.0
-                    for kk in range(jj, ii):
-                        s += Ls[ii, kk] * Lsinv[kk, jj]
-                    Lsinv[ii, jj] = -s / Ls[ii, ii]
-            # G = L^-1 D: psi^T R^-1 psi = |G psi|^2, diag(R^-1)_r = sum_i G_ir^2
-            for jj in range(n):
-                Linv[jj, jj] = 1.0 / L[jj, jj]
-                for ii in range(jj + 1, n):
-                    s = 0.0
-                    for kk in range(jj, ii):
-                        s += L[ii, kk] * Linv[kk, jj]
-                    Linv[ii, jj] = -s / L[ii, ii]
-            for a in range(n):
-                for b in range(a + 1):
-                    G[a, b] = Linv[a, b] * Dsc[b]
-            for b in range(n):
-                s = 0.0
-                for a in range(b, n):
-                    s += G[a, b] * G[a, b]
-                dR[b] = s
-            # 6. uncertainty sigma_rb = sqrt(A S_bb [R^-1]_rr) (3.29, docs/theory.md §2.5)
-            for b in range(d):
-                sbb = S[b, b]
-                if sbb < 0.0:
-                    sbb = 0.0
-                sbb += sfloor
-                for a in range(n):
-                    sigma[a, b] = math.sqrt(A * sbb * dR[a])
-            # output check phi_hat = Theta_I^T psi_I (2.9)
-            for b in range(d):
-                s = 0.0
-                for a in range(n):
-                    s += theta[a, b] * psi[a]
-                phihat[b] = s
-            # 7. referential past instant kappa (3.36) and mismatch e (3.41)
-            i0 = ist[I_I0]
-            lo = k - W
-            if lo < i0:
-                lo = i0
-            if k - 1 >= lo:
-                kp = ist[I_KP]
-                if kp < lo:
-                    kp = lo
-                if ucum - ring_u[kp % W] >= U:
-                    while kp + 1 <= k - 1 and ucum - ring_u[(kp + 1) % W] >= U:
-                        kp += 1
-                    kappa = kp
-                ist[I_KP] = kp
-            if kappa >= 0 and ring_u[kappa % W] - fs[S_URESET] >= margin:
-                slot = kappa % W
-                for b in range(d):
-                    s = phi[b]
-                    for a in range(n):
-                        s -= ring_theta[slot, a, b] * psi[a]
-                    res[b] = s
-                num = 0.0
-                for a in range(d):
-                    s = 0.0
-                    for b in range(a + 1):
-                        s += ring_ls[slot, a, b] * res[b]
-                    num += s * s
-                den = 0.0
-                for a in range(n):
-                    s = 0.0
-                    for b in range(a + 1):
-                        s += ring_g[slot, a, b] * psi[b]
-                    den += s * s
-                e = num / (A * den)
+            _regression_data(f, p, hist, c2, c4, phi, psi)  # 2.
+            _rls_update(R, Q, F, psi, phi, math.exp(-du * _LN2))  # 4. r_k = 2^(-du_k) (3.32)
+            _equilibrate(R, Dsc)  # 5.
+            _cholesky_floor(R, Dsc, damp, rcond, L)
+            _solve_theta(L, Dsc, Q, Y, Z, theta)
+            sfloor = _residual(F, Y, S, sfloor0, srel)
+            _cholesky_floor(S, ones, sfloor, sfloor, Ls)  # S + floor I, positive definite
+            _lower_inverse(Ls, Lsinv)
+            _lower_inverse(L, Linv)
+            _gram_factor(Linv, Dsc, G, dR)
+            _uncertainty(S, sfloor, A, dR, sigma)  # 6.
+            _predict(theta, psi, phihat)
+            kappa = _referential_instant(ist, k, W, ucum, ring.u, U)  # 7.
+            if kappa >= 0 and ring.u[kappa % W] - fs[S_URESET] >= margin:
+                e = _mismatch(kappa % W, phi, psi, ring, res, A)
             else:
                 kappa = -1
-            if detector == DET_MODEL:
+            if detector == DET_MODEL:  # 8.
                 if e > 1.0:  # False for NaN
                     if ist[I_KRUN] < 0:
                         ist[I_KRUN] = k
                     if ist[I_KRUN] <= kappa + 1:
                         # e > 1 at every instant kappa+1..k: discontinuity at kappa
-                        n_ev = _emit(ev, n_ev, EV_MODEL, kappa, k, ring_t[kappa % W], tk)
+                        n_ev = _emit(ev, n_ev, EV_MODEL, kappa, k, ring.t[kappa % W], tk)
                         detected = True
                 else:
                     ist[I_KRUN] = -1
         else:
-            for a in range(n):
-                for b in range(d):
-                    theta[a, b] = np.nan
-                    sigma[a, b] = np.nan
-            for b in range(d):
-                phi[b] = np.nan
-                phihat[b] = np.nan
+            _clear_estimate(theta, sigma, phi, phihat)
         # 8'. Method 1: force-norm threshold, boundaries at the noise floor
-        nf2 = 0.0
-        for j in range(d):
-            nf2 += f[j] * f[j]
-        nf = math.sqrt(nf2)
+        nf = _norm(f)
         if k == 0:
             fs[S_T0] = tk
         if detector == DET_MODEL:
             ist[I_CONTACT] = 1 if nf > thr else 0
         else:
-            if floor_fixed >= 0.0:
-                level = floor_fixed
-            elif fs[S_FCOUNT] >= 1.0:
-                level = fs[S_FMEAN] + nsig * math.sqrt(fs[S_FM2] / fs[S_FCOUNT])
-            else:
-                level = 0.0
-            # a no-contact level of exactly 0 (noise-free data) would place a
-            # release at the end of any filter tail: keep the physical minimum
-            if level < level_min:
-                level = level_min
-            if level > thr:
-                level = thr
-            if k == 0:
-                ist[I_CONTACT] = 1 if nf > thr else 0
-            elif ist[I_CONTACT] == 1 and not (nf > thr):
-                # contact lost: reset now, boundary when the force is back at the floor
-                ist[I_CONTACT] = 0
-                ist[I_PENDING] = 1
-                ist[I_PEND_DET] = k
-                fs[S_PEND_T] = tk
-                fs[S_PENDMIN_V] = nf
-                ist[I_PENDMIN] = k
-                fs[S_PENDMIN_T] = tk
-                detected = True
-            if ist[I_CONTACT] == 0:
-                if ist[I_PENDING] == 1:
-                    if nf <= level:
-                        # release confirmed now (onset k-1, the last sample above the
-                        # no-contact level; detection k, always after the onset); the
-                        # estimator is reset again so that no contact fit carries
-                        # over into the free motion
-                        n_ev = _emit(ev, n_ev, EV_LOSS, k - 1, k, fs[S_TPREV], tk)
-                        ist[I_PENDING] = 0
-                        ist[I_LASTB] = k - 1
-                        fs[S_LASTB_T] = fs[S_TPREV]
-                        detected = True
-                    elif nf < fs[S_PENDMIN_V]:
-                        fs[S_PENDMIN_V] = nf
-                        ist[I_PENDMIN] = k
-                        fs[S_PENDMIN_T] = tk
-                if nf > thr and k > 0:
-                    if ist[I_PENDING] == 1:
-                        # back above the threshold before the force returned to the
-                        # no-contact level: contact was never lost (threshold chatter);
-                        # reset as the thesis does, but report no discontinuity
-                        ist[I_PENDING] = 0
-                    else:
-                        onset = ist[I_LASTFLOOR]
-                        onset_t = fs[S_LASTFLOOR_T]
-                        if ist[I_LASTB] > onset:
-                            onset = ist[I_LASTB]
-                            onset_t = fs[S_LASTB_T]
-                        if onset < 0:
-                            onset = 0
-                            onset_t = fs[S_T0]
-                        n_ev = _emit(ev, n_ev, EV_GAIN, onset, k, onset_t, tk)
-                    ist[I_CONTACT] = 1
-                    detected = True
-                elif not (nf > thr):
-                    if nf <= level:
-                        ist[I_LASTFLOOR] = k
-                        fs[S_LASTFLOOR_T] = tk
-                    if floor_fixed < 0.0 and ist[I_PENDING] == 0 and (
-                        fs[S_FCOUNT] < warm or nf <= level
-                    ):
-                        # Welford update of the free-phase force-norm statistics
-                        fs[S_FCOUNT] += 1.0
-                        delta = nf - fs[S_FMEAN]
-                        fs[S_FMEAN] += delta / fs[S_FCOUNT]
-                        fs[S_FM2] += delta * (nf - fs[S_FMEAN])
+            level = _noise_level(fs, floor_fixed, nsig, level_min, thr)
+            n_ev, lost_or_gained = _threshold_events(
+                ist, fs, nf, k, tk, thr, level, floor_fixed, warm, ev, n_ev)
+            detected = detected or lost_or_gained
         # reset of R, Q, F on a discontinuity (docs/theory.md §2.7 step 5)
         if detected:
             reset_rls(R, Q, F, eps)
@@ -442,41 +642,13 @@ def process(
             ist[I_KRUN] = -1
             fs[S_URESET] = ucum
         elif k >= 2 and k >= ist[I_I0]:
-            slot = k % W
-            ring_u[slot] = ucum
-            ring_t[slot] = tk
-            for a in range(n):
-                for b in range(d):
-                    ring_theta[slot, a, b] = theta[a, b]
-                for b in range(a + 1):
-                    ring_g[slot, a, b] = G[a, b]
-            for a in range(d):
-                for b in range(a + 1):
-                    ring_ls[slot, a, b] = Lsinv[a, b]
+            _store_model(ring, k % W, ucum, tk, theta, G, Lsinv)
         # per-sample outputs (decimated)
-        if k % dec == 0:
-            out_k[o] = k
-            out_t[o] = tk
-            for a in range(n):
-                for b in range(d):
-                    out_theta[o, a, b] = theta[a, b]
-                    out_sigma[o, a, b] = sigma[a, b]
-            out_e[o] = e
-            out_du[o] = du
-            out_speed[o] = speed
-            for b in range(d):
-                out_phi[o, b] = phi[b] if k >= 2 else np.nan
-                out_phihat[o, b] = phihat[b]
-                out_pos[o, b] = p[b]
-            out_kappa[o] = kappa
-            out_contact[o] = ist[I_CONTACT]
+        if k % dec == 0:  # per-sample outputs (decimated)
+            _write_row(out, o, k, tk, theta, sigma, e, du, speed, phi, phihat, p, kappa,
+                       ist[I_CONTACT])
             o += 1
-        # shift the buffers
-        for j in range(d):
-            hist[H_F2, j] = hist[H_F1, j]
-            hist[H_F1, j] = f[j]
-            hist[H_P2, j] = hist[H_P1, j]
-            hist[H_P1, j] = p[j]
+        _shift_history(hist, f, p)
         fs[S_TPREV] = tk
         ist[I_K] = k + 1
         i += 1
