@@ -55,22 +55,16 @@ def recursive_reference(
     ts = prm.sample_time
     W = prm.kappa_window_samples
 
-    out_theta = np.full((N, n, d), np.nan)
-    out_sigma = np.full((N, n, d), np.nan)
-    out_e = np.full(N, np.nan)
-    out_du = np.full(N, np.nan)
-    out_speed = np.full(N, np.nan)
-    out_kappa = np.full(N, -1, dtype=np.int64)
-    out_phi = np.full((N, d), np.nan)
-    out_phihat = np.full((N, d), np.nan)
-    out_pos = np.zeros((N, d))
-    out_contact = np.zeros(N, dtype=bool)
+    out = _empty_outputs(N, n, d)
+    (out_theta, out_sigma, out_e, out_du, out_speed, out_kappa, out_phi, out_phihat, out_pos,
+     out_contact) = out.values()
     events: list[tuple[int, int, str]] = []
 
     def fresh():
         return prm.reset_eps * np.eye(n), np.zeros((n, d)), prm.reset_eps * np.eye(d)
 
     R, Q, F = fresh()
+    contact = False
     ucum = np.zeros(N)
     models: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
     i0 = 2
@@ -80,12 +74,7 @@ def recursive_reference(
     b_v = 2.0 * prm.B_v / ts + prm.K_v
     p = np.zeros((N, d))
     dpv = np.zeros(d)
-    # threshold-detector state
-    contact = False
-    pending = None  # [detection index, min value, min index]
-    last_floor = -1
-    last_boundary = -1
-    floor_vals: list[float] = []
+    thresh = _ThresholdDetector(prm, events)
 
     for k in range(N):
         f_k = fr[k]
@@ -113,15 +102,8 @@ def recursive_reference(
             )
             out_phi[k] = phi
             out_phihat[k] = theta.T @ psi
-            # 7. referential past instant (3.36): largest j < k with U_k - U_j >= U
-            lo = max(i0, k - W)
-            kappa = -1
-            if k - 1 >= lo:
-                cand = np.arange(lo, k)
-                ok = ucum[k] - ucum[cand] >= prm.U
-                j = int(np.searchsorted(-ok.astype(int), 0, side="left")) - 1  # last True
-                if j >= 0:
-                    kappa = int(cand[j])
+            # 7. referential past instant (3.36)
+            kappa = _referential_instant(ucum, k, max(i0, k - W), prm.U)
             e = np.nan
             if kappa >= 0 and ucum[kappa] - u_reset >= prm.reset_margin:
                 th_k, R_k, S_k = models[kappa]
@@ -142,43 +124,8 @@ def recursive_reference(
         if prm.detector == "model":
             contact = nf > prm.force_threshold
         else:
-            thr = prm.force_threshold
-            if prm.noise_floor is not None:
-                level = prm.noise_floor
-            elif floor_vals:
-                level = float(np.mean(floor_vals) + prm.noise_floor_sigmas * np.std(floor_vals))
-            else:
-                level = 0.0
-            level = min(max(level, prm.noise_floor_fraction * thr), thr)
-            if k == 0:
-                contact = nf > thr
-            elif contact and not nf > thr:
-                contact = False
-                pending = [k, nf, k]
-                detected = True
-            if not contact:
-                if pending is not None:
-                    if nf <= level:
-                        events.append((k - 1, k, "release"))
-                        last_boundary = k - 1
-                        pending = None
-                        detected = True
-                    elif nf < pending[1]:
-                        pending[1:] = [nf, k]
-                if nf > thr and k > 0:
-                    if pending is not None:
-                        pending = None  # chatter: never back at the no-contact level
-                    else:
-                        events.append((max(last_floor, last_boundary, 0), k, "contact"))
-                    contact = True
-                    detected = True
-                elif not nf > thr:
-                    if nf <= level:
-                        last_floor = k
-                    if prm.noise_floor is None and pending is None and (
-                        len(floor_vals) < prm.noise_floor_warmup or nf <= level
-                    ):
-                        floor_vals.append(nf)
+            detected = thresh.step(k, nf) or detected
+            contact = thresh.contact
         out_contact[k] = contact
         if detected:
             R, Q, F = fresh()
@@ -192,19 +139,102 @@ def recursive_reference(
                 S + _floor(prm, F) * np.eye(d),
             )
             models.pop(k - W, None)
+    out["events"] = events
+    return out
+
+
+def _empty_outputs(N: int, n: int, d: int) -> dict[str, np.ndarray]:
+    """NaN / -1 / zero-filled outputs for ``N`` samples, ``n`` regressors, ``d`` axes."""
     return {
-        "theta_I": out_theta,
-        "sigma_I": out_sigma,
-        "e": out_e,
-        "du": out_du,
-        "speed": out_speed,
-        "kappa": out_kappa,
-        "phi": out_phi,
-        "phi_hat": out_phihat,
-        "position": out_pos,
-        "contact": out_contact,
-        "events": events,
+        "theta_I": np.full((N, n, d), np.nan),
+        "sigma_I": np.full((N, n, d), np.nan),
+        "e": np.full(N, np.nan),
+        "du": np.full(N, np.nan),
+        "speed": np.full(N, np.nan),
+        "kappa": np.full(N, -1, dtype=np.int64),
+        "phi": np.full((N, d), np.nan),
+        "phi_hat": np.full((N, d), np.nan),
+        "position": np.zeros((N, d)),
+        "contact": np.zeros(N, dtype=bool),
     }
+
+
+def _referential_instant(ucum: np.ndarray, k: int, lo: int, U: float) -> int:
+    """Largest ``j`` in ``[lo, k)`` with ``U_k - U_j >= U`` (3.36) by binary search, or -1."""
+    if k - 1 < lo:
+        return -1
+    cand = np.arange(lo, k)
+    ok = ucum[k] - ucum[cand] >= U
+    j = int(np.searchsorted(-ok.astype(int), 0, side="left")) - 1  # last True
+    return int(cand[j]) if j >= 0 else -1
+
+
+class _ThresholdDetector:
+    """Method 1: force-norm threshold with boundaries at the noise floor (docs/theory.md §2.7).
+
+    Appends ``(onset, detection, kind)`` to ``events``; the no-contact level is
+    the fixed ``noise_floor`` or mean + ``noise_floor_sigmas`` std of the
+    free-phase force norms (N).
+    """
+
+    def __init__(self, prm: EstimatorParams, events: list[tuple[int, int, str]]) -> None:
+        self.prm = prm
+        self.events = events
+        self.contact = False
+        self.pending: list | None = None  # [detection index, min value, min index]
+        self.last_floor = -1
+        self.last_boundary = -1
+        self.floor_vals: list[float] = []
+
+    def _level(self) -> float:
+        prm = self.prm
+        thr = prm.force_threshold
+        if prm.noise_floor is not None:
+            level = prm.noise_floor
+        elif self.floor_vals:
+            vals = self.floor_vals
+            level = float(np.mean(vals) + prm.noise_floor_sigmas * np.std(vals))
+        else:
+            level = 0.0
+        return min(max(level, prm.noise_floor_fraction * thr), thr)
+
+    def step(self, k: int, nf: float) -> bool:
+        """Sample ``k`` with force norm ``nf`` (N); True where the sums are reset."""
+        prm = self.prm
+        thr = prm.force_threshold
+        level = self._level()
+        detected = False
+        if k == 0:
+            self.contact = nf > thr
+        elif self.contact and not nf > thr:
+            self.contact = False
+            self.pending = [k, nf, k]
+            detected = True
+        if self.contact:
+            return detected
+        if self.pending is not None:
+            if nf <= level:
+                self.events.append((k - 1, k, "release"))
+                self.last_boundary = k - 1
+                self.pending = None
+                detected = True
+            elif nf < self.pending[1]:
+                self.pending[1:] = [nf, k]
+        if nf > thr and k > 0:
+            if self.pending is not None:
+                self.pending = None  # chatter: never back at the no-contact level
+            else:
+                self.events.append((max(self.last_floor, self.last_boundary, 0), k, "contact"))
+            self.contact = True
+            detected = True
+        elif not nf > thr:
+            if nf <= level:
+                self.last_floor = k
+            if prm.noise_floor is None and self.pending is None and (
+                len(self.floor_vals) < prm.noise_floor_warmup or nf <= level
+            ):
+                self.floor_vals.append(nf)
+        return detected
 
 
 def _floor(prm, F: np.ndarray) -> float:
