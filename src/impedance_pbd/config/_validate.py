@@ -34,7 +34,7 @@ from typing import Any
 
 from impedance_pbd.errors import InputError
 
-__all__ = ["spec", "parse_table", "check_run_size", "run_limits"]
+__all__ = ["spec", "parse_table", "check_run_size", "run_limits", "domain_default"]
 
 #: Environment variables that raise the limits of :func:`check_run_size`.
 MAX_MEMORY_ENV = "IMPEDANCE_PBD_MAX_MEMORY_GB"
@@ -75,6 +75,31 @@ def spec(kind: str, *, minimum: float | None = None, maximum: float | None = Non
             "exclusive_minimum": exclusive_minimum, "choices": choices, "length": length,
             "size": size, "sub": sub, "allow_inf": allow_inf, "scalar_ok": scalar_ok,
             "unit": unit, "doc": doc}
+
+
+def domain_default(cls: type, name: str):
+    """The default of field ``name`` of the domain dataclass ``cls``, as a TOML value.
+
+    A spec table takes its defaults from the class it builds, so each default is
+    written once (the domain class's).  Arrays come back as (nested) tuples of
+    floats, scalars unchanged.
+
+    Parameters
+    ----------
+    cls : dataclass type
+        E.g. ``MotorFriction``.
+    name : str
+        A field of ``cls`` with a default or a default factory.
+    """
+    f = next(f for f in fields(cls) if f.name == name)
+    v = f.default if f.default is not MISSING else f.default_factory()
+    if hasattr(v, "tolist"):
+        v = v.tolist()
+
+    def tup(x):
+        return tuple(tup(e) for e in x) if isinstance(x, list) else x
+
+    return tup(v)
 
 
 def _bytes(n: float) -> str:

@@ -116,11 +116,9 @@ def estimator_params(task: TaskScenario, sample_time: float | None = None,
     axes : tuple of int, optional
         Identified components (default: the task's axes).
     """
-    i = task.identification
     ts = task.task.time_step if sample_time is None else float(sample_time)
-    return EstimatorParams(axes=axis_indices(task.task.axes) if axes is None else axes,
-                           sample_time=ts, K_v=i.kv, B_v=i.bv, X_H=i.xh, T_H=i.th, A=i.a,
-                           U=i.u, detector=i.detector, force_threshold=i.force_threshold)
+    return task.identification.params(axis_indices(task.task.axes) if axes is None else axes,
+                                      ts)
 
 
 def prefilter(log: DemonstrationLog, cutoff: float) -> DemonstrationLog:

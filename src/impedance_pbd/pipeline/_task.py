@@ -55,8 +55,9 @@ from importlib import resources
 from pathlib import Path
 
 from impedance_pbd import defaults as D
-from impedance_pbd.config._validate import check_run_size, parse_table, spec
+from impedance_pbd.config._validate import check_run_size, domain_default, parse_table, spec
 from impedance_pbd.errors import InputError
+from impedance_pbd.perception._params import EstimatorParams
 from impedance_pbd.scenarios._schema import (
     SIM_BYTES_PER_STEP,
     SIM_SECONDS_PER_STEP,
@@ -65,6 +66,7 @@ from impedance_pbd.scenarios._schema import (
     PlantSpec,
     TransitionSpec,
 )
+from impedance_pbd.simulation._plant import HandGuide
 
 __all__ = ["TaskScenario", "load_task", "parse_task", "builtin_tasks", "builtin_task_text",
            "check_reach"]
@@ -83,7 +85,7 @@ class TaskInfo:
     gravity: tuple | None = field(default=None, metadata=spec("vector", length=3,
                                                               unit="m/s^2"))
     axes: tuple = field(default=("x", "z"), metadata=spec("strings", choices=_AXES))
-    time_step: float = field(default=1e-3, metadata=spec("float", minimum=0.0,
+    time_step: float = field(default=D.SAMPLE_TIME, metadata=spec("float", minimum=0.0,
                                                          exclusive_minimum=True, unit="s"))
 
     def __post_init__(self) -> None:
@@ -101,6 +103,11 @@ class WaypointSpec:
                                           unit="s"))
 
 
+# the isotropic hand of simulation.HandGuide, N/m and N s/m
+_HAND_K = domain_default(HandGuide, "stiffness")[0][0]
+_HAND_D = domain_default(HandGuide, "damping")[0][0]
+
+
 @dataclass(frozen=True)
 class DemoSpec:
     """``[demonstration]``."""
@@ -108,9 +115,9 @@ class DemoSpec:
     start: tuple = field(metadata=spec("vector", length=3, unit="m"))
     waypoint: tuple = field(metadata=spec("tables", sub=WaypointSpec))
     hold: float = field(default=0.5, metadata=spec("float", minimum=0.0, unit="s"))
-    hand_stiffness: float = field(default=300.0, metadata=spec(
+    hand_stiffness: float = field(default=_HAND_K, metadata=spec(
         "float", minimum=0.0, exclusive_minimum=True, unit="N/m"))
-    hand_damping: float = field(default=20.0, metadata=spec("float", minimum=0.0,
+    hand_damping: float = field(default=_HAND_D, metadata=spec("float", minimum=0.0,
                                                             unit="N s/m"))
     speed_variation: float = field(default=0.1, metadata=spec("float", minimum=0.0,
                                                               maximum=0.5))
@@ -139,27 +146,47 @@ class SensorSpec:
     tool_weight: float = field(default=0.95, metadata=spec("float", minimum=0.0, unit="N"))
 
 
+_EP = EstimatorParams
+
+
 @dataclass(frozen=True)
 class IdentSpec:
-    """``[identification]`` (defaults: the thesis's experiments, docs/theory.md §6.3)."""
+    """``[identification]``: the task file's names for fields of
+    :class:`~impedance_pbd.perception.EstimatorParams` (``kv`` is ``K_v``, ...),
+    whose defaults (the thesis's experiments, docs/theory.md §6.3) and checks
+    they take; only ``prefilter_hz`` is the pipeline's own.
+    """
 
-    detector: str = field(default="threshold", metadata=spec(
+    detector: str = field(default=_EP.detector, metadata=spec(
         "str", choices=("threshold", "model")))
-    force_threshold: float = field(default=D.FORCE_THRESHOLD, metadata=spec(
+    force_threshold: float = field(default=_EP.force_threshold, metadata=spec(
         "float", minimum=0.0, exclusive_minimum=True, unit="N"))
-    kv: float = field(default=D.K_V, metadata=spec("float", minimum=0.0,
-                                                   exclusive_minimum=True, unit="N/m"))
-    bv: float = field(default=D.B_V, metadata=spec("float", minimum=0.0,
-                                                   exclusive_minimum=True, unit="N s/m"))
-    xh: float = field(default=D.X_H, metadata=spec("float", minimum=0.0,
-                                                   exclusive_minimum=True, unit="m"))
-    th: float = field(default=D.T_H, metadata=spec("float", minimum=0.0,
-                                                   exclusive_minimum=True, unit="s"))
-    a: float = field(default=D.A_EXPERIMENT, metadata=spec("float", minimum=0.0,
-                                                           exclusive_minimum=True))
-    u: float = field(default=D.U, metadata=spec("float", minimum=0.0, exclusive_minimum=True))
+    kv: float = field(default=_EP.K_v, metadata=spec("float", minimum=0.0,
+                                                     exclusive_minimum=True, unit="N/m"))
+    bv: float = field(default=_EP.B_v, metadata=spec("float", minimum=0.0,
+                                                     exclusive_minimum=True, unit="N s/m"))
+    xh: float = field(default=_EP.X_H, metadata=spec("float", minimum=0.0,
+                                                     exclusive_minimum=True, unit="m"))
+    th: float = field(default=_EP.T_H, metadata=spec("float", minimum=0.0,
+                                                     exclusive_minimum=True, unit="s"))
+    a: float = field(default=_EP.A, metadata=spec("float", minimum=0.0,
+                                                  exclusive_minimum=True))
+    u: float = field(default=_EP.U, metadata=spec("float", minimum=0.0, exclusive_minimum=True))
     prefilter_hz: float = field(default=D.PREFILTER_HZ, metadata=spec("float", minimum=0.0,
                                                                       unit="Hz"))
+
+    def __post_init__(self) -> None:
+        # EstimatorParams checks the values once; the parser adds file and table
+        try:
+            self.params(_EP.axes, _EP.sample_time)
+        except InputError as exc:
+            raise InputError(str(exc)) from None
+
+    def params(self, axes: tuple[int, ...], sample_time: float) -> EstimatorParams:
+        """The estimator settings for the identified ``axes`` at ``sample_time`` (s)."""
+        return EstimatorParams(axes=axes, sample_time=sample_time, K_v=self.kv, B_v=self.bv,
+                               X_H=self.xh, T_H=self.th, A=self.a, U=self.u,
+                               detector=self.detector, force_threshold=self.force_threshold)
 
 
 @dataclass(frozen=True)

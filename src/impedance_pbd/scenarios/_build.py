@@ -15,7 +15,6 @@ from impedance_pbd.simulation import (
     FlexibleJointPlant,
     HandGuide,
     InitialState,
-    MotorFriction,
     ReferenceInputs,
     SimResult,
     SimulationSetup,
@@ -122,14 +121,7 @@ def plant_from_spec(pl: PlantSpec) -> FlexibleJointPlant:
     ----------
     pl : PlantSpec
     """
-    return FlexibleJointPlant(
-        joint_damping=np.array(pl.joint_damping),
-        friction=MotorFriction(viscous=np.array(pl.viscous_friction),
-                               coulomb=np.array(pl.coulomb_friction),
-                               static=np.array(pl.static_friction),
-                               stribeck_velocity=np.array(pl.stribeck_velocity),
-                               smoothing_velocity=np.array(pl.friction_smoothing)),
-        torque_limit=np.array(pl.torque_limit))
+    return pl.plant()
 
 
 def environment_from_spec(e: EnvironmentSpec | None, offset: float = 0.0, normal=None,

@@ -43,9 +43,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from impedance_pbd.config._validate import check_run_size, spec
-from impedance_pbd.control._gains import Transition
+from impedance_pbd import defaults as D
+from impedance_pbd.config._validate import check_run_size, domain_default, spec
+from impedance_pbd.contact._models import CoulombFriction, HuntCrossley, KelvinVoigt, Plane
+from impedance_pbd.control._gains import ImpedanceGains, Transition
 from impedance_pbd.errors import InputError
+from impedance_pbd.simulation._plant import FlexibleJointPlant, HandGuide, MotorFriction
 
 __all__ = [
     "ScenarioInfo",
@@ -80,7 +83,7 @@ class ScenarioInfo:
     description: str = field(default="", metadata=spec("str"))
     robot: str = field(default="simulation",
                        metadata=spec("str", choices=("simulation", "laboratory")))
-    time_step: float = field(default=1e-3, metadata=spec("float", minimum=0.0,
+    time_step: float = field(default=D.SAMPLE_TIME, metadata=spec("float", minimum=0.0,
                                                          exclusive_minimum=True, unit="s"))
 
     def __post_init__(self) -> None:
@@ -104,69 +107,132 @@ class InitialSpec:
     phase: int = field(default=0, metadata=spec("int", minimum=0, maximum=1))
 
 
+def _reraise(build) -> None:
+    """Let the domain class check a table once; the parser adds file and table."""
+    try:
+        build()
+    except InputError as exc:
+        raise InputError(str(exc)) from None
+
+
+_FR = MotorFriction
+
+
 @dataclass(frozen=True)
 class PlantSpec:
-    """``[plant]`` (everything off by default, as in the thesis's simulations)."""
+    """``[plant]`` (everything off by default, as in the thesis's simulations).
+
+    The defaults are those of :class:`~impedance_pbd.simulation.FlexibleJointPlant`
+    and :class:`~impedance_pbd.simulation.MotorFriction`, written once there.
+    """
 
     joint_stiffness: tuple | None = field(default=None, metadata=spec(
         "vector", length=2, minimum=0.0, exclusive_minimum=True, scalar_ok=True,
-        unit="N m/rad"))
+        unit="N m/rad", doc="default: the robot's"))
     rotor_inertia: tuple | None = field(default=None, metadata=spec(
         "vector", length=2, minimum=0.0, exclusive_minimum=True, scalar_ok=True,
-        unit="kg m^2"))
-    joint_damping: tuple = field(default=(0.0, 0.0), metadata=spec(
+        unit="kg m^2", doc="default: the robot's"))
+    joint_damping: tuple = field(default=domain_default(FlexibleJointPlant, "joint_damping"),
+                                 metadata=spec("vector", length=2, minimum=0.0,
+                                               scalar_ok=True))
+    torque_limit: tuple = field(default=domain_default(FlexibleJointPlant, "torque_limit"),
+                                metadata=spec("vector", length=2, minimum=0.0,
+                                              exclusive_minimum=True, allow_inf=True,
+                                              scalar_ok=True, unit="N m"))
+    viscous_friction: tuple = field(default=domain_default(_FR, "viscous"), metadata=spec(
         "vector", length=2, minimum=0.0, scalar_ok=True))
-    torque_limit: tuple = field(default=(float("inf"),) * 2, metadata=spec(
-        "vector", length=2, minimum=0.0, exclusive_minimum=True, allow_inf=True,
-        scalar_ok=True, unit="N m"))
-    viscous_friction: tuple = field(default=(0.0, 0.0), metadata=spec(
+    coulomb_friction: tuple = field(default=domain_default(_FR, "coulomb"), metadata=spec(
         "vector", length=2, minimum=0.0, scalar_ok=True))
-    coulomb_friction: tuple = field(default=(0.0, 0.0), metadata=spec(
+    static_friction: tuple = field(default=domain_default(_FR, "static"), metadata=spec(
         "vector", length=2, minimum=0.0, scalar_ok=True))
-    static_friction: tuple = field(default=(0.0, 0.0), metadata=spec(
-        "vector", length=2, minimum=0.0, scalar_ok=True))
-    stribeck_velocity: tuple = field(default=(0.01, 0.01), metadata=spec(
-        "vector", length=2, minimum=0.0, exclusive_minimum=True, scalar_ok=True))
-    friction_smoothing: tuple = field(default=(1e-3, 1e-3), metadata=spec(
-        "vector", length=2, minimum=0.0, exclusive_minimum=True, scalar_ok=True))
+    stribeck_velocity: tuple = field(default=domain_default(_FR, "stribeck_velocity"),
+                                     metadata=spec("vector", length=2, minimum=0.0,
+                                                   exclusive_minimum=True, scalar_ok=True))
+    friction_smoothing: tuple = field(default=domain_default(_FR, "smoothing_velocity"),
+                                      metadata=spec("vector", length=2, minimum=0.0,
+                                                    exclusive_minimum=True, scalar_ok=True))
+
+    def __post_init__(self) -> None:
+        _reraise(self.plant)
+
+    def plant(self) -> FlexibleJointPlant:
+        """Joint damping, motor friction and torque limits of this table."""
+        return FlexibleJointPlant(
+            joint_damping=self.joint_damping,
+            friction=MotorFriction(viscous=self.viscous_friction,
+                                   coulomb=self.coulomb_friction,
+                                   static=self.static_friction,
+                                   stribeck_velocity=self.stribeck_velocity,
+                                   smoothing_velocity=self.friction_smoothing),
+            torque_limit=self.torque_limit)
 
 
 @dataclass(frozen=True)
 class EnvironmentSpec:
-    """``[environment]`` (absent: free space)."""
+    """``[environment]`` (absent: free space).
+
+    The defaults are those of :class:`~impedance_pbd.contact.KelvinVoigt`,
+    :class:`~impedance_pbd.contact.HuntCrossley` (exponent),
+    :class:`~impedance_pbd.contact.Plane` and :class:`~impedance_pbd.contact.CoulombFriction`.
+    """
 
     model: str = field(default="kelvin-voigt", metadata=spec(
         "str", choices=("kelvin-voigt", "hunt-crossley", "none")))
-    stiffness: float = field(default=5e4, metadata=spec("float", minimum=0.0, unit="N/m"))
-    damping: float = field(default=25.0, metadata=spec("float", minimum=0.0, unit="N s/m"))
-    exponent: float = field(default=1.5, metadata=spec("float", minimum=0.0,
-                                                       exclusive_minimum=True))
-    unilateral: bool = field(default=True, metadata=spec("bool"))
-    point: tuple = field(default=(0.0, 0.49497, 0.0), metadata=spec("vector", length=3,
-                                                                   unit="m"))
-    normal: tuple = field(default=(0.0, 1.0, 0.0), metadata=spec("vector", length=3))
-    friction: float = field(default=0.0, metadata=spec("float", minimum=0.0))
-    friction_velocity: float = field(default=1e-3, metadata=spec(
-        "float", minimum=0.0, exclusive_minimum=True, unit="m/s"))
+    stiffness: float = field(default=KelvinVoigt.stiffness, metadata=spec(
+        "float", minimum=0.0, unit="N/m"))
+    damping: float = field(default=KelvinVoigt.damping, metadata=spec(
+        "float", minimum=0.0, unit="N s/m"))
+    exponent: float = field(default=HuntCrossley.exponent, metadata=spec(
+        "float", minimum=0.0, exclusive_minimum=True))
+    unilateral: bool = field(default=KelvinVoigt.unilateral, metadata=spec("bool"))
+    point: tuple = field(default=domain_default(Plane, "point"), metadata=spec(
+        "vector", length=3, unit="m"))
+    normal: tuple = field(default=domain_default(Plane, "normal"), metadata=spec(
+        "vector", length=3))
+    friction: float = field(default=CoulombFriction.coefficient, metadata=spec(
+        "float", minimum=0.0))
+    friction_velocity: float = field(default=CoulombFriction.regularization_velocity,
+                                     metadata=spec("float", minimum=0.0,
+                                                   exclusive_minimum=True, unit="m/s"))
 
     def __post_init__(self) -> None:
-        if sum(v * v for v in self.normal) < 1e-24:
-            raise InputError(f"normal: expected a non-zero vector, got {list(self.normal)}")
+        def build():
+            Plane(self.point, self.normal)
+            CoulombFriction(self.friction, self.friction_velocity)
+            if self.model == "hunt-crossley":
+                HuntCrossley(self.stiffness, self.damping, self.exponent, self.unilateral)
+            else:
+                KelvinVoigt(self.stiffness, self.damping, self.unilateral)
+
+        _reraise(build)
+
+
+_GAINS = ImpedanceGains
 
 
 @dataclass(frozen=True)
 class GainSpec:
-    """``[controller.free]`` / ``[controller.constrained]``."""
+    """``[controller.free]`` / ``[controller.constrained]``.
 
-    stiffness: object = field(default=0.0, metadata=spec("matrix", minimum=0.0, unit="N/m"))
-    damping: object = field(default=0.0, metadata=spec("matrix", minimum=0.0, unit="N s/m"))
-    joint_stiffness: object = field(default=0.0, metadata=spec("matrix", minimum=0.0,
-                                                               size=2, unit="N m/rad"))
-    joint_damping: object = field(default=0.0, metadata=spec("matrix", minimum=0.0, size=2,
-                                                             unit="N m s/rad"))
+    The defaults are :class:`~impedance_pbd.control.ImpedanceGains`'s (zero
+    gains); ``inertia_scaling`` defaults to the robot's ``B``.  The gains are
+    checked once, by ``ImpedanceGains``, when the scenario is built (K_x and D_x
+    need the controlled axes).
+    """
+
+    stiffness: object = field(default=domain_default(_GAINS, "stiffness_x"), metadata=spec(
+        "matrix", minimum=0.0, unit="N/m"))
+    damping: object = field(default=domain_default(_GAINS, "damping_x"), metadata=spec(
+        "matrix", minimum=0.0, unit="N s/m"))
+    joint_stiffness: object = field(default=domain_default(_GAINS, "stiffness_theta"),
+                                    metadata=spec("matrix", minimum=0.0, size=2,
+                                                  unit="N m/rad"))
+    joint_damping: object = field(default=domain_default(_GAINS, "damping_theta"),
+                                  metadata=spec("matrix", minimum=0.0, size=2,
+                                                unit="N m s/rad"))
     inertia_scaling: tuple | None = field(default=None, metadata=spec(
         "vector", length=2, minimum=0.0, exclusive_minimum=True, scalar_ok=True,
-        unit="kg m^2"))
+        unit="kg m^2", doc="default: the robot's B"))
 
 
 @dataclass(frozen=True)
@@ -184,12 +250,8 @@ class TransitionSpec:
         "float", minimum=0.0, exclusive_minimum=True))
 
     def __post_init__(self) -> None:
-        # the domain class checks the pair (force_low <= force_high) once; the parser
-        # adds the file and table to its message
-        try:
-            Transition(self.force_high, self.force_low, self.omega_n, self.zeta)
-        except InputError as exc:
-            raise InputError(str(exc)) from None
+        # the domain class checks the pair (force_low <= force_high) once
+        _reraise(lambda: Transition(self.force_high, self.force_low, self.omega_n, self.zeta))
 
 
 @dataclass(frozen=True)
@@ -208,7 +270,7 @@ class ControllerSpec:
     axes: tuple = field(default=_AXES, metadata=spec("strings", choices=_AXES))
     timing: str = field(default="continuous", metadata=spec(
         "str", choices=("continuous", "sampled")))
-    sample_time: float = field(default=1e-3, metadata=spec(
+    sample_time: float = field(default=D.SAMPLE_TIME, metadata=spec(
         "float", minimum=0.0, exclusive_minimum=True, unit="s"))
     free: GainSpec = field(default_factory=GainSpec, metadata=spec("table", sub=GainSpec))
     constrained: GainSpec | None = field(default=None, metadata=spec("table", sub=GainSpec))
@@ -273,8 +335,11 @@ class ReferenceSpec:
 class HandSpec:
     """``[hand]``: a virtual hand guiding the tip along filtered steps."""
 
-    stiffness: object = field(default=300.0, metadata=spec("matrix", minimum=0.0, size=3))
-    damping: object = field(default=20.0, metadata=spec("matrix", minimum=0.0, size=3))
+    # defaults: the hand of simulation.HandGuide
+    stiffness: object = field(default=domain_default(HandGuide, "stiffness"), metadata=spec(
+        "matrix", minimum=0.0, size=3))
+    damping: object = field(default=domain_default(HandGuide, "damping"), metadata=spec(
+        "matrix", minimum=0.0, size=3))
     omega_n: float = field(default=4.0, metadata=spec("float", minimum=0.0,
                                                       exclusive_minimum=True))
     zeta: float = field(default=1.0, metadata=spec("float", minimum=0.0,
