@@ -49,13 +49,12 @@ the file, table and key):
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 
 from impedance_pbd import defaults as D
-from impedance_pbd.config._validate import check_run_size, domain_default, parse_table, spec
+from impedance_pbd.config._load import Dialect
+from impedance_pbd.config._validate import check_run_size, domain_default, spec
 from impedance_pbd.errors import InputError
 from impedance_pbd.perception._params import EstimatorParams
 from impedance_pbd.scenarios._schema import (
@@ -332,10 +331,24 @@ def check_reach(task: TaskScenario, where: str) -> None:
                              f"{task.task.robot} arm's reach ({reach:.4g} m)")
 
 
+def _finish(data: dict, task: TaskScenario | None, where: str) -> TaskScenario | None:
+    if task is None:
+        if "task" not in data:
+            raise InputError(f"{where}: not a task scenario (no [task] table); simulation "
+                             f"scenarios run with 'impedance-pbd simulate'")
+        return None
+    check_reach(task, where)
+    return task
+
+
+#: Task files (``impedance-pbd demo``), built-ins in ``pipeline/tasks``.
+TASK = Dialect("task", TaskScenario, "impedance_pbd.pipeline", "tasks", "task scenario",
+               finish=_finish)
+
+
 def builtin_tasks() -> list[str]:
     """Names of the built-in task scenarios."""
-    d = resources.files("impedance_pbd.pipeline") / "tasks"
-    return sorted(p.name[:-5] for p in d.iterdir() if p.name.endswith(".toml"))
+    return TASK.builtin_names()
 
 
 def builtin_task_text(name: str) -> str:
@@ -350,24 +363,12 @@ def builtin_task_text(name: str) -> str:
     -------
     str
     """
-    if name not in builtin_tasks():
-        raise InputError(f"unknown task scenario {name!r}; built-in: {builtin_tasks()}")
-    return (resources.files("impedance_pbd.pipeline") / "tasks" / f"{name}.toml").read_text(
-        encoding="utf-8")
+    return TASK.builtin_text(name)
 
 
 def parse_task(text: str, where: str = "<string>") -> TaskScenario:
     """Parse and validate task TOML text (``where`` names the source in errors)."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{where}: invalid TOML ({exc})") from None
-    if "task" not in data:
-        raise InputError(f"{where}: not a task scenario (no [task] table); simulation "
-                         f"scenarios run with 'impedance-pbd simulate'")
-    task = parse_table(TaskScenario, data, where)
-    check_reach(task, where)
-    return task
+    return TASK.parse(text, where)
 
 
 def load_task(source: str | Path) -> TaskScenario:
@@ -383,15 +384,4 @@ def load_task(source: str | Path) -> TaskScenario:
         Validated; bad files raise :class:`~impedance_pbd.InputError` naming the
         file, table and key.
     """
-    s = str(source)
-    if not s.endswith(".toml") and s in builtin_tasks():
-        return parse_task(builtin_task_text(s), f"{s}.toml")
-    path = Path(s)
-    if not path.is_file():
-        raise InputError(f"{s}: no such task file or built-in task (built-in: "
-                         f"{', '.join(builtin_tasks())})")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read ({exc})") from None
-    return parse_task(text, str(path))
+    return TASK.load(source)

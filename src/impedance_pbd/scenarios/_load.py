@@ -1,25 +1,31 @@
-"""Loading scenario files and the built-in scenarios shipped with the package."""
+"""Loading scenario files and the built-in scenarios shipped with the package.
+
+The scenario dialect of the one TOML loader (:class:`impedance_pbd.config._load.Dialect`).
+"""
 
 from __future__ import annotations
 
-import tomllib
-from importlib import resources
+import dataclasses
 from pathlib import Path
 
-from impedance_pbd.config._validate import parse_table
-from impedance_pbd.errors import InputError
+from impedance_pbd.config._load import Dialect
 from impedance_pbd.scenarios._schema import Scenario
 
-__all__ = ["builtin_names", "builtin_text", "parse_scenario", "load_scenario"]
+__all__ = ["builtin_names", "builtin_text", "parse_scenario", "load_scenario", "SCENARIO"]
 
 
-def _builtin_dir():
-    return resources.files("impedance_pbd.scenarios") / "builtin"
+def _finish(data: dict, sc: Scenario | None, where: str) -> Scenario | None:
+    return None if sc is None else dataclasses.replace(sc, source=where)
+
+
+#: Simulation scenarios (``impedance-pbd simulate``), built-ins in ``scenarios/builtin``.
+SCENARIO = Dialect("scenario", Scenario, "impedance_pbd.scenarios", "builtin", "scenario",
+                   finish=_finish, where_is_name=True)
 
 
 def builtin_names() -> list[str]:
     """Names of the built-in scenarios, sorted."""
-    return sorted(p.name[:-5] for p in _builtin_dir().iterdir() if p.name.endswith(".toml"))
+    return SCENARIO.builtin_names()
 
 
 def builtin_text(name: str) -> str:
@@ -34,20 +40,12 @@ def builtin_text(name: str) -> str:
     -------
     str
     """
-    if name not in builtin_names():
-        raise InputError(f"unknown scenario {name!r}; built-in scenarios: {builtin_names()}")
-    return (_builtin_dir() / f"{name}.toml").read_text(encoding="utf-8")
+    return SCENARIO.builtin_text(name)
 
 
 def parse_scenario(text: str, where: str = "<string>") -> Scenario:
     """Parse and validate scenario TOML text; ``where`` names the source in errors."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{where}: invalid TOML ({exc})") from None
-    import dataclasses
-
-    return dataclasses.replace(parse_table(Scenario, data, where), source=where)
+    return SCENARIO.parse(text, where)
 
 
 def load_scenario(source: str | Path) -> Scenario:
@@ -63,15 +61,4 @@ def load_scenario(source: str | Path) -> Scenario:
     Scenario
         Validated; bad files raise :class:`~impedance_pbd.InputError`.
     """
-    s = str(source)
-    if not s.endswith(".toml") and s in builtin_names():
-        return parse_scenario(builtin_text(s), f"{s}.toml")
-    path = Path(s)
-    if not path.is_file():
-        raise InputError(f"{s}: no such scenario file or built-in scenario "
-                         f"(built-in: {', '.join(builtin_names())})")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{s}: cannot read ({exc})") from None
-    return parse_scenario(text, path.name)
+    return SCENARIO.load(source)
