@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import logging
 
+from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.cli._output import Stages, add_output_options, configure
 
 __all__ = ["register", "handler", "summarize", "controlled_axes"]
@@ -42,7 +43,7 @@ def controlled_axes(sc) -> tuple[str, ...]:
     reference, and their "error" is just the position); the joint-space laws
     track a full link trajectory, so every axis has one.
     """
-    return tuple(sc.controller.axes) if sc.controller.law == "cartesian" else ("x", "y", "z")
+    return tuple(sc.controller.axes) if sc.controller.law == "cartesian" else tuple(AXIS_NAMES)
 
 
 def _num(v: float) -> str:
@@ -51,7 +52,7 @@ def _num(v: float) -> str:
     return "0" if float(txt) == 0.0 else txt
 
 
-def summarize(result, axes=("x", "y", "z")) -> dict:
+def summarize(result, axes=tuple(AXIS_NAMES)) -> dict:
     """Key figures of a simulation (JSON-able).
 
     ``max_abs_position_error_m`` and ``final_position_error_m`` have all three
@@ -108,7 +109,7 @@ def handler(args: argparse.Namespace) -> int:
                 say("drawing the figures")
                 for p in write_result_overview(r, stage, axes):
                     _log.debug("wrote %s", p.name)
-    idx = ["xyz".index(a) for a in axes]
+    idx = [AXIS_NAMES.index(a) for a in axes]
     e = np.abs(r.x - r.x_ref).max(0)[idx]
     _log.info("max |x - x_ref| on %s = [%s] mm, final force = [%s] N", ", ".join(axes),
               ", ".join(_num(1e3 * v) for v in e), ", ".join(_num(v) for v in r.force[-1]))

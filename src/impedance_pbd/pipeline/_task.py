@@ -53,6 +53,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from impedance_pbd import defaults as D
+from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.config._load import Dialect
 from impedance_pbd.config._validate import check_run_size, domain_default, spec
 from impedance_pbd.errors import InputError
@@ -70,7 +71,7 @@ from impedance_pbd.simulation._plant import HandGuide
 __all__ = ["TaskScenario", "load_task", "parse_task", "builtin_tasks", "builtin_task_text",
            "check_reach"]
 
-_AXES = ("x", "y", "z")
+_AXES = tuple(AXIS_NAMES)
 
 
 @dataclass(frozen=True)

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
+from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.report._html import axes_in, figure_to_png, styled, subplots_in
 
 __all__ = [
@@ -40,7 +41,7 @@ def _stride(m: int) -> int:
 
 
 def _letters(axes) -> list[str]:
-    return ["xyz"[a] for a in axes]
+    return [AXIS_NAMES[a] for a in axes]
 
 
 def _discontinuity_lines(ax, ident) -> None:

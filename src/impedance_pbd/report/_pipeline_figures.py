@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.report._html import HtmlReport, figure_to_png, styled, subplots_in
 
 __all__ = ["plot_demonstration", "plot_replay", "plot_stiffness_schedule", "plot_errors",
@@ -28,7 +29,7 @@ _COLORS = {"demo": "0.25", "replay": "tab:blue", "ref": "tab:orange"}
 
 
 def _ax_names(axes) -> list[str]:
-    return ["xyz"[i] for i in axes]
+    return [AXIS_NAMES[i] for i in axes]
 
 
 def _contact_lines(ax, plan) -> None:
@@ -326,7 +327,7 @@ def interactive_identification(result):
     ident = result.identification
     rec, prm = ident.recursive, ident.params
     d = prm.n_axes
-    letters = ["xyz"[a] for a in prm.axes]
+    letters = [AXIS_NAMES[a] for a in prm.axes]
     pairs = [(a, b) for a in range(d) for b in range(d)]
     rows = 1 + len(pairs)
     fig = make_subplots(rows=rows, cols=1, shared_xaxes=True, vertical_spacing=0.03)

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.report._html import (
     axes_in,
     figure_to_png,
@@ -36,7 +37,7 @@ __all__ = [
     "write_reproduction_figures",
 ]
 
-_AX = ("x", "y", "z")
+_AX = tuple(AXIS_NAMES)
 
 
 def _stride(n: int) -> int:

@@ -44,6 +44,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from impedance_pbd import defaults as D
+from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.config._validate import check_run_size, domain_default, spec
 from impedance_pbd.contact._models import CoulombFriction, HuntCrossley, KelvinVoigt, Plane
 from impedance_pbd.control._gains import ImpedanceGains, Transition
@@ -64,7 +65,7 @@ __all__ = [
     "Scenario",
 ]
 
-_AXES = ("x", "y", "z")
+_AXES = tuple(AXIS_NAMES)
 
 #: Memory per simulated step (the SimResult's arrays, references and the CSV/Parquet
 #: writers: about 850 B measured on thesis-5.2-slide, rounded up), bytes.
