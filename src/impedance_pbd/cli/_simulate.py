@@ -13,10 +13,9 @@ from __future__ import annotations
 import argparse
 import logging
 
-from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.cli._output import Stages, add_output_options, configure
 
-__all__ = ["register", "handler", "summarize", "controlled_axes"]
+__all__ = ["register", "handler"]
 
 _log = logging.getLogger("impedance_pbd.cli")
 
@@ -36,56 +35,24 @@ def register(subparsers) -> None:
     p.set_defaults(func=handler)
 
 
-def controlled_axes(sc) -> tuple[str, ...]:
-    """The Cartesian axes with a meaningful reference in a scenario.
-
-    The Cartesian law controls ``[controller] axes`` only (the others have no
-    reference, and their "error" is just the position); the joint-space laws
-    track a full link trajectory, so every axis has one.
-    """
-    return tuple(sc.controller.axes) if sc.controller.law == "cartesian" else tuple(AXIS_NAMES)
-
-
 def _num(v: float) -> str:
     """4 significant digits, never "-0"."""
     txt = f"{v:.4g}"
     return "0" if float(txt) == 0.0 else txt
 
 
-def summarize(result, axes=tuple(AXIS_NAMES)) -> dict:
-    """Key figures of a simulation (JSON-able).
-
-    ``max_abs_position_error_m`` and ``final_position_error_m`` have all three
-    components; ``controlled_axes`` says which of them the controller tracks.
-    """
-    import numpy as np
-
-    e = result.x - result.x_ref
-    out = {
-        "scenario": result.metadata.get("scenario"),
-        "controlled_axes": list(axes),
-        "samples": result.n_samples,
-        "duration_s": float(result.t[-1] - result.t[0]),
-        "max_abs_position_error_m": np.abs(e).max(0),
-        "final_position_error_m": e[-1],
-        "final_position_m": result.x[-1],
-        "final_force_on_environment_N": result.force[-1],
-        "max_normal_force_N": float(result.normal_force.max()),
-        "contact_intervals_s": [list(v) for v in result.contact_intervals(0.0)],
-        "max_abs_motor_torque_Nm": np.abs(result.motor_torque).max(0),
-        "metadata": result.metadata,
-    }
-    if np.any(result.q_ref != 0):
-        out["max_abs_joint_error_rad"] = np.abs(result.q - result.q_ref).max(0)
-    return out
-
-
 def handler(args: argparse.Namespace) -> int:
     """Load, simulate, write."""
     import numpy as np
 
+    from impedance_pbd._geometry import AXIS_NAMES
     from impedance_pbd._io import check_out_dir, staged_dir, write_json
-    from impedance_pbd.scenarios import load_scenario, simulate_scenario
+    from impedance_pbd.scenarios import (
+        controlled_axes,
+        load_scenario,
+        simulate_scenario,
+        summarize_simulation,
+    )
 
     check_out_dir(args.out, [args.scenario])
     configure(args)
@@ -102,7 +69,7 @@ def handler(args: argparse.Namespace) -> int:
                 r.to_csv(stage / "simulation.csv")
             if args.format in ("parquet", "both"):
                 r.to_parquet(stage / "simulation.parquet")
-            write_json(stage / "summary.json", summarize(r, axes))
+            write_json(stage / "summary.json", summarize_simulation(r, axes))
             if not args.no_figures:
                 from impedance_pbd.report._sim_figures import write_result_overview
 

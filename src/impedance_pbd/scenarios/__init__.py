@@ -13,6 +13,8 @@ load_scenario(name_or_path) parse and validate (InputError naming file and key)
 parse_scenario(text, where)
 build_simulation(scenario)  -> (SimulationSetup, InitialState, ReferenceInputs)
 simulate_scenario(scenario) -> SimResult
+summarize_simulation(result, axes)  the figures of ``simulate``'s summary.json
+controlled_axes(scenario)   the Cartesian axes with a reference
 run_scenario(name_or_path)  load + simulate
 parse_table, spec           the validator, for other file sections
 """
@@ -20,7 +22,13 @@ parse_table, spec           the validator, for other file sections
 from __future__ import annotations
 
 from impedance_pbd.config._validate import parse_table, spec
-from impedance_pbd.scenarios._build import build_simulation, simulate_scenario, time_grid
+from impedance_pbd.scenarios._build import (
+    build_simulation,
+    controlled_axes,
+    simulate_scenario,
+    summarize_simulation,
+    time_grid,
+)
 from impedance_pbd.scenarios._load import (
     builtin_names,
     builtin_text,
@@ -32,6 +40,7 @@ from impedance_pbd.scenarios._schema import Scenario
 __all__ = [
     "Scenario",
     "build_simulation",
+    "controlled_axes",
     "builtin_names",
     "builtin_text",
     "load_scenario",
@@ -40,6 +49,7 @@ __all__ = [
     "run_scenario",
     "simulate_scenario",
     "spec",
+    "summarize_simulation",
     "time_grid",
 ]
 

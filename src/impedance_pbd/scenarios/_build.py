@@ -6,6 +6,7 @@ import dataclasses
 
 import numpy as np
 
+from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.contact import CoulombFriction, Environment, HuntCrossley, KelvinVoigt, Plane
 from impedance_pbd.control import ControllerConfig, ImpedanceGains, Transition
 from impedance_pbd.errors import InputError
@@ -25,9 +26,8 @@ from impedance_pbd.simulation import (
 from impedance_pbd.trajectory import point_to_point
 
 __all__ = ["build_simulation", "simulate_scenario", "time_grid", "cartesian_gain",
-           "robot_from_spec", "plant_from_spec", "environment_from_spec"]
-
-_AXIS_INDEX = {"x": 0, "y": 1, "z": 2}
+           "robot_from_spec", "plant_from_spec", "environment_from_spec", "controlled_axes",
+           "summarize_simulation"]
 
 
 def time_grid(duration: float, time_step: float) -> np.ndarray:
@@ -52,7 +52,7 @@ def cartesian_gain(value, axes, name: str) -> np.ndarray:
     full matrix.  Entries of uncontrolled axes are masked by the controller.
     """
     a = np.asarray(value, dtype=np.float64)
-    idx = [_AXIS_INDEX[s] for s in axes]
+    idx = [AXIS_NAMES.index(s) for s in axes]
     if a.ndim == 0:
         m = np.zeros((3, 3))
         m[idx, idx] = float(a)
@@ -239,7 +239,7 @@ def build_simulation(sc: Scenario):
         x_ref = np.array([robot.forward_kinematics(q) for q in qd_])
         xd_ref = np.array([robot.jacobian(q) @ w for q, w in zip(qd_, qdd_, strict=True)])
     else:
-        idx = [_AXIS_INDEX[a] for a in rs.axes]
+        idx = [AXIS_NAMES.index(a) for a in rs.axes]
         start = x0[idx] if rs.initial is None else np.asarray(rs.initial, dtype=np.float64)
         p, v, a = _steps(t, start, rs.step, rs.shape, rs.omega_n, rs.zeta)
         P, V, A = (np.zeros((t.shape[0], 3)) for _ in range(3))
@@ -265,3 +265,51 @@ def simulate_scenario(sc: Scenario) -> SimResult:
     setup, init, refs = build_simulation(sc)
     return simulate(setup, init, refs, metadata={"scenario": sc.name,
                                                  "description": sc.scenario.description})
+
+
+def controlled_axes(sc: Scenario) -> tuple[str, ...]:
+    """The Cartesian axes with a meaningful reference in a scenario.
+
+    The Cartesian law controls ``[controller] axes`` only (the others have no
+    reference, and their "error" is just the position); the joint-space laws
+    track a full link trajectory, so every axis has one.
+    """
+    return tuple(sc.controller.axes) if sc.controller.law == "cartesian" else tuple(AXIS_NAMES)
+
+
+def summarize_simulation(result: SimResult, axes=tuple(AXIS_NAMES)) -> dict:
+    """Key figures of a simulation: ``summary.json`` of ``impedance-pbd simulate``.
+
+    (The task pipeline's ``summary.json`` is :func:`impedance_pbd.pipeline.summarize`.)
+
+    Parameters
+    ----------
+    result : SimResult
+    axes : sequence of {"x", "y", "z"}
+        The controlled axes (:func:`controlled_axes`).
+
+    Returns
+    -------
+    dict
+        JSON-able via :func:`impedance_pbd._io.to_jsonable`; SI units.
+        ``max_abs_position_error_m`` and ``final_position_error_m`` have all three
+        components; ``controlled_axes`` says which of them the controller tracks.
+    """
+    e = result.x - result.x_ref
+    out = {
+        "scenario": result.metadata.get("scenario"),
+        "controlled_axes": list(axes),
+        "samples": result.n_samples,
+        "duration_s": float(result.t[-1] - result.t[0]),
+        "max_abs_position_error_m": np.abs(e).max(0),
+        "final_position_error_m": e[-1],
+        "final_position_m": result.x[-1],
+        "final_force_on_environment_N": result.force[-1],
+        "max_normal_force_N": float(result.normal_force.max()),
+        "contact_intervals_s": [list(v) for v in result.contact_intervals(0.0)],
+        "max_abs_motor_torque_Nm": np.abs(result.motor_torque).max(0),
+        "metadata": result.metadata,
+    }
+    if np.any(result.q_ref != 0):
+        out["max_abs_joint_error_rad"] = np.abs(result.q - result.q_ref).max(0)
+    return out
