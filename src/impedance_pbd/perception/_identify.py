@@ -324,6 +324,66 @@ def data_axes(position: np.ndarray, force: np.ndarray,
     return axes if axes else (int(np.argmax(span_f)),)
 
 
+def _checked_inputs(log: Any, params: EstimatorParams | None, k_f: float, k_p: float):
+    """The log's arrays and the estimator settings at its own sample interval.
+
+    Returns ``(params, t, position, force, source)``; refuses non-positive
+    stiffnesses, too short logs and time that does not increase.
+    """
+    prm = params if params is not None else EstimatorParams()
+    t, pos, frc, source = _as_arrays(log)
+    for name, v in (("k_f", k_f), ("k_p", k_p)):
+        if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
+            raise InputError(f"{name}: expected a positive finite stiffness in N/m, got {v!r}")
+    n = len(t)
+    need = prm.n_regressors + 2
+    if n < need:
+        raise InputError(
+            f"{source}: expected at least {need} samples for the regression with "
+            f"{prm.n_axes} axes, got {n}"
+        )
+    dt = float(np.median(np.diff(t)))
+    if not (math.isfinite(dt) and dt > 0):
+        raise InputError(f"{source}: expected strictly increasing time, got a median "
+                         f"interval of {dt!r} s")
+    if abs(dt - prm.sample_time) > TIME_TOLERANCE * prm.sample_time:
+        prm = prm.replace(sample_time=dt, max_kappa_window=max(prm.max_kappa_window, 2 * dt))
+    return prm, t, pos, frc, source
+
+
+def _spans(rec, t: np.ndarray, p_vsf: np.ndarray, f_ax: np.ndarray, fnorm: np.ndarray,
+           prm: EstimatorParams):
+    """Segments between the discontinuities, the impact bounces merged.
+
+    Returns ``(spans, discontinuities, merged)``: ``(first, last)`` sample pairs,
+    the discontinuities that bound them and those merged into a contact.
+    """
+    n = len(t)
+    events = list(rec.discontinuities)
+    if prm.detector == "model":
+        # the model test knows no contact state: add where the force left / regained
+        # its no-contact level, so that a release is a boundary whatever the test says
+        # (unless the model test already placed a boundary there, within 0.1 s)
+        near = max(1, int(round(0.1 / prm.sample_time)))
+        model_onsets = np.array([d.onset_index for d in events], dtype=np.int64)
+        events += [d for d in force_boundaries(t, fnorm, prm)
+                   if not np.any(np.abs(model_onsets - d.onset_index) <= near)]
+        events.sort(key=lambda d: d.onset_index)
+    bounds = sorted({d.onset_index for d in events if 0 <= d.onset_index < n - 1})
+    starts = [0] + [b + 1 for b in bounds]
+    ends = bounds + [n - 1]
+    spans = [(a, b) for a, b in zip(starts, ends, strict=True) if b >= a]
+    spans, merged = _merge_within_contact(spans, p_vsf, f_ax, fnorm, prm)
+    kept_onsets = {a - 1 for a, _ in spans}
+    discontinuities = tuple(sorted(
+        {(d.onset_index, d.kind): d for d in events if d.onset_index in kept_onsets}.values(),
+        key=lambda d: d.onset_index))
+    merged_out = tuple(sorted(
+        {(d.onset_index, d.kind): d for d in events if d.onset_index in merged}.values(),
+        key=lambda d: d.onset_index))
+    return spans, discontinuities, merged_out
+
+
 def identify(
     log: Any,
     params: EstimatorParams | None = None,
@@ -370,24 +430,10 @@ def identify(
         With a ``warnings`` list: every result the data cannot support
         (see :func:`_plausibility`) is named there, never returned silently.
     """
-    prm = params if params is not None else EstimatorParams()
-    t, pos, frc, source = _as_arrays(log)
-    for name, v in (("k_f", k_f), ("k_p", k_p)):
-        if not (isinstance(v, int | float) and math.isfinite(v) and v > 0):
-            raise InputError(f"{name}: expected a positive finite stiffness in N/m, got {v!r}")
+    if velocity not in ("tustin", "kalman"):
+        raise InputError(f"velocity: expected 'tustin' or 'kalman', got {velocity!r}")
+    prm, t, pos, frc, source = _checked_inputs(log, params, k_f, k_p)
     n = len(t)
-    need = prm.n_regressors + 2
-    if n < need:
-        raise InputError(
-            f"{source}: expected at least {need} samples for the regression with "
-            f"{prm.n_axes} axes, got {n}"
-        )
-    dt = float(np.median(np.diff(t)))
-    if not (math.isfinite(dt) and dt > 0):
-        raise InputError(f"{source}: expected strictly increasing time, got a median "
-                         f"interval of {dt!r} s")
-    if abs(dt - prm.sample_time) > TIME_TOLERANCE * prm.sample_time:
-        prm = prm.replace(sample_time=dt, max_kappa_window=max(prm.max_kappa_window, 2 * dt))
     est = RecursiveEstimator(prm)
     try:
         rec = est.run(t, pos, frc, decimation=decimation)
@@ -398,32 +444,9 @@ def identify(
     p_vsf = pos[:, ax] + virtual_soft_finger(f_ax, prm.K_v, prm.B_v, prm.sample_time)
     fnorm = np.linalg.norm(f_ax, axis=1)
 
-    events = list(rec.discontinuities)
-    if prm.detector == "model":
-        # the model test knows no contact state: add where the force left / regained
-        # its no-contact level, so that a release is a boundary whatever the test says
-        # (unless the model test already placed a boundary there, within 0.1 s)
-        near = max(1, int(round(0.1 / prm.sample_time)))
-        model_onsets = np.array([d.onset_index for d in events], dtype=np.int64)
-        events += [d for d in force_boundaries(t, fnorm, prm)
-                   if not np.any(np.abs(model_onsets - d.onset_index) <= near)]
-        events.sort(key=lambda d: d.onset_index)
-    bounds = sorted({d.onset_index for d in events if 0 <= d.onset_index < n - 1})
-    starts = [0] + [b + 1 for b in bounds]
-    ends = bounds + [n - 1]
-    spans = [(a, b) for a, b in zip(starts, ends, strict=True) if b >= a]
-    spans, merged = _merge_within_contact(spans, p_vsf, f_ax, fnorm, prm)
-    kept_onsets = {a - 1 for a, _ in spans}
-    discontinuities = tuple(sorted(
-        {(d.onset_index, d.kind): d for d in events if d.onset_index in kept_onsets}.values(),
-        key=lambda d: d.onset_index))
-    merged_out = tuple(sorted(
-        {(d.onset_index, d.kind): d for d in events if d.onset_index in merged}.values(),
-        key=lambda d: d.onset_index))
+    spans, discontinuities, merged_out = _spans(rec, t, p_vsf, f_ax, fnorm, prm)
     segments: list[Segment] = []
     warnings: list[str] = []
-    if velocity not in ("tustin", "kalman"):
-        raise InputError(f"velocity: expected 'tustin' or 'kalman', got {velocity!r}")
     cache: dict = {}  # what the opt-in extras share across segments
     for s0, s1 in spans:
         seg, warn = _segment(len(segments), s0, s1, t, pos, p_vsf, f_ax, fnorm, prm, k_f, k_p)
@@ -678,6 +701,101 @@ def _choose_normal(K: np.ndarray, exc, mean_f: np.ndarray
     return n_d, stuck, normal_excited, along
 
 
+def _directions(where: str, K: np.ndarray, exc, mean_f: np.ndarray, prm: EstimatorParams):
+    """The contact normal of a segment's stiffness ``K`` (d, d) and its checks.
+
+    Returns ``(n_d, singular_values, normal_excited, stats, warnings)``: the unit
+    normal over the identified axes, the singular values of ``K`` (N/m), whether
+    the motion excites the normal, the excitation figures and the warnings
+    (stuck tip, unexcited directions, normal outside the friction cone).
+    """
+    warnings: list[str] = []
+    n_force = _force_direction(mean_f)
+    d = prm.n_axes
+    _, sv, _ = contact_normal(K)
+    n_d, stuck, normal_excited, along = _choose_normal(K, exc, mean_f)
+    if stuck:
+        warnings.append(f"{where}: the stiffest direction ({sv[0]:.4g} N/m) is tangential, "
+                        "held by static friction (the tip was stuck); the normal is the stiff "
+                        "direction along the contact force")
+    unexcited = [embed_axes(exc.directions[:, j], prm.axes, 0.0)
+                 for j in range(d) if not exc.excited[j]]
+    if unexcited:
+        warnings.append(
+            f"{where}: {len(unexcited)} direction(s) not excited by the motion "
+            f"({', '.join(_fmt_vec(u) for u in unexcited)}); their stiffness is not identified "
+            "and was not used for the normal")
+    force_angle = (math.degrees(math.acos(min(1.0, abs(float(n_d @ n_force)))))
+                   if n_force is not None else None)
+    if force_angle is not None and force_angle > math.degrees(math.atan(D.FRICTION_CONE_MU)):
+        warnings.append(
+            f"{where}: the identified normal is {force_angle:.1f} deg from the mean contact "
+            f"force, more than a friction cone of mu = {D.FRICTION_CONE_MU:g} explains")
+    stats = {"excitation": {"directions": [embed_axes(exc.directions[:, j], prm.axes, 0.0)
+                                           for j in range(d)],
+                            "amplitude": exc.amplitude, "noise": exc.noise,
+                            "excited": exc.excited},
+             "unexcited_directions": unexcited, "normal_excitation": along,
+             "normal_force_angle_deg": force_angle, "force_normal": (
+                 embed_axes(n_force, prm.axes, 0.0) if n_force is not None else None)}
+    return n_d, sv, normal_excited, stats, warnings
+
+
+def _normal_fit(where: str, batch, E: np.ndarray, n_d: np.ndarray, normal3: np.ndarray,
+                ref: np.ndarray, s0: int, s1: int, t: np.ndarray, pos: np.ndarray,
+                p_vsf: np.ndarray, f_ax: np.ndarray, fnorm: np.ndarray, prm: EstimatorParams):
+    """Stiffness and surface along an excited normal, with their intervals (docs/theory.md §2.4).
+
+    Returns ``(k_app, sigma_app, k_E, sigma_E, k_E_interval, point3, offset, stats,
+    warnings)``: N/m, the surface point (3,) in m and its offset along ``normal3``.
+    """
+    sl = slice(s0, s1 + 1)
+    K = batch.K
+    d = prm.n_axes
+    warnings: list[str] = []
+    proj = E @ (E.T @ n_d)
+    wK = proj / float(proj @ proj)  # k_app = n^T E E^T K n / |E^T n|^2
+    k_app = float(wK @ K @ n_d)
+    sig_app = normal_stiffness_uncertainty(n_d, batch.S, batch.R_inv, prm.A)
+    pt_d, _ = surface_point(batch.c, K, n_d, ref)
+    z = z_value()
+    nr = prm.n_regressors
+    w_k = np.zeros(nr)
+    w_k[1 : 1 + d] = wK
+    se_k = linear_stderr(p_vsf, f_ax, s0, s1 + 1, prm.sample_time, batch.theta_I,
+                         batch.R_inv, w_k, n_d)
+    w_s = np.zeros(nr)
+    w_s[0] = -1.0 / k_app if k_app != 0 else 0.0
+    w_s[1 : 1 + d] = -pt_d / k_app if k_app != 0 else 0.0
+    se_s = linear_stderr(p_vsf, f_ax, s0, s1 + 1, prm.sample_time, batch.theta_I,
+                         batch.R_inv, w_s, n_d)
+    # numerical resolution: the smallest step of the data along the normal
+    res = _resolution(pos[sl][:, prm.axes] @ n_d, f_ax[sl] @ n_d)
+    amp = max(float(np.std((p_vsf[sl] - ref) @ n_d)), 1e-300)
+    se_k = max(se_k, abs(k_app) * (res[0] + res[1] / prm.K_v) / amp)
+    se_s = max(se_s, res[0])
+    # noise in the regressors (errors in variables) biases the fit; its size is
+    # measured by refitting the segment at a quarter of the bandwidth
+    bias_k, bias_s = _bandwidth_bias(p_vsf, f_ax, s0, s1, prm, n_d, wK, k_app,
+                                     float(n_d @ pt_d), ref)
+    depth = abs(float((ref - pt_d) @ n_d))
+    half_k = z * se_k + bias_k
+    half_s = z * se_s + bias_s + depth * half_k / max(abs(k_app), 1e-300)
+    k_iv = (k_app - half_k, k_app + half_k)
+    k_E, sig_E, interval = environment_stiffness(k_app, half_k, prm.K_v)
+    point3 = embed_axes(pt_d, prm.axes, pos[sl].mean(axis=0))
+    off = float(normal3 @ point3)
+    stats = {"apparent_stiffness_stderr": se_k, "apparent_stiffness_bias": bias_k,
+             "apparent_stiffness_interval": k_iv, "surface_offset_stderr": se_s,
+             "surface_offset_bias": bias_s,
+             "surface_offset_interval": (off - half_s, off + half_s),
+             "confidence": D.CONFIDENCE}
+    warnings += _plausibility(where, k_app, k_iv, float(n_d @ batch.B @ n_d),
+                              float(z * np.sqrt(n_d**2 @ batch.sigma_B**2 @ n_d**2)),
+                              prm.K_v, batch.residual_rms, fnorm[sl])
+    return k_app, sig_app, k_E, sig_E, interval, point3, off, stats, warnings
+
+
 def _segment(
     index: int,
     s0: int,
@@ -702,82 +820,16 @@ def _segment(
         return base, []
     sl = slice(s0, s1 + 1)
     where = f"contact {t[s0]:.3f}-{t[s1]:.3f} s"
-    warnings: list[str] = []
     exc = excitation(p_vsf[sl], prm.sample_time)
-    mean_f = f_ax[sl].mean(axis=0)
-    n_force = _force_direction(mean_f)
-    K = batch.K
-    E = exc.basis
-    d = prm.n_axes
-    _, sv, _ = contact_normal(K)
-    n_d, stuck, normal_excited, along = _choose_normal(K, exc, mean_f)
-    if stuck:
-        warnings.append(f"{where}: the stiffest direction ({sv[0]:.4g} N/m) is tangential, "
-                        "held by static friction (the tip was stuck); the normal is the stiff "
-                        "direction along the contact force")
-    unexcited = [embed_axes(exc.directions[:, j], prm.axes, 0.0)
-                 for j in range(d) if not exc.excited[j]]
-    if unexcited:
-        warnings.append(
-            f"{where}: {len(unexcited)} direction(s) not excited by the motion "
-            f"({', '.join(_fmt_vec(u) for u in unexcited)}); their stiffness is not identified "
-            "and was not used for the normal")
+    n_d, sv, normal_excited, stats, warnings = _directions(where, batch.K, exc,
+                                                           f_ax[sl].mean(axis=0), prm)
     normal3 = embed_axes(n_d, prm.axes, 0.0)
-    force_angle = (math.degrees(math.acos(min(1.0, abs(float(n_d @ n_force)))))
-                   if n_force is not None else None)
-    if force_angle is not None and force_angle > math.degrees(math.atan(D.FRICTION_CONE_MU)):
-        warnings.append(
-            f"{where}: the identified normal is {force_angle:.1f} deg from the mean contact "
-            f"force, more than a friction cone of mu = {D.FRICTION_CONE_MU:g} explains")
-    stats = {"excitation": {"directions": [embed_axes(exc.directions[:, j], prm.axes, 0.0)
-                                           for j in range(d)],
-                            "amplitude": exc.amplitude, "noise": exc.noise,
-                            "excited": exc.excited},
-             "unexcited_directions": unexcited, "normal_excitation": along,
-             "normal_force_angle_deg": force_angle, "force_normal": (
-                 embed_axes(n_force, prm.axes, 0.0) if n_force is not None else None)}
     ref = p_vsf[sl].mean(axis=0)
     if normal_excited:
-        proj = E @ (E.T @ n_d)
-        wK = proj / float(proj @ proj)  # k_app = n^T E E^T K n / |E^T n|^2
-        k_app = float(wK @ K @ n_d)
-        sig_app = normal_stiffness_uncertainty(n_d, batch.S, batch.R_inv, prm.A)
-        pt_d, _ = surface_point(batch.c, K, n_d, ref)
-        z = z_value()
-        nr = prm.n_regressors
-        w_k = np.zeros(nr)
-        w_k[1 : 1 + d] = wK
-        se_k = linear_stderr(p_vsf, f_ax, s0, s1 + 1, prm.sample_time, batch.theta_I,
-                             batch.R_inv, w_k, n_d)
-        w_s = np.zeros(nr)
-        w_s[0] = -1.0 / k_app if k_app != 0 else 0.0
-        w_s[1 : 1 + d] = -pt_d / k_app if k_app != 0 else 0.0
-        se_s = linear_stderr(p_vsf, f_ax, s0, s1 + 1, prm.sample_time, batch.theta_I,
-                             batch.R_inv, w_s, n_d)
-        # numerical resolution: the smallest step of the data along the normal
-        res = _resolution(pos[sl][:, prm.axes] @ n_d, f_ax[sl] @ n_d)
-        amp = max(float(np.std((p_vsf[sl] - ref) @ n_d)), 1e-300)
-        se_k = max(se_k, abs(k_app) * (res[0] + res[1] / prm.K_v) / amp)
-        se_s = max(se_s, res[0])
-        # noise in the regressors (errors in variables) biases the fit; its size is
-        # measured by refitting the segment at a quarter of the bandwidth
-        bias_k, bias_s = _bandwidth_bias(p_vsf, f_ax, s0, s1, prm, n_d, wK, k_app,
-                                         float(n_d @ pt_d), ref)
-        depth = abs(float((ref - pt_d) @ n_d))
-        half_k = z * se_k + bias_k
-        half_s = z * se_s + bias_s + depth * half_k / max(abs(k_app), 1e-300)
-        k_iv = (k_app - half_k, k_app + half_k)
-        k_E, sig_E, interval = environment_stiffness(k_app, half_k, prm.K_v)
-        point3 = embed_axes(pt_d, prm.axes, pos[sl].mean(axis=0))
-        off = float(normal3 @ point3)
-        stats.update({"apparent_stiffness_stderr": se_k, "apparent_stiffness_bias": bias_k,
-                      "apparent_stiffness_interval": k_iv, "surface_offset_stderr": se_s,
-                      "surface_offset_bias": bias_s,
-                      "surface_offset_interval": (off - half_s, off + half_s),
-                      "confidence": D.CONFIDENCE})
-        warnings += _plausibility(where, k_app, k_iv, float(n_d @ batch.B @ n_d),
-                                  float(z * np.sqrt(n_d**2 @ batch.sigma_B**2 @ n_d**2)),
-                                  prm.K_v, batch.residual_rms, fnorm[sl])
+        k_app, sig_app, k_E, sig_E, interval, point3, off, more, warn = _normal_fit(
+            where, batch, exc.basis, n_d, normal3, ref, s0, s1, t, pos, p_vsf, f_ax, fnorm, prm)
+        stats.update(more)
+        warnings += warn
     else:
         k_app = sig_app = k_E = sig_E = None
         interval = None
