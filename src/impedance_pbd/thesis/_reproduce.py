@@ -283,22 +283,11 @@ def _contact(sc) -> Reproduction:
                         {"main": r})
 
 
-def _identification_demo(sc) -> Reproduction:
-    """Section 5.1: simulate the wiping demonstration, then identify it.
-
-    The estimator runs on the simulated x-y end-effector position and the force
-    on the environment with K_v = 700, B_v = 10, X_H = 0.02, T_H = 1, A = 0.1,
-    U = 0.1 and the model-mismatch detector (docs/theory.md §6.1); batch least squares on
-    the constrained segment between the two discontinuities.
-    """
-    from impedance_pbd.perception import EstimatorParams, identify
-
-    setup, r = _run(sc)
+def _simulation_quantities(r) -> tuple[dict, float, float]:
+    """Section 5.1's simulated contact: times, intervals, forces; returns (quantities, on, off)."""
     iv = r.contact_intervals(0.0)
     on, off = (iv[0][0], iv[-1][1]) if iv else (float("nan"), float("nan"))
     switches = r.t[1:][np.diff(r.phase) != 0]
-    k_E = float(setup.environment.law.stiffness)
-    y_E = float(setup.environment.plane.point[1])
     quantities = {
         "contact_gained": quantity(on, "s", thesis=1.96, criterion="within 0.05 s",
                                    ok=abs(on - 1.96) <= 0.05),
@@ -312,15 +301,14 @@ def _identification_demo(sc) -> Reproduction:
                                  criterion="exactly 0 (no friction modelled)",
                                  ok=float(np.abs(r.force[:, [0, 2]]).max()) == 0.0),
     }
-    # -- impedance perception on the simulated demonstration (docs/theory.md §6.1) -----------------
-    params = EstimatorParams(axes=(0, 1), sample_time=float(r.t[1] - r.t[0]), K_v=700.0,
-                             B_v=10.0, X_H=0.02, T_H=1.0, A=0.1, U=0.1, detector="model",
-                             residual_floor_relative=RELATIVE_FLOOR_5_1)
-    ident = identify(_LogView(r), params)
-    disc = ident.discontinuities
-    quantities["discontinuities"] = quantity(
+    return quantities, on, off
+
+
+def _discontinuity_quantities(disc, on: float, off: float, params) -> dict:
+    """Onset and detection of the two discontinuities against the simulated contact (s)."""
+    quantities = {"discontinuities": quantity(
         len(disc), "-", thesis=2, criterion="exactly two (contact gained and lost)",
-        ok=len(disc) == 2)
+        ok=len(disc) == 2)}
     u_delay = params.U * params.T_H  # the U-distance at high speed, s
     for label, d, truth in zip(("gained", "lost"), disc, (on, off), strict=False):
         quantities[f"discontinuity_{label}_onset"] = quantity(
@@ -331,44 +319,48 @@ def _identification_demo(sc) -> Reproduction:
             d.detection_time, "s",
             criterion=f"no later than the U-distance ({u_delay:g} s) + 0.05 s after it",
             ok=d.detection_time - truth <= u_delay + 0.05)
-    contact = [s for s in ident.segments if s.in_contact and s.batch is not None]
-    k_app = apparent_stiffness(k_E, params.K_v)
-    if len(disc) == 2 and contact:
-        seg = max(contact, key=lambda s: s.n_samples)
-        b = seg.batch
-        Kb, Bb, cb = np.asarray(b.K), np.asarray(b.B), np.asarray(b.c)
-        K_yy = float(Kb[1, 1])
-        quantities.update({
-            "batch_K_yy": quantity(K_yy, "N/m", thesis=694.7,
-                                   criterion=f"within 1.5 % of k_E K_v/(k_E + K_v) = "
-                                             f"{k_app:.2f}",
-                                   ok=abs(K_yy - k_app) <= 0.015 * k_app),
-            "batch_c_y": quantity(float(cb[1]), "N", thesis=-343.9),
-            "surface_height": quantity(float(-cb[1] / K_yy), "m", thesis=0.495,
-                                       criterion=f"-c_y/K_yy within 1 mm of y_E = {y_E}",
-                                       ok=abs(-cb[1] / K_yy - y_E) <= 1e-3),
-            "batch_K_xy": quantity(float(Kb[0, 1]), "N/m", thesis=0.0,
-                                   criterion="|K_xy| < 2 % of K_yy",
-                                   ok=abs(Kb[0, 1]) < 0.02 * K_yy),
-            "batch_K_yx": quantity(float(Kb[1, 0]), "N/m", thesis=0.0,
-                                   criterion="|K_yx| < 2 % of K_yy",
-                                   ok=abs(Kb[1, 0]) < 0.02 * K_yy),
-            "batch_K_xx": quantity(float(Kb[0, 0]), "N/m", thesis=0.0,
-                                   criterion="exactly 0 (f_x = 0)", ok=Kb[0, 0] == 0.0),
-            "batch_B_yy": quantity(float(Bb[1, 1]), "N s/m", thesis=10.0,
-                                   criterion="within 15 % of B_v = 10",
-                                   ok=abs(Bb[1, 1] - params.B_v) <= 0.15 * params.B_v),
-            "batch_M_yy": quantity(float(np.asarray(b.M)[1, 1]), "kg", thesis=0.0,
-                                   criterion="near 0 (no environment mass, Fig. F.1)"),
-            "apparent_stiffness_expected": quantity(k_app, "N/m", thesis=690.35),
-            "contact_normal": quantity(seg.normal, "-", thesis=[0.0, 1.0, 0.0]),
-            "environment_stiffness": quantity(seg.environment_stiffness, "N/m",
-                                              thesis=k_E, note="finger compliance removed"),
-            "environment_stiffness_uncertainty": quantity(
-                seg.environment_stiffness_uncertainty, "N/m"),
-        })
-    # free phases: bias and stiffness near zero once the reset transients (about
-    # 0.5 s, docs/theory.md §6.1) have died out
+    return quantities
+
+
+def _batch_quantities(seg, k_app: float, k_E: float, y_E: float, params) -> dict:
+    """The batch fit of the constrained segment against the thesis's Table 5.2 values."""
+    b = seg.batch
+    Kb, Bb, cb = np.asarray(b.K), np.asarray(b.B), np.asarray(b.c)
+    K_yy = float(Kb[1, 1])
+    return {
+        "batch_K_yy": quantity(K_yy, "N/m", thesis=694.7,
+                               criterion=f"within 1.5 % of k_E K_v/(k_E + K_v) = "
+                                         f"{k_app:.2f}",
+                               ok=abs(K_yy - k_app) <= 0.015 * k_app),
+        "batch_c_y": quantity(float(cb[1]), "N", thesis=-343.9),
+        "surface_height": quantity(float(-cb[1] / K_yy), "m", thesis=0.495,
+                                   criterion=f"-c_y/K_yy within 1 mm of y_E = {y_E}",
+                                   ok=abs(-cb[1] / K_yy - y_E) <= 1e-3),
+        "batch_K_xy": quantity(float(Kb[0, 1]), "N/m", thesis=0.0,
+                               criterion="|K_xy| < 2 % of K_yy",
+                               ok=abs(Kb[0, 1]) < 0.02 * K_yy),
+        "batch_K_yx": quantity(float(Kb[1, 0]), "N/m", thesis=0.0,
+                               criterion="|K_yx| < 2 % of K_yy",
+                               ok=abs(Kb[1, 0]) < 0.02 * K_yy),
+        "batch_K_xx": quantity(float(Kb[0, 0]), "N/m", thesis=0.0,
+                               criterion="exactly 0 (f_x = 0)", ok=Kb[0, 0] == 0.0),
+        "batch_B_yy": quantity(float(Bb[1, 1]), "N s/m", thesis=10.0,
+                               criterion="within 15 % of B_v = 10",
+                               ok=abs(Bb[1, 1] - params.B_v) <= 0.15 * params.B_v),
+        "batch_M_yy": quantity(float(np.asarray(b.M)[1, 1]), "kg", thesis=0.0,
+                               criterion="near 0 (no environment mass, Fig. F.1)"),
+        "apparent_stiffness_expected": quantity(k_app, "N/m", thesis=690.35),
+        "contact_normal": quantity(seg.normal, "-", thesis=[0.0, 1.0, 0.0]),
+        "environment_stiffness": quantity(seg.environment_stiffness, "N/m",
+                                          thesis=k_E, note="finger compliance removed"),
+        "environment_stiffness_uncertainty": quantity(
+            seg.environment_stiffness_uncertainty, "N/m"),
+    }
+
+
+def _free_phase_quantities(ident, k_app: float) -> dict:
+    """Bias and stiffness of the free phases once the reset transients have died out."""
+    quantities: dict = {}
     rec = ident.recursive
     free_ok = []
     for seg in ident.segments:
@@ -391,6 +383,38 @@ def _identification_demo(sc) -> Reproduction:
             k_max, "N/m", thesis=0.0,
             criterion="|K| < 5 % of the contact K_yy after 0.5 s of each free phase",
             ok=k_max < 0.05 * k_app)
+    return quantities
+
+
+def _identification_demo(sc) -> Reproduction:
+    """Section 5.1: simulate the wiping demonstration, then identify it.
+
+    The estimator runs on the simulated x-y end-effector position and the force
+    on the environment with K_v = 700, B_v = 10, X_H = 0.02, T_H = 1, A = 0.1,
+    U = 0.1 and the model-mismatch detector (docs/theory.md §6.1); batch least squares on
+    the constrained segment between the two discontinuities.
+    """
+    from impedance_pbd.perception import EstimatorParams, identify
+
+    setup, r = _run(sc)
+    quantities, on, off = _simulation_quantities(r)
+    k_E = float(setup.environment.law.stiffness)
+    y_E = float(setup.environment.plane.point[1])
+    # -- impedance perception on the simulated demonstration (docs/theory.md §6.1) -----------------
+    params = EstimatorParams(axes=(0, 1), sample_time=float(r.t[1] - r.t[0]), K_v=700.0,
+                             B_v=10.0, X_H=0.02, T_H=1.0, A=0.1, U=0.1, detector="model",
+                             residual_floor_relative=RELATIVE_FLOOR_5_1)
+    ident = identify(_LogView(r), params)
+    disc = ident.discontinuities
+    quantities.update(_discontinuity_quantities(disc, on, off, params))
+    contact = [s for s in ident.segments if s.in_contact and s.batch is not None]
+    k_app = apparent_stiffness(k_E, params.K_v)
+    if len(disc) == 2 and contact:
+        seg = max(contact, key=lambda s: s.n_samples)
+        quantities.update(_batch_quantities(seg, k_app, k_E, y_E, params))
+    # free phases: bias and stiffness near zero once the reset transients (about
+    # 0.5 s, docs/theory.md §6.1) have died out
+    quantities.update(_free_phase_quantities(ident, k_app))
     summary = {"quantities": quantities,
                "figures": ["5.2", "5.3", "5.4", "5.5", "5.6", "5.7", "5.8", "F.1"],
                "steps": _steps_summary(sc),
