@@ -348,19 +348,19 @@ def _mismatch(slot, phi, psi, ring, res, A):
         for a in range(n):
             s -= ring.theta[slot, a, b] * psi[a]
         res[b] = s
-    num = 0.0
-    for a in range(d):
+    return _lower_norm2(ring.ls, slot, res) / (A * _lower_norm2(ring.g, slot, psi))
+
+
+@njit(cache=True, inline="always")
+def _lower_norm2(M, slot, x):
+    """``|L x|^2`` for the lower-triangular ``L = M[slot]``."""
+    out = 0.0
+    for a in range(x.shape[0]):
         s = 0.0
         for b in range(a + 1):
-            s += ring.ls[slot, a, b] * res[b]
-        num += s * s
-    den = 0.0
-    for a in range(n):
-        s = 0.0
-        for b in range(a + 1):
-            s += ring.g[slot, a, b] * psi[b]
-        den += s * s
-    return num / (A * den)
+            s += M[slot, a, b] * x[b]
+        out += s * s
+    return out
 
 
 @njit(cache=True, inline="always")
