@@ -1,9 +1,11 @@
 """The ``impedance-pbd`` command line.
 
 Each command lives in its own module ``impedance_pbd.cli._<name>`` that exposes
-``register(subparsers)``; the command's handler is stored as ``func`` on the
-parsed namespace.  Building the parser imports only the command modules, whose
-top level and ``register`` import nothing beyond the standard library: numpy,
+``register(subparsers)`` and its handler ``run(args) -> int``, stored as ``func``
+on the parsed namespace; helpers two commands share live in a shared module
+(``_output``, ``_args``, ``_source``, ``_task_outputs``), never in another
+command's.  Building the parser imports only the command modules, whose top
+level and ``register`` import nothing beyond the standard library: numpy,
 scipy, numba and the rest of the package are imported inside the handlers, so
 ``impedance-pbd --help`` and every ``COMMAND --help`` answer at once
 (``tests/test_cli_help.py`` checks the import set).  Input errors

@@ -37,7 +37,7 @@ def register(subparsers) -> None:
                    help="also write the source options as a TOML log profile")
     add_source_options(p)
     add_output_options(p)
-    p.set_defaults(func=run_convert)
+    p.set_defaults(func=run)
 
 
 def report_path(out: str | Path) -> Path:
@@ -51,7 +51,7 @@ def report_path(out: str | Path) -> Path:
     return out.with_name(name + ".report.json")
 
 
-def run_convert(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     import os
 
     from impedance_pbd._io import atomic_write_text, write_json

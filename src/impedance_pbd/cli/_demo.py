@@ -7,15 +7,10 @@ import logging
 import time
 from pathlib import Path
 
-from impedance_pbd.cli._output import (
-    Stages,
-    add_output_options,
-    compile_notice,
-    configure,
-    ensure_configured,
-)
+from impedance_pbd.cli._output import Stages, add_output_options, compile_notice, configure
+from impedance_pbd.cli._task_outputs import print_summary, write_task_outputs
 
-__all__ = ["register", "run_demo", "write_task_outputs"]
+__all__ = ["register", "run"]
 
 DEFAULT_TASK = "wipe-laboratory"
 
@@ -37,46 +32,7 @@ def register(subparsers) -> None:
                    help="leave the interactive (plotly) figures out of report.html "
                         "(about 4.7 MB smaller; default: include them)")
     add_output_options(p)
-    p.set_defaults(func=run_demo)
-
-
-def _progress(start: float):
-    """A stage-line callback without a bar (``[  1.2 s] message``), timed from ``start``."""
-    ensure_configured()
-    stages = Stages()
-    stages.start = start
-    return stages
-
-
-def write_task_outputs(result, stage: Path, say, interactive: bool = True) -> dict:
-    """Write summary.json, report.html, identification.json, the log and the plan."""
-    from impedance_pbd._io import write_json
-    from impedance_pbd.logs import write_log
-    from impedance_pbd.pipeline import summarize
-    from impedance_pbd.report._pipeline_figures import write_pipeline_report
-
-    summary = summarize(result)
-    say("writing the plan, the log and identification.json")
-    result.plan.write(stage)
-    write_log(result.log, stage / "demonstration.csv")
-    write_json(stage / "identification.json", result.identification.to_dict())
-    say("writing figures and report.html")
-    write_pipeline_report(result, summary, stage, interactive=interactive)
-    write_json(stage / "summary.json", summary)
-    return summary
-
-
-def _print_summary(summary: dict, out: Path) -> None:
-    ensure_configured()
-    for name, ev in summary["replays"].items():
-        _log.info("  %9s: force error steady %.3g N, max %.3g N; tangential error max "
-                  "%.3g mm; impact %.3g N; contact losses %d", name,
-                  ev["force_error"]["steady"], ev["force_error"]["max"],
-                  1e3 * ev["position_error"]["max"], ev["impact"]["peak"],
-                  ev["contact_losses"])
-    for w in summary["warnings"]:
-        _log.warning("%s", w)
-    _log.info("report: %s", out / "report.html")
+    p.set_defaults(func=run)
 
 
 def _n_stages(task) -> int:
@@ -87,7 +43,8 @@ def _n_stages(task) -> int:
     return 2 + len(perturbed(task)) + 3
 
 
-def run_demo(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
+    """Run the task, write its outputs, print the figures."""
     from impedance_pbd._io import check_out_dir, staged_dir
     from impedance_pbd.pipeline import load_task, run_task
 
@@ -107,5 +64,5 @@ def run_demo(args: argparse.Namespace) -> int:
         say("done")
     for k, v in result.timings.items():
         _log.debug("time %s: %.2f s", k, v)
-    _print_summary(summary, out)
+    print_summary(summary, out)
     return 0

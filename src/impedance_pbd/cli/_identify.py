@@ -25,7 +25,7 @@ from impedance_pbd.cli._args import non_negative, positive, positive_int
 from impedance_pbd.cli._output import add_output_options, configure
 from impedance_pbd.cli._source import add_source_options
 
-__all__ = ["register", "handler"]
+__all__ = ["register", "run"]
 
 _log = logging.getLogger("impedance_pbd.cli")
 
@@ -131,14 +131,14 @@ def register(subparsers) -> None:
                    help="several logs or a directory of logs (a fleet): worker processes "
                         "(default: every core); one folder DIR/<log>/ each and DIR/fleet.csv")
     add_output_options(p)
-    p.set_defaults(func=handler)
+    p.set_defaults(func=run)
 
 
-def handler(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     """Run the identification and write the outputs (atomically)."""
     from impedance_pbd.pipeline._fleet import fleet_dispatch
 
-    if (rc := fleet_dispatch(args, handler)) is not None:  # several logs: one folder each
+    if (rc := fleet_dispatch(args, run)) is not None:  # several logs: one folder each
         return rc
     from impedance_pbd._io import check_out_dir, staged_dir, write_json
     from impedance_pbd.cli._source import read_source

@@ -46,13 +46,13 @@ def register(subparsers) -> None:
                         "variable), which 'replay --start/--shift' uses to replay from another "
                         "start or on a moved surface (beyond the thesis)")
     add_output_options(p)
-    p.set_defaults(func=run_plan)
+    p.set_defaults(func=run)
 
 
-def run_plan(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     from impedance_pbd.pipeline._fleet import fleet_dispatch
 
-    if (rc := fleet_dispatch(args, run_plan)) is not None:  # several logs: one folder each
+    if (rc := fleet_dispatch(args, run)) is not None:  # several logs: one folder each
         return rc
     from impedance_pbd._io import check_out_dir, staged_dir, write_json
     from impedance_pbd.cli._source import read_source

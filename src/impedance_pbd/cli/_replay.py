@@ -36,7 +36,7 @@ def register(subparsers) -> None:
                         "the demonstration moved likewise")
     add_source_options(p)
     add_output_options(p)
-    p.set_defaults(func=run_replay)
+    p.set_defaults(func=run)
 
 
 def _vector(option: str):
@@ -56,10 +56,10 @@ def _vector(option: str):
     return conv
 
 
-def run_replay(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     from impedance_pbd._io import check_out_dir, staged_dir
-    from impedance_pbd.cli._demo import _print_summary, _progress, write_task_outputs
     from impedance_pbd.cli._source import read_source
+    from impedance_pbd.cli._task_outputs import print_summary, progress, write_task_outputs
     from impedance_pbd.pipeline import (
         TaskResult,
         load_task,
@@ -72,7 +72,7 @@ def run_replay(args: argparse.Namespace) -> int:
 
     check_out_dir(args.out, [args.log, args.scenario])
     configure(args)
-    say = _progress(time.perf_counter())
+    say = progress(time.perf_counter())
     task = load_task(args.scenario)
     log, _report = read_source(args)  # any source, the force sign and sensor options applied
     say(f"read {log.n_samples} samples from {args.log}; identifying")
@@ -104,5 +104,5 @@ def run_replay(args: argparse.Namespace) -> int:
     out = Path(args.out)
     with staged_dir(out, [args.log, args.scenario]) as stage:
         summary = write_task_outputs(result, stage, say)
-    _print_summary(summary, out)
+    print_summary(summary, out)
     return 0

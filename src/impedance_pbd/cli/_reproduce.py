@@ -16,7 +16,7 @@ import math
 
 from impedance_pbd.cli._output import add_output_options, configure, iterate
 
-__all__ = ["register", "handler"]
+__all__ = ["register", "run"]
 
 _log = logging.getLogger("impedance_pbd.cli")
 
@@ -36,10 +36,10 @@ def register(subparsers) -> None:
                    help="also write the simulated time series (default: none)")
     p.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
     add_output_options(p)
-    p.set_defaults(func=handler)
+    p.set_defaults(func=run)
 
 
-def handler(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     """Run the scenarios and write the outputs."""
     from impedance_pbd._io import check_out_dir, staged_dir, write_json
     from impedance_pbd.errors import InputError
@@ -65,9 +65,9 @@ def handler(args: argparse.Namespace) -> int:
 
                 files = [p.name for p in write_reproduction_figures(rep, d)]
             if args.data != "none":
-                for label, run in rep.runs.items():
+                for label, sim in rep.runs.items():
                     fn = f"{label}.{args.data}"
-                    (run.to_csv if args.data == "csv" else run.to_parquet)(d / fn)
+                    (sim.to_csv if args.data == "csv" else sim.to_parquet)(d / fn)
                     files.append(fn)
             summary = dict(rep.summary)
             summary["files"] = sorted(files)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-__all__ = ["register", "handler"]
+__all__ = ["register", "run"]
 
 
 def register(subparsers) -> None:
@@ -15,10 +15,10 @@ def register(subparsers) -> None:
                                           "and task scenarios. 'show NAME': print its TOML.")
     p.add_argument("action", nargs="?", choices=("list", "show"), default="list")
     p.add_argument("name", nargs="?", metavar="NAME", help="scenario to show")
-    p.set_defaults(func=handler)
+    p.set_defaults(func=run)
 
 
-def handler(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     """List or show."""
     from impedance_pbd.errors import InputError
     from impedance_pbd.pipeline import builtin_task_text, builtin_tasks, load_task

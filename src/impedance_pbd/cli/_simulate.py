@@ -15,7 +15,7 @@ import logging
 
 from impedance_pbd.cli._output import Stages, add_output_options, configure
 
-__all__ = ["register", "handler"]
+__all__ = ["register", "run"]
 
 _log = logging.getLogger("impedance_pbd.cli")
 
@@ -32,7 +32,7 @@ def register(subparsers) -> None:
                    help="time-series file format (default: both)")
     p.add_argument("--no-figures", action="store_true", help="do not write the PNG figures")
     add_output_options(p)
-    p.set_defaults(func=handler)
+    p.set_defaults(func=run)
 
 
 def _num(v: float) -> str:
@@ -41,7 +41,7 @@ def _num(v: float) -> str:
     return "0" if float(txt) == 0.0 else txt
 
 
-def handler(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     """Load, simulate, write."""
     import numpy as np
 

@@ -17,7 +17,7 @@ from pathlib import Path
 from impedance_pbd.cli._args import count, non_negative, positive_int
 from impedance_pbd.cli._output import add_output_options, configure
 
-__all__ = ["register", "run_sweep_command"]
+__all__ = ["register", "run"]
 
 _log = logging.getLogger("impedance_pbd.cli")
 
@@ -73,7 +73,7 @@ def register(subparsers) -> None:
                    help="criterion: steady tangential position error, m (default 0.005)")
     p.add_argument("--no-figures", action="store_true", help="no PNG figures or HTML page")
     add_output_options(p)
-    p.set_defaults(func=run_sweep_command)
+    p.set_defaults(func=run)
 
 
 def checkpoint_path(out: str | Path) -> Path:
@@ -82,7 +82,7 @@ def checkpoint_path(out: str | Path) -> Path:
     return o.parent / f"{o.name}.sweep-checkpoint.jsonl"
 
 
-def run_sweep_command(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     import time
 
     from impedance_pbd._io import check_out_dir, staged_dir, write_json

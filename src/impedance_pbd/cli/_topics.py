@@ -26,10 +26,10 @@ def register(subparsers) -> None:
                     "--frames, --demo and --columns for convert, identify, plan and replay.")
     p.add_argument("source", metavar="SOURCE", help=".bag, .mcap, ROS 2 bag directory or .h5")
     add_output_options(p)
-    p.set_defaults(func=run_topics)
+    p.set_defaults(func=run)
 
 
-def run_topics(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     from impedance_pbd.errors import InputError
     from impedance_pbd.logs import list_demos, list_topics, source_kind
 
