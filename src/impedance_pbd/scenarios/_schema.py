@@ -41,15 +41,17 @@ Tables and keys (units in brackets; defaults in parentheses)::
 
 from __future__ import annotations
 
+import inspect
 from dataclasses import dataclass, field
 
 from impedance_pbd import defaults as D
 from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.config._validate import check_run_size, domain_default, spec
 from impedance_pbd.contact._models import CoulombFriction, HuntCrossley, KelvinVoigt, Plane
-from impedance_pbd.control._gains import ImpedanceGains, Transition
+from impedance_pbd.control._gains import ControllerConfig, ImpedanceGains, Transition
 from impedance_pbd.errors import InputError
 from impedance_pbd.simulation._plant import FlexibleJointPlant, HandGuide, MotorFriction
+from impedance_pbd.trajectory import point_to_point
 
 __all__ = [
     "ScenarioInfo",
@@ -255,23 +257,27 @@ class TransitionSpec:
         _reraise(lambda: Transition(self.force_high, self.force_low, self.omega_n, self.zeta))
 
 
+_CC = ControllerConfig
+
+
 @dataclass(frozen=True)
 class ControllerSpec:
-    """``[controller]``."""
+    """``[controller]`` (defaults: :class:`~impedance_pbd.control.ControllerConfig`'s)."""
 
-    law: str = field(default="cartesian", metadata=spec(
+    law: str = field(default=_CC.law, metadata=spec(
         "str", choices=("cartesian", "joint", "joint-approximation", "gravity")))
-    gravity: str = field(default="motor", metadata=spec("str",
-                                                        choices=("motor", "plain", "none")))
-    gravity_iterations: int = field(default=5, metadata=spec("int", minimum=0, maximum=100))
-    gravity_solver: str = field(default="fixed-point", metadata=spec(
+    gravity: str = field(default=_CC.gravity, metadata=spec(
+        "str", choices=("motor", "plain", "none")))
+    gravity_iterations: int = field(default=_CC.gravity_iterations, metadata=spec(
+        "int", minimum=0, maximum=100))
+    gravity_solver: str = field(default=_CC.gravity_solver, metadata=spec(
         "str", choices=("fixed-point", "newton")))
-    error_at: str = field(default="link", metadata=spec(
+    error_at: str = field(default=_CC.error_at, metadata=spec(
         "str", choices=("link", "link-plain", "motor")))
-    axes: tuple = field(default=_AXES, metadata=spec("strings", choices=_AXES))
-    timing: str = field(default="continuous", metadata=spec(
+    axes: tuple = field(default=_CC.axes, metadata=spec("strings", choices=_AXES))
+    timing: str = field(default=_CC.timing, metadata=spec(
         "str", choices=("continuous", "sampled")))
-    sample_time: float = field(default=D.SAMPLE_TIME, metadata=spec(
+    sample_time: float = field(default=_CC.sample_time, metadata=spec(
         "float", minimum=0.0, exclusive_minimum=True, unit="s"))
     free: GainSpec = field(default_factory=GainSpec, metadata=spec("table", sub=GainSpec))
     constrained: GainSpec | None = field(default=None, metadata=spec("table", sub=GainSpec))
@@ -284,6 +290,10 @@ class ControllerSpec:
         if (self.constrained is None) != (self.transition is None):
             raise InputError("constrained: [controller.constrained] and "
                              "[controller.transition] go together; got only one")
+
+
+# filter speed and damping of the point-to-point references (5.4): trajectory.point_to_point's
+_P2P = {k: p.default for k, p in inspect.signature(point_to_point).parameters.items()}
 
 
 @dataclass(frozen=True)
@@ -306,10 +316,10 @@ class ReferenceSpec:
     axes: tuple = field(default=("x", "y"), metadata=spec("strings", choices=_AXES))
     shape: str = field(default="point-to-point", metadata=spec(
         "str", choices=("point-to-point", "step")))
-    omega_n: float = field(default=4.0, metadata=spec("float", minimum=0.0,
-                                                      exclusive_minimum=True))
-    zeta: float = field(default=1.0, metadata=spec("float", minimum=0.0,
-                                                   exclusive_minimum=True))
+    omega_n: float = field(default=_P2P["omega_n"], metadata=spec(
+        "float", minimum=0.0, exclusive_minimum=True))
+    zeta: float = field(default=_P2P["zeta"], metadata=spec("float", minimum=0.0,
+                                                          exclusive_minimum=True))
     motor_offset: bool = field(default=True, metadata=spec("bool"))
     initial: tuple | None = field(default=None, metadata=spec("vector"))
     step: tuple = field(default=(), metadata=spec("tables", sub=StepSpec))
@@ -341,10 +351,10 @@ class HandSpec:
         "matrix", minimum=0.0, size=3))
     damping: object = field(default=domain_default(HandGuide, "damping"), metadata=spec(
         "matrix", minimum=0.0, size=3))
-    omega_n: float = field(default=4.0, metadata=spec("float", minimum=0.0,
-                                                      exclusive_minimum=True))
-    zeta: float = field(default=1.0, metadata=spec("float", minimum=0.0,
-                                                   exclusive_minimum=True))
+    omega_n: float = field(default=_P2P["omega_n"], metadata=spec(
+        "float", minimum=0.0, exclusive_minimum=True))
+    zeta: float = field(default=_P2P["zeta"], metadata=spec("float", minimum=0.0,
+                                                          exclusive_minimum=True))
     step: tuple = field(default=(), metadata=spec("tables", sub=StepSpec))
 
     def __post_init__(self) -> None:
