@@ -34,7 +34,8 @@ from typing import Any
 
 from impedance_pbd.errors import InputError
 
-__all__ = ["spec", "parse_table", "check_run_size", "run_limits", "domain_default"]
+__all__ = ["spec", "parse_table", "check_run_size", "run_limits", "domain_default",
+           "argument_default"]
 
 #: Environment variables that raise the limits of :func:`check_run_size`.
 MAX_MEMORY_ENV = "IMPEDANCE_PBD_MAX_MEMORY_GB"
@@ -100,6 +101,21 @@ def domain_default(cls: type, name: str):
         return tuple(tup(e) for e in x) if isinstance(x, list) else x
 
     return tup(v)
+
+
+def argument_default(func, name: str):
+    """The default of argument ``name`` of the domain function ``func`` (as :func:`domain_default`).
+
+    Parameters
+    ----------
+    func : callable
+        E.g. ``trajectory.point_to_point``.
+    name : str
+        An argument of ``func`` with a default.
+    """
+    import inspect
+
+    return inspect.signature(func).parameters[name].default
 
 
 def _bytes(n: float) -> str:

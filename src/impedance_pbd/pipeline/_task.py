@@ -55,9 +55,15 @@ from pathlib import Path
 from impedance_pbd import defaults as D
 from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.config._load import Dialect
-from impedance_pbd.config._validate import check_run_size, domain_default, spec
+from impedance_pbd.config._validate import (
+    argument_default,
+    check_run_size,
+    domain_default,
+    spec,
+)
 from impedance_pbd.errors import InputError
 from impedance_pbd.perception._params import EstimatorParams
+from impedance_pbd.pipeline._hand import human_path
 from impedance_pbd.scenarios._schema import (
     SIM_BYTES_PER_STEP,
     SIM_SECONDS_PER_STEP,
@@ -66,6 +72,8 @@ from impedance_pbd.scenarios._schema import (
     PlantSpec,
     TransitionSpec,
 )
+from impedance_pbd.signals._differentiate import moving_average_velocity
+from impedance_pbd.signals._sensors import EncoderModel
 from impedance_pbd.simulation._plant import HandGuide
 
 __all__ = ["TaskScenario", "load_task", "parse_task", "builtin_tasks", "builtin_task_text",
@@ -106,6 +114,9 @@ class WaypointSpec:
 # the isotropic hand of simulation.HandGuide, N/m and N s/m
 _HAND_K = domain_default(HandGuide, "stiffness")[0][0]
 _HAND_D = domain_default(HandGuide, "damping")[0][0]
+# hold, speed variation and tremor of the human-like path: pipeline.human_path's
+_HUMAN = {k: argument_default(human_path, k)
+          for k in ("hold_start", "speed_variation", "tremor_amplitude")}
 
 
 @dataclass(frozen=True)
@@ -114,15 +125,16 @@ class DemoSpec:
 
     start: tuple = field(metadata=spec("vector", length=3, unit="m"))
     waypoint: tuple = field(metadata=spec("tables", sub=WaypointSpec))
-    hold: float = field(default=0.5, metadata=spec("float", minimum=0.0, unit="s"))
+    hold: float = field(default=_HUMAN["hold_start"], metadata=spec("float", minimum=0.0,
+                                                                   unit="s"))
     hand_stiffness: float = field(default=_HAND_K, metadata=spec(
         "float", minimum=0.0, exclusive_minimum=True, unit="N/m"))
     hand_damping: float = field(default=_HAND_D, metadata=spec("float", minimum=0.0,
                                                             unit="N s/m"))
-    speed_variation: float = field(default=0.1, metadata=spec("float", minimum=0.0,
-                                                              maximum=0.5))
-    tremor: float = field(default=2e-4, metadata=spec("float", minimum=0.0, maximum=0.01,
-                                                      unit="m"))
+    speed_variation: float = field(default=_HUMAN["speed_variation"], metadata=spec(
+        "float", minimum=0.0, maximum=0.5))
+    tremor: float = field(default=_HUMAN["tremor_amplitude"], metadata=spec(
+        "float", minimum=0.0, maximum=0.01, unit="m"))
     seed: int = field(default=1, metadata=spec("int", minimum=0))
     gravity: str = field(default="plain", metadata=spec("str", choices=("plain", "motor")))
 
@@ -136,13 +148,14 @@ class SensorSpec:
     """``[sensors]``."""
 
     encoder: bool = field(default=True, metadata=spec("bool"))
-    counts_per_rev: float = field(default=2000.0, metadata=spec(
+    counts_per_rev: float = field(default=EncoderModel.counts_per_rev, metadata=spec(
         "float", minimum=0.0, exclusive_minimum=True))
     force_noise: float = field(default=0.05, metadata=spec("float", minimum=0.0, unit="N"))
     force_bias: tuple = field(default=(0.0, 0.0, 0.0), metadata=spec("vector", length=3,
                                                                      unit="N"))
     seed: int = field(default=2, metadata=spec("int", minimum=0))
-    velocity_window: int = field(default=10, metadata=spec("int", minimum=1))
+    velocity_window: int = field(default=argument_default(moving_average_velocity, "n"),
+                                 metadata=spec("int", minimum=1))
     tool_weight: float = field(default=0.95, metadata=spec("float", minimum=0.0, unit="N"))
 
 

@@ -41,12 +41,16 @@ Tables and keys (units in brackets; defaults in parentheses)::
 
 from __future__ import annotations
 
-import inspect
 from dataclasses import dataclass, field
 
 from impedance_pbd import defaults as D
 from impedance_pbd._geometry import AXIS_NAMES
-from impedance_pbd.config._validate import check_run_size, domain_default, spec
+from impedance_pbd.config._validate import (
+    argument_default,
+    check_run_size,
+    domain_default,
+    spec,
+)
 from impedance_pbd.contact._models import CoulombFriction, HuntCrossley, KelvinVoigt, Plane
 from impedance_pbd.control._gains import ControllerConfig, ImpedanceGains, Transition
 from impedance_pbd.errors import InputError
@@ -293,7 +297,7 @@ class ControllerSpec:
 
 
 # filter speed and damping of the point-to-point references (5.4): trajectory.point_to_point's
-_P2P = {k: p.default for k, p in inspect.signature(point_to_point).parameters.items()}
+_P2P = {k: argument_default(point_to_point, k) for k in ("omega_n", "zeta")}
 
 
 @dataclass(frozen=True)
