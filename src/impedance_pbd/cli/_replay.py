@@ -41,7 +41,7 @@ def register(subparsers) -> None:
                         "nominal surface (moved with --shift) with and without it")
     add_source_options(p)
     add_output_options(p)
-    p.set_defaults(func=run_replay)
+    p.set_defaults(func=run)
 
 
 def _vector(option: str):
@@ -61,10 +61,10 @@ def _vector(option: str):
     return conv
 
 
-def run_replay(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
     from impedance_pbd._io import check_out_dir, staged_dir
-    from impedance_pbd.cli._demo import _print_summary, _progress, write_task_outputs
     from impedance_pbd.cli._source import read_source, source_inputs
+    from impedance_pbd.cli._task_outputs import print_summary, progress, write_task_outputs
     from impedance_pbd.pipeline import (
         TaskResult,
         load_task,
@@ -77,7 +77,7 @@ def run_replay(args: argparse.Namespace) -> int:
 
     check_out_dir(args.out, [*source_inputs(args), args.scenario])  # SOURCE, --profile, URDF
     configure(args)
-    say = _progress(time.perf_counter())
+    say = progress(time.perf_counter())
     task = load_task(args.scenario)
     log, _report = read_source(args)  # any source, the force sign and sensor options applied
     say(f"read {log.n_samples} samples from {args.log}; identifying")
@@ -131,5 +131,5 @@ def run_replay(args: argparse.Namespace) -> int:
     out = Path(args.out)
     with staged_dir(out, [*source_inputs(args), args.scenario]) as stage:
         summary = write_task_outputs(result, stage, say, extra=extra)
-    _print_summary(summary, out)
+    print_summary(summary, out)
     return 0

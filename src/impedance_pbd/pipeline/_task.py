@@ -51,14 +51,21 @@ the file, table and key):
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 
 from impedance_pbd import defaults as D
-from impedance_pbd.config._validate import check_run_size, parse_table, spec
+from impedance_pbd._geometry import AXIS_NAMES
+from impedance_pbd.config._load import Dialect
+from impedance_pbd.config._validate import (
+    argument_default,
+    check_run_size,
+    domain_default,
+    spec,
+)
 from impedance_pbd.errors import InputError
+from impedance_pbd.perception._params import EstimatorParams
+from impedance_pbd.pipeline._hand import human_path
 from impedance_pbd.scenarios._schema import (
     SIM_BYTES_PER_STEP,
     SIM_SECONDS_PER_STEP,
@@ -67,11 +74,14 @@ from impedance_pbd.scenarios._schema import (
     PlantSpec,
     TransitionSpec,
 )
+from impedance_pbd.signals._differentiate import moving_average_velocity
+from impedance_pbd.signals._sensors import EncoderModel
+from impedance_pbd.simulation._plant import HandGuide
 
 __all__ = ["TaskScenario", "load_task", "parse_task", "builtin_tasks", "builtin_task_text",
            "check_reach"]
 
-_AXES = ("x", "y", "z")
+_AXES = tuple(AXIS_NAMES)
 
 
 @dataclass(frozen=True)
@@ -85,7 +95,7 @@ class TaskInfo:
     gravity: tuple | None = field(default=None, metadata=spec("vector", length=3,
                                                               unit="m/s^2"))
     axes: tuple = field(default=("x", "z"), metadata=spec("strings", choices=_AXES))
-    time_step: float = field(default=1e-3, metadata=spec("float", minimum=0.0,
+    time_step: float = field(default=D.SAMPLE_TIME, metadata=spec("float", minimum=0.0,
                                                          exclusive_minimum=True, unit="s"))
 
     def __post_init__(self) -> None:
@@ -103,21 +113,30 @@ class WaypointSpec:
                                           unit="s"))
 
 
+# the isotropic hand of simulation.HandGuide, N/m and N s/m
+_HAND_K = domain_default(HandGuide, "stiffness")[0][0]
+_HAND_D = domain_default(HandGuide, "damping")[0][0]
+# hold, speed variation and tremor of the human-like path: pipeline.human_path's
+_HUMAN = {k: argument_default(human_path, k)
+          for k in ("hold_start", "speed_variation", "tremor_amplitude")}
+
+
 @dataclass(frozen=True)
 class DemoSpec:
     """``[demonstration]``."""
 
     start: tuple = field(metadata=spec("vector", length=3, unit="m"))
     waypoint: tuple = field(metadata=spec("tables", sub=WaypointSpec))
-    hold: float = field(default=0.5, metadata=spec("float", minimum=0.0, unit="s"))
-    hand_stiffness: float = field(default=300.0, metadata=spec(
+    hold: float = field(default=_HUMAN["hold_start"], metadata=spec("float", minimum=0.0,
+                                                                   unit="s"))
+    hand_stiffness: float = field(default=_HAND_K, metadata=spec(
         "float", minimum=0.0, exclusive_minimum=True, unit="N/m"))
-    hand_damping: float = field(default=20.0, metadata=spec("float", minimum=0.0,
+    hand_damping: float = field(default=_HAND_D, metadata=spec("float", minimum=0.0,
                                                             unit="N s/m"))
-    speed_variation: float = field(default=0.1, metadata=spec("float", minimum=0.0,
-                                                              maximum=0.5))
-    tremor: float = field(default=2e-4, metadata=spec("float", minimum=0.0, maximum=0.01,
-                                                      unit="m"))
+    speed_variation: float = field(default=_HUMAN["speed_variation"], metadata=spec(
+        "float", minimum=0.0, maximum=0.5))
+    tremor: float = field(default=_HUMAN["tremor_amplitude"], metadata=spec(
+        "float", minimum=0.0, maximum=0.01, unit="m"))
     seed: int = field(default=1, metadata=spec("int", minimum=0))
     gravity: str = field(default="plain", metadata=spec("str", choices=("plain", "motor")))
 
@@ -131,37 +150,58 @@ class SensorSpec:
     """``[sensors]``."""
 
     encoder: bool = field(default=True, metadata=spec("bool"))
-    counts_per_rev: float = field(default=2000.0, metadata=spec(
+    counts_per_rev: float = field(default=EncoderModel.counts_per_rev, metadata=spec(
         "float", minimum=0.0, exclusive_minimum=True))
     force_noise: float = field(default=0.05, metadata=spec("float", minimum=0.0, unit="N"))
     force_bias: tuple = field(default=(0.0, 0.0, 0.0), metadata=spec("vector", length=3,
                                                                      unit="N"))
     seed: int = field(default=2, metadata=spec("int", minimum=0))
-    velocity_window: int = field(default=10, metadata=spec("int", minimum=1))
+    velocity_window: int = field(default=argument_default(moving_average_velocity, "n"),
+                                 metadata=spec("int", minimum=1))
     tool_weight: float = field(default=0.95, metadata=spec("float", minimum=0.0, unit="N"))
+
+
+_EP = EstimatorParams
 
 
 @dataclass(frozen=True)
 class IdentSpec:
-    """``[identification]`` (defaults: the thesis's experiments, docs/theory.md §6.3)."""
+    """``[identification]``: the task file's names for fields of
+    :class:`~impedance_pbd.perception.EstimatorParams` (``kv`` is ``K_v``, ...),
+    whose defaults (the thesis's experiments, docs/theory.md §6.3) and checks
+    they take; only ``prefilter_hz`` is the pipeline's own.
+    """
 
-    detector: str = field(default="threshold", metadata=spec(
+    detector: str = field(default=_EP.detector, metadata=spec(
         "str", choices=("threshold", "model")))
-    force_threshold: float = field(default=D.FORCE_THRESHOLD, metadata=spec(
+    force_threshold: float = field(default=_EP.force_threshold, metadata=spec(
         "float", minimum=0.0, exclusive_minimum=True, unit="N"))
-    kv: float = field(default=D.K_V, metadata=spec("float", minimum=0.0,
-                                                   exclusive_minimum=True, unit="N/m"))
-    bv: float = field(default=D.B_V, metadata=spec("float", minimum=0.0,
-                                                   exclusive_minimum=True, unit="N s/m"))
-    xh: float = field(default=D.X_H, metadata=spec("float", minimum=0.0,
-                                                   exclusive_minimum=True, unit="m"))
-    th: float = field(default=D.T_H, metadata=spec("float", minimum=0.0,
-                                                   exclusive_minimum=True, unit="s"))
-    a: float = field(default=D.A_EXPERIMENT, metadata=spec("float", minimum=0.0,
-                                                           exclusive_minimum=True))
-    u: float = field(default=D.U, metadata=spec("float", minimum=0.0, exclusive_minimum=True))
+    kv: float = field(default=_EP.K_v, metadata=spec("float", minimum=0.0,
+                                                     exclusive_minimum=True, unit="N/m"))
+    bv: float = field(default=_EP.B_v, metadata=spec("float", minimum=0.0,
+                                                     exclusive_minimum=True, unit="N s/m"))
+    xh: float = field(default=_EP.X_H, metadata=spec("float", minimum=0.0,
+                                                     exclusive_minimum=True, unit="m"))
+    th: float = field(default=_EP.T_H, metadata=spec("float", minimum=0.0,
+                                                     exclusive_minimum=True, unit="s"))
+    a: float = field(default=_EP.A, metadata=spec("float", minimum=0.0,
+                                                  exclusive_minimum=True))
+    u: float = field(default=_EP.U, metadata=spec("float", minimum=0.0, exclusive_minimum=True))
     prefilter_hz: float = field(default=D.PREFILTER_HZ, metadata=spec("float", minimum=0.0,
                                                                       unit="Hz"))
+
+    def __post_init__(self) -> None:
+        # EstimatorParams checks the values once; the parser adds file and table
+        try:
+            self.params(_EP.axes, _EP.sample_time)
+        except InputError as exc:
+            raise InputError(str(exc)) from None
+
+    def params(self, axes: tuple[int, ...], sample_time: float) -> EstimatorParams:
+        """The estimator settings for the identified ``axes`` at ``sample_time`` (s)."""
+        return EstimatorParams(axes=axes, sample_time=sample_time, K_v=self.kv, B_v=self.bv,
+                               X_H=self.xh, T_H=self.th, A=self.a, U=self.u,
+                               detector=self.detector, force_threshold=self.force_threshold)
 
 
 @dataclass(frozen=True)
@@ -322,10 +362,24 @@ def check_reach(task: TaskScenario, where: str) -> None:
                              f"{task.task.robot} arm's reach ({reach:.4g} m)")
 
 
+def _finish(data: dict, task: TaskScenario | None, where: str) -> TaskScenario | None:
+    if task is None:
+        if "task" not in data:
+            raise InputError(f"{where}: not a task scenario (no [task] table); simulation "
+                             f"scenarios run with 'impedance-pbd simulate'")
+        return None
+    check_reach(task, where)
+    return task
+
+
+#: Task files (``impedance-pbd demo``), built-ins in ``pipeline/tasks``.
+TASK = Dialect("task", TaskScenario, "impedance_pbd.pipeline", "tasks", "task scenario",
+               finish=_finish)
+
+
 def builtin_tasks() -> list[str]:
     """Names of the built-in task scenarios."""
-    d = resources.files("impedance_pbd.pipeline") / "tasks"
-    return sorted(p.name[:-5] for p in d.iterdir() if p.name.endswith(".toml"))
+    return TASK.builtin_names()
 
 
 def builtin_task_text(name: str) -> str:
@@ -340,24 +394,12 @@ def builtin_task_text(name: str) -> str:
     -------
     str
     """
-    if name not in builtin_tasks():
-        raise InputError(f"unknown task scenario {name!r}; built-in: {builtin_tasks()}")
-    return (resources.files("impedance_pbd.pipeline") / "tasks" / f"{name}.toml").read_text(
-        encoding="utf-8")
+    return TASK.builtin_text(name)
 
 
 def parse_task(text: str, where: str = "<string>") -> TaskScenario:
     """Parse and validate task TOML text (``where`` names the source in errors)."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"{where}: invalid TOML ({exc})") from None
-    if "task" not in data:
-        raise InputError(f"{where}: not a task scenario (no [task] table); simulation "
-                         f"scenarios run with 'impedance-pbd simulate'")
-    task = parse_table(TaskScenario, data, where)
-    check_reach(task, where)
-    return task
+    return TASK.parse(text, where)
 
 
 def load_task(source: str | Path) -> TaskScenario:
@@ -373,15 +415,4 @@ def load_task(source: str | Path) -> TaskScenario:
         Validated; bad files raise :class:`~impedance_pbd.InputError` naming the
         file, table and key.
     """
-    s = str(source)
-    if not s.endswith(".toml") and s in builtin_tasks():
-        return parse_task(builtin_task_text(s), f"{s}.toml")
-    path = Path(s)
-    if not path.is_file():
-        raise InputError(f"{s}: no such task file or built-in task (built-in: "
-                         f"{', '.join(builtin_tasks())})")
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read ({exc})") from None
-    return parse_task(text, str(path))
+    return TASK.load(source)
