@@ -96,7 +96,7 @@ def domain_default(cls: type, name: str):
         A field of ``cls`` with a default or a default factory.
     """
     f = next(f for f in fields(cls) if f.name == name)
-    v = f.default if f.default is not MISSING else f.default_factory()
+    v = f.default if f.default is not MISSING else f.default_factory()  # type: ignore[operator]  # noqa: E501  # a field with a factory when it has no default (the contract above)
     if hasattr(v, "tolist"):
         v = v.tolist()
 

@@ -548,7 +548,7 @@ def process(
 # The loop holds no reference counts (``_nrt=False``: it allocates nothing; the
 # arrays are owned by ``process`` and the caller); the steps are inlined into it
 # at the numba-IR level, so the compiled loop is that of one hand-written function.
-@njit(cache=True, _nrt=False)
+@njit(cache=True, _nrt=False)  # type: ignore[call-overload]  # numba's private flag
 def _samples(t, pos, frc, axes, i_start, i_end, dec, cfg, fs, ist, hist, R, Q, F,
              ring, out, o_start, ev, ev_cap, w):  # pragma: no cover - compiled
     """The per-sample loop of :func:`process`, steps numbered as in the module docstring."""

@@ -11,6 +11,8 @@ exciting data.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from impedance_pbd.perception._params import EstimatorParams
@@ -55,7 +57,7 @@ def recursive_reference(
     ts = prm.sample_time
     W = prm.kappa_window_samples
 
-    out = _empty_outputs(N, n, d)
+    out: dict[str, Any] = dict(_empty_outputs(N, n, d))
     (out_theta, out_sigma, out_e, out_du, out_speed, out_kappa, out_phi, out_phihat, out_pos,
      out_contact) = out.values()
     events: list[tuple[int, int, str]] = []

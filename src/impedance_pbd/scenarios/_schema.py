@@ -43,6 +43,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from impedance_pbd import defaults as D
 from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.config._validate import (
@@ -165,13 +167,13 @@ class PlantSpec:
     def plant(self) -> FlexibleJointPlant:
         """Joint damping, motor friction and torque limits of this table."""
         return FlexibleJointPlant(
-            joint_damping=self.joint_damping,
-            friction=MotorFriction(viscous=self.viscous_friction,
-                                   coulomb=self.coulomb_friction,
-                                   static=self.static_friction,
-                                   stribeck_velocity=self.stribeck_velocity,
-                                   smoothing_velocity=self.friction_smoothing),
-            torque_limit=self.torque_limit)
+            joint_damping=np.asarray(self.joint_damping),
+            friction=MotorFriction(viscous=np.asarray(self.viscous_friction),
+                                   coulomb=np.asarray(self.coulomb_friction),
+                                   static=np.asarray(self.static_friction),
+                                   stribeck_velocity=np.asarray(self.stribeck_velocity),
+                                   smoothing_velocity=np.asarray(self.friction_smoothing)),
+            torque_limit=np.asarray(self.torque_limit))
 
 
 @dataclass(frozen=True)
