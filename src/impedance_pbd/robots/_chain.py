@@ -1,0 +1,475 @@
+"""Compiled rigid-body dynamics of a serial chain of revolute joints (numba).
+
+The chain is the one Pinocchio parses from a URDF (:class:`UrdfArm`'s reduced
+model): per joint its placement in the parent joint's frame (an SE3), its
+axis, and the inertia of the body it carries (mass, centre of mass and
+rotational inertia about it, in the joint's frame, the fixed bodies already
+merged by Pinocchio), plus the end-effector frame's placement in the last
+joint's frame.  :func:`chain_from_arm` packs them into one flat float64
+array (``CHAIN_STRIDE`` numbers per joint, then the frame and gravity) so
+every kernel has one numba specialisation.
+
+The algorithms work with spatial vectors expressed in the base frame at the
+base origin (Featherstone, *Rigid Body Dynamics Algorithms*, 2008, ch. 2-6),
+``[linear; angular]`` as Pinocchio orders them:
+
+* forward kinematics: joint frames ``R_i = R_{i-1} R_pl,i exp(a_i q_i)``,
+  origins ``o_i``, world axes ``z_i``; joint i's motion subspace
+  ``S_i = [o_i x z_i; z_i]``;
+* RNEA (inverse dynamics): ``v_i = v_{i-1} + S_i qd_i``,
+  ``a_i = a_{i-1} + S_i qdd_i + v_i x S_i qd_i`` from ``a_0 = [-g; 0]``,
+  ``f_i = I_i a_i + v_i x* I_i v_i``, ``tau_i = S_i . sum_{j >= i} f_j``
+  (the link equation (4.1) for n joints: ``tau = M qdd + C qd + g``);
+* CRBA: composite inertias ``I^c_i = sum_{j >= i} I_j`` (additive at a common
+  origin), ``M_ij = S_j . I^c_i S_i`` (j <= i);
+* forward dynamics: ``qdd = M^{-1} (tau - RNEA(q, qd, 0))`` by Cholesky;
+* gravity ``g_i = -z_i . (w_i x g)`` with ``w_i = sum_{j>=i} m_j (c_j - o_i)``
+  and its exact derivative ``dg_i/dq_k = z_i . (w_i x (z_k x g))`` (k < i),
+  ``-z_i . ((z_k x w_k) x g)`` (k >= i), used by ``q_bar(theta)``'s Jacobian
+  (docs/theory.md §4, (5.10)-(5.11));
+* the end-effector frame's pose and its 6 x n geometric Jacobian in the base
+  axes (Pinocchio's ``LOCAL_WORLD_ALIGNED``).
+
+tests/test_chain.py checks each against Pinocchio to 1e-10 at random states.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from impedance_pbd.errors import InputError
+
+__all__ = ["CHAIN_STRIDE", "chain_from_arm", "chain_fk", "chain_rnea", "chain_crba",
+           "chain_gravity", "chain_gravity_jacobian", "chain_jacobian",
+           "chain_forward_dynamics", "ChainDynamics"]
+
+#: Numbers per joint in the packed chain: axis 3, placement rotation 9 (row-major),
+#: placement translation 3, mass 1, centre of mass 3, inertia about it 9.
+CHAIN_STRIDE = 28
+
+_AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
+         "JointModelRZ": (0.0, 0.0, 1.0)}
+
+
+def chain_from_arm(arm) -> np.ndarray:
+    """Pack a :class:`UrdfArm`'s chain into one flat array for the compiled kernels.
+
+    Parameters
+    ----------
+    arm : UrdfArm
+        A serial chain of revolute joints (each joint's parent the previous one),
+        end-effector frame on the last joint.
+
+    Returns
+    -------
+    ndarray, shape (CHAIN_STRIDE * n + 15,)
+        Per joint: axis (3,), placement rotation (3, 3) row-major and translation
+        (3,) m in the parent joint's frame, mass kg, centre of mass (3,) m and
+        rotational inertia about it (3, 3) kg m^2 in the joint's frame; then the
+        end-effector frame's placement rotation (9) and translation (3) in the
+        last joint's frame, and the gravity vector (3,) m/s^2 in the base frame.
+
+    Raises
+    ------
+    InputError
+        If a joint is not revolute or the chain is not serial.
+    """
+    model = arm.model
+    n = arm.dof
+    out = np.zeros(CHAIN_STRIDE * n + 15)
+    for j in range(1, model.njoints):
+        jm = model.joints[j]
+        kind = jm.shortname()
+        if kind in _AXES:
+            axis = np.array(_AXES[kind])
+        elif kind == "JointModelRevoluteUnaligned":
+            axis = np.array(jm.extract().axis, dtype=np.float64).ravel()
+            axis = axis / np.linalg.norm(axis)
+        else:
+            raise InputError(f"arm {arm.name!r}: joint {model.names[j]!r} is {kind}; the "
+                             f"compiled dynamics handle revolute joints only")
+        if int(model.parents[j]) != j - 1:
+            raise InputError(f"arm {arm.name!r}: joint {model.names[j]!r} is not on a serial "
+                             f"chain")
+        pl = model.jointPlacements[j]
+        inertia = model.inertias[j]
+        o = CHAIN_STRIDE * (j - 1)
+        out[o:o + 3] = axis
+        out[o + 3:o + 12] = np.asarray(pl.rotation).ravel()
+        out[o + 12:o + 15] = np.asarray(pl.translation)
+        out[o + 15] = inertia.mass
+        out[o + 16:o + 19] = np.asarray(inertia.lever)
+        out[o + 19:o + 28] = np.asarray(inertia.inertia).ravel()
+    frame = model.frames[arm.frame_id]
+    if int(frame.parentJoint) != n:
+        raise InputError(f"arm {arm.name!r}: the end-effector frame must hang on the last joint")
+    o = CHAIN_STRIDE * n
+    out[o:o + 9] = np.asarray(frame.placement.rotation).ravel()
+    out[o + 9:o + 12] = np.asarray(frame.placement.translation)
+    out[o + 12:o + 15] = np.asarray(model.gravity.linear)
+    return out
+
+
+# ----------------------------------------------------------------------------------------
+# kernels; work arrays: R (n, 3, 3), o (n, 3), z (n, 3), and the end-effector pose
+# ----------------------------------------------------------------------------------------
+@njit(cache=True)
+def chain_fk(ch, n, q, R, o, z, xe, Re):
+    """World frames of the joints and the end-effector pose, in place.
+
+    ``R[i]`` (3, 3) joint i's frame after its motion, ``o[i]`` (3,) its origin, m,
+    ``z[i]`` (3,) its axis in the base frame; ``xe`` (3,) m and ``Re`` (3, 3) the
+    end-effector frame.
+    """
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
+    p0, p1, p2 = 0.0, 0.0, 0.0
+    for i in range(n):
+        b = CHAIN_STRIDE * i
+        ax, ay, az = ch[b], ch[b + 1], ch[b + 2]
+        t0, t1, t2 = ch[b + 12], ch[b + 13], ch[b + 14]
+        # origin: p + R_prev t
+        p0, p1, p2 = (p0 + r00 * t0 + r01 * t1 + r02 * t2, p1 + r10 * t0 + r11 * t1 + r12 * t2,
+                      p2 + r20 * t0 + r21 * t1 + r22 * t2)
+        # Rj = R_prev R_pl
+        a00 = r00 * ch[b + 3] + r01 * ch[b + 6] + r02 * ch[b + 9]
+        a01 = r00 * ch[b + 4] + r01 * ch[b + 7] + r02 * ch[b + 10]
+        a02 = r00 * ch[b + 5] + r01 * ch[b + 8] + r02 * ch[b + 11]
+        a10 = r10 * ch[b + 3] + r11 * ch[b + 6] + r12 * ch[b + 9]
+        a11 = r10 * ch[b + 4] + r11 * ch[b + 7] + r12 * ch[b + 10]
+        a12 = r10 * ch[b + 5] + r11 * ch[b + 8] + r12 * ch[b + 11]
+        a20 = r20 * ch[b + 3] + r21 * ch[b + 6] + r22 * ch[b + 9]
+        a21 = r20 * ch[b + 4] + r21 * ch[b + 7] + r22 * ch[b + 10]
+        a22 = r20 * ch[b + 5] + r21 * ch[b + 8] + r22 * ch[b + 11]
+        # world axis (unchanged by the joint's own motion)
+        z[i, 0] = a00 * ax + a01 * ay + a02 * az
+        z[i, 1] = a10 * ax + a11 * ay + a12 * az
+        z[i, 2] = a20 * ax + a21 * ay + a22 * az
+        # E = exp([a] q) = c I + s [a] + (1 - c) a a^T (Rodrigues)
+        s, c = np.sin(q[i]), np.cos(q[i])
+        v = 1.0 - c
+        e00, e01, e02 = c + v * ax * ax, v * ax * ay - s * az, v * ax * az + s * ay
+        e10, e11, e12 = v * ay * ax + s * az, c + v * ay * ay, v * ay * az - s * ax
+        e20, e21, e22 = v * az * ax - s * ay, v * az * ay + s * ax, c + v * az * az
+        r00 = a00 * e00 + a01 * e10 + a02 * e20
+        r01 = a00 * e01 + a01 * e11 + a02 * e21
+        r02 = a00 * e02 + a01 * e12 + a02 * e22
+        r10 = a10 * e00 + a11 * e10 + a12 * e20
+        r11 = a10 * e01 + a11 * e11 + a12 * e21
+        r12 = a10 * e02 + a11 * e12 + a12 * e22
+        r20 = a20 * e00 + a21 * e10 + a22 * e20
+        r21 = a20 * e01 + a21 * e11 + a22 * e21
+        r22 = a20 * e02 + a21 * e12 + a22 * e22
+        R[i, 0, 0], R[i, 0, 1], R[i, 0, 2] = r00, r01, r02
+        R[i, 1, 0], R[i, 1, 1], R[i, 1, 2] = r10, r11, r12
+        R[i, 2, 0], R[i, 2, 1], R[i, 2, 2] = r20, r21, r22
+        o[i, 0], o[i, 1], o[i, 2] = p0, p1, p2
+    b = CHAIN_STRIDE * n
+    t0, t1, t2 = ch[b + 9], ch[b + 10], ch[b + 11]
+    xe[0] = p0 + r00 * t0 + r01 * t1 + r02 * t2
+    xe[1] = p1 + r10 * t0 + r11 * t1 + r12 * t2
+    xe[2] = p2 + r20 * t0 + r21 * t1 + r22 * t2
+    for r in range(3):
+        for col in range(3):
+            Re[r, col] = (R[n - 1, r, 0] * ch[b + col] + R[n - 1, r, 1] * ch[b + 3 + col]
+                          + R[n - 1, r, 2] * ch[b + 6 + col])
+
+
+@njit(cache=True)
+def _body_inertias(ch, n, R, o, I6):
+    """Spatial inertias at the base origin, ``I6[i] = [m, h (3), I_O (3x3 row-major)]``.
+
+    ``h = m c`` (kg m), ``I_O = I_c + m (|c|^2 1 - c c^T)`` about the base origin (kg m^2),
+    all in base axes.
+    """
+    for i in range(n):
+        b = CHAIN_STRIDE * i
+        m = ch[b + 15]
+        cl0, cl1, cl2 = ch[b + 16], ch[b + 17], ch[b + 18]
+        c0 = o[i, 0] + R[i, 0, 0] * cl0 + R[i, 0, 1] * cl1 + R[i, 0, 2] * cl2
+        c1 = o[i, 1] + R[i, 1, 0] * cl0 + R[i, 1, 1] * cl1 + R[i, 1, 2] * cl2
+        c2 = o[i, 2] + R[i, 2, 0] * cl0 + R[i, 2, 1] * cl1 + R[i, 2, 2] * cl2
+        I6[i, 0] = m
+        I6[i, 1], I6[i, 2], I6[i, 3] = m * c0, m * c1, m * c2
+        cc = c0 * c0 + c1 * c1 + c2 * c2
+        cv = (c0, c1, c2)
+        for r in range(3):
+            # (R Ic)[r, :]
+            t0 = R[i, r, 0] * ch[b + 19] + R[i, r, 1] * ch[b + 22] + R[i, r, 2] * ch[b + 25]
+            t1 = R[i, r, 0] * ch[b + 20] + R[i, r, 1] * ch[b + 23] + R[i, r, 2] * ch[b + 26]
+            t2 = R[i, r, 0] * ch[b + 21] + R[i, r, 1] * ch[b + 24] + R[i, r, 2] * ch[b + 27]
+            for col in range(3):
+                val = t0 * R[i, col, 0] + t1 * R[i, col, 1] + t2 * R[i, col, 2]
+                val -= m * cv[r] * cv[col]
+                if r == col:
+                    val += m * cc
+                I6[i, 4 + 3 * r + col] = val
+
+
+@njit(cache=True)
+def _inertia_times(I6, i, v0, v1, v2, w0, w1, w2):
+    """Spatial inertia ``I6[i]`` times the motion ``[v; w]``: (force, moment)."""
+    m, h0, h1, h2 = I6[i, 0], I6[i, 1], I6[i, 2], I6[i, 3]
+    # lin = m v - h x w ; ang = h x v + I_O w
+    f0 = m * v0 - (h1 * w2 - h2 * w1)
+    f1 = m * v1 - (h2 * w0 - h0 * w2)
+    f2 = m * v2 - (h0 * w1 - h1 * w0)
+    n0 = h1 * v2 - h2 * v1 + I6[i, 4] * w0 + I6[i, 5] * w1 + I6[i, 6] * w2
+    n1 = h2 * v0 - h0 * v2 + I6[i, 7] * w0 + I6[i, 8] * w1 + I6[i, 9] * w2
+    n2 = h0 * v1 - h1 * v0 + I6[i, 10] * w0 + I6[i, 11] * w1 + I6[i, 12] * w2
+    return f0, f1, f2, n0, n1, n2
+
+
+@njit(cache=True)
+def chain_rnea(ch, n, o, z, I6, qd, qdd, gscale, tau, fbuf):
+    """Inverse dynamics ``tau = M qdd + C qd + gscale g`` (RNEA), after :func:`chain_fk`
+    and :func:`_body_inertias`; ``fbuf`` (n, 6) is work space."""
+    b = CHAIN_STRIDE * n
+    v0 = v1 = v2 = w0 = w1 = w2 = 0.0
+    a0 = -gscale * ch[b + 12]
+    a1 = -gscale * ch[b + 13]
+    a2 = -gscale * ch[b + 14]
+    al0 = al1 = al2 = 0.0
+    for i in range(n):
+        zx, zy, zz = z[i, 0], z[i, 1], z[i, 2]
+        ox, oy, oz = o[i, 0], o[i, 1], o[i, 2]
+        s0, s1, s2 = oy * zz - oz * zy, oz * zx - ox * zz, ox * zy - oy * zx  # o x z
+        d = qd[i]
+        v0, v1, v2 = v0 + s0 * d, v1 + s1 * d, v2 + s2 * d
+        w0, w1, w2 = w0 + zx * d, w1 + zy * d, w2 + zz * d
+        # v_i x (S qd): (w x sv + v x sw, w x sw)
+        sv0, sv1, sv2, sw0, sw1, sw2 = s0 * d, s1 * d, s2 * d, zx * d, zy * d, zz * d
+        c0 = w1 * sv2 - w2 * sv1 + v1 * sw2 - v2 * sw1
+        c1 = w2 * sv0 - w0 * sv2 + v2 * sw0 - v0 * sw2
+        c2 = w0 * sv1 - w1 * sv0 + v0 * sw1 - v1 * sw0
+        c3 = w1 * sw2 - w2 * sw1
+        c4 = w2 * sw0 - w0 * sw2
+        c5 = w0 * sw1 - w1 * sw0
+        dd = qdd[i]
+        a0, a1, a2 = a0 + s0 * dd + c0, a1 + s1 * dd + c1, a2 + s2 * dd + c2
+        al0, al1, al2 = al0 + zx * dd + c3, al1 + zy * dd + c4, al2 + zz * dd + c5
+        f0, f1, f2, n0, n1, n2 = _inertia_times(I6, i, a0, a1, a2, al0, al1, al2)
+        h0, h1, h2, l0, l1, l2 = _inertia_times(I6, i, v0, v1, v2, w0, w1, w2)
+        # v x* (h, l) = (w x h, w x l + v x h)
+        fbuf[i, 0] = f0 + w1 * h2 - w2 * h1
+        fbuf[i, 1] = f1 + w2 * h0 - w0 * h2
+        fbuf[i, 2] = f2 + w0 * h1 - w1 * h0
+        fbuf[i, 3] = n0 + w1 * l2 - w2 * l1 + v1 * h2 - v2 * h1
+        fbuf[i, 4] = n1 + w2 * l0 - w0 * l2 + v2 * h0 - v0 * h2
+        fbuf[i, 5] = n2 + w0 * l1 - w1 * l0 + v0 * h1 - v1 * h0
+    F0 = F1 = F2 = N0 = N1 = N2 = 0.0
+    for i in range(n - 1, -1, -1):
+        F0 += fbuf[i, 0]
+        F1 += fbuf[i, 1]
+        F2 += fbuf[i, 2]
+        N0 += fbuf[i, 3]
+        N1 += fbuf[i, 4]
+        N2 += fbuf[i, 5]
+        zx, zy, zz = z[i, 0], z[i, 1], z[i, 2]
+        ox, oy, oz = o[i, 0], o[i, 1], o[i, 2]
+        s0, s1, s2 = oy * zz - oz * zy, oz * zx - ox * zz, ox * zy - oy * zx
+        tau[i] = s0 * F0 + s1 * F1 + s2 * F2 + zx * N0 + zy * N1 + zz * N2
+
+
+@njit(cache=True)
+def chain_crba(n, o, z, I6, M, Ic):
+    """Joint-space inertia ``M`` (n, n) by the composite-rigid-body algorithm, in place;
+    ``Ic`` (n, 13) is work space."""
+    for k in range(13):
+        Ic[n - 1, k] = I6[n - 1, k]
+    for i in range(n - 2, -1, -1):
+        for k in range(13):
+            Ic[i, k] = Ic[i + 1, k] + I6[i, k]
+    for i in range(n):
+        zx, zy, zz = z[i, 0], z[i, 1], z[i, 2]
+        ox, oy, oz = o[i, 0], o[i, 1], o[i, 2]
+        s0, s1, s2 = oy * zz - oz * zy, oz * zx - ox * zz, ox * zy - oy * zx
+        f0, f1, f2, n0, n1, n2 = _inertia_times(Ic, i, s0, s1, s2, zx, zy, zz)
+        for j in range(i + 1):
+            zx, zy, zz = z[j, 0], z[j, 1], z[j, 2]
+            ox, oy, oz = o[j, 0], o[j, 1], o[j, 2]
+            t0, t1, t2 = oy * zz - oz * zy, oz * zx - ox * zz, ox * zy - oy * zx
+            val = t0 * f0 + t1 * f1 + t2 * f2 + zx * n0 + zy * n1 + zz * n2
+            M[i, j] = val
+            M[j, i] = val
+
+
+@njit(cache=True)
+def _cholesky_solve(n, M, b, x):
+    """Solve ``M x = b`` for symmetric positive-definite ``M`` (overwritten by its factor)."""
+    for j in range(n):
+        s = M[j, j]
+        for k in range(j):
+            s -= M[j, k] * M[j, k]
+        d = np.sqrt(s)
+        M[j, j] = d
+        for i in range(j + 1, n):
+            s = M[i, j]
+            for k in range(j):
+                s -= M[i, k] * M[j, k]
+            M[i, j] = s / d
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= M[i, k] * x[k]
+        x[i] = s / M[i, i]
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= M[k, i] * x[k]
+        x[i] = s / M[i, i]
+
+
+@njit(cache=True)
+def chain_gravity(ch, n, o, z, I6, g, w):
+    """Gravity torque ``g(q)`` (n,) N m in place, after the kinematics; ``w`` (n, 3)
+    receives ``w_i = sum_{j>=i} m_j (c_j - o_i)``, kg m."""
+    b = CHAIN_STRIDE * n
+    gx, gy, gz = ch[b + 12], ch[b + 13], ch[b + 14]
+    Ms = H0 = H1 = H2 = 0.0
+    for i in range(n - 1, -1, -1):
+        Ms += I6[i, 0]
+        H0 += I6[i, 1]
+        H1 += I6[i, 2]
+        H2 += I6[i, 3]
+        w0, w1, w2 = H0 - Ms * o[i, 0], H1 - Ms * o[i, 1], H2 - Ms * o[i, 2]
+        w[i, 0], w[i, 1], w[i, 2] = w0, w1, w2
+        c0, c1, c2 = w1 * gz - w2 * gy, w2 * gx - w0 * gz, w0 * gy - w1 * gx
+        g[i] = -(z[i, 0] * c0 + z[i, 1] * c1 + z[i, 2] * c2)
+
+
+@njit(cache=True)
+def chain_gravity_jacobian(ch, n, z, w, G):
+    """``G[i, k] = dg_i/dq_k`` (n, n) N m/rad in place, from :func:`chain_gravity`'s ``w``."""
+    b = CHAIN_STRIDE * n
+    gx, gy, gz = ch[b + 12], ch[b + 13], ch[b + 14]
+    for k in range(n):
+        zx, zy, zz = z[k, 0], z[k, 1], z[k, 2]
+        # u = z_k x g ; r = z_k x w_k
+        u0, u1, u2 = zy * gz - zz * gy, zz * gx - zx * gz, zx * gy - zy * gx
+        r0 = zy * w[k, 2] - zz * w[k, 1]
+        r1 = zz * w[k, 0] - zx * w[k, 2]
+        r2 = zx * w[k, 1] - zy * w[k, 0]
+        rg0, rg1, rg2 = r1 * gz - r2 * gy, r2 * gx - r0 * gz, r0 * gy - r1 * gx
+        for i in range(n):
+            if k < i:
+                a0 = w[i, 1] * u2 - w[i, 2] * u1
+                a1 = w[i, 2] * u0 - w[i, 0] * u2
+                a2 = w[i, 0] * u1 - w[i, 1] * u0
+                G[i, k] = z[i, 0] * a0 + z[i, 1] * a1 + z[i, 2] * a2
+            else:
+                G[i, k] = -(z[i, 0] * rg0 + z[i, 1] * rg1 + z[i, 2] * rg2)
+
+
+@njit(cache=True)
+def chain_jacobian(n, o, z, xe, J):
+    """Geometric Jacobian (6, n) of the end-effector frame in base axes, in place."""
+    for i in range(n):
+        d0, d1, d2 = xe[0] - o[i, 0], xe[1] - o[i, 1], xe[2] - o[i, 2]
+        J[0, i] = z[i, 1] * d2 - z[i, 2] * d1
+        J[1, i] = z[i, 2] * d0 - z[i, 0] * d2
+        J[2, i] = z[i, 0] * d1 - z[i, 1] * d0
+        J[3, i], J[4, i], J[5, i] = z[i, 0], z[i, 1], z[i, 2]
+
+
+@njit(cache=True)
+def chain_forward_dynamics(ch, n, q, qd, tau, qdd):
+    """``qdd = M^{-1} (tau - C qd - g)`` (n,) rad/s^2 in place (CRBA, RNEA, Cholesky)."""
+    R = np.empty((n, 3, 3))
+    o = np.empty((n, 3))
+    z = np.empty((n, 3))
+    xe = np.empty(3)
+    Re = np.empty((3, 3))
+    I6 = np.empty((n, 13))
+    Ic = np.empty((n, 13))
+    M = np.empty((n, n))
+    fb = np.empty((n, 6))
+    h = np.empty(n)
+    zero = np.zeros(n)
+    chain_fk(ch, n, q, R, o, z, xe, Re)
+    _body_inertias(ch, n, R, o, I6)
+    chain_rnea(ch, n, o, z, I6, qd, zero, 1.0, h, fb)
+    chain_crba(n, o, z, I6, M, Ic)
+    for i in range(n):
+        h[i] = tau[i] - h[i]
+    _cholesky_solve(n, M, h, qdd)
+
+
+class ChainDynamics:
+    """The compiled chain of an arm with a numpy interface (for checks and tools).
+
+    Parameters
+    ----------
+    arm : UrdfArm
+        A serial chain of revolute joints.
+
+    Notes
+    -----
+    Each method takes ``q`` (n,) rad (and ``qd`` rad/s, ``qdd`` rad/s^2, ``tau``
+    N m, each (n,)) and returns new arrays, like :class:`UrdfArm`'s Pinocchio
+    methods, which they reproduce to round-off.
+    """
+
+    def __init__(self, arm):
+        self.chain = chain_from_arm(arm)
+        self.n = arm.dof
+
+    def _kin(self, q):
+        n = self.n
+        R, o, z = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3))
+        xe, Re = np.empty(3), np.empty((3, 3))
+        chain_fk(self.chain, n, np.ascontiguousarray(q, dtype=np.float64), R, o, z, xe, Re)
+        I6 = np.empty((n, 13))
+        _body_inertias(self.chain, n, R, o, I6)
+        return R, o, z, xe, Re, I6
+
+    def pose(self, q) -> tuple[np.ndarray, np.ndarray]:
+        """End-effector position (3,) m and rotation (3, 3)."""
+        _, _, _, xe, Re, _ = self._kin(q)
+        return xe, Re
+
+    def jacobian(self, q) -> np.ndarray:
+        """Geometric Jacobian (6, n) of the end-effector frame, base axes."""
+        _, o, z, xe, _, _ = self._kin(q)
+        J = np.empty((6, self.n))
+        chain_jacobian(self.n, o, z, xe, J)
+        return J
+
+    def rnea(self, q, qd, qdd) -> np.ndarray:
+        """``M qdd + C qd + g`` (n,), N m."""
+        _, o, z, _, _, I6 = self._kin(q)
+        tau = np.empty(self.n)
+        chain_rnea(self.chain, self.n, o, z, I6, np.asarray(qd, dtype=np.float64),
+                   np.asarray(qdd, dtype=np.float64), 1.0, tau, np.empty((self.n, 6)))
+        return tau
+
+    def mass_matrix(self, q) -> np.ndarray:
+        """``M(q)`` (n, n), kg m^2."""
+        _, o, z, _, _, I6 = self._kin(q)
+        M = np.empty((self.n, self.n))
+        chain_crba(self.n, o, z, I6, M, np.empty((self.n, 13)))
+        return M
+
+    def gravity(self, q) -> np.ndarray:
+        """``g(q)`` (n,), N m."""
+        _, o, z, _, _, I6 = self._kin(q)
+        g = np.empty(self.n)
+        chain_gravity(self.chain, self.n, o, z, I6, g, np.empty((self.n, 3)))
+        return g
+
+    def gravity_jacobian(self, q) -> np.ndarray:
+        """``dg/dq`` (n, n), N m/rad."""
+        _, o, z, _, _, I6 = self._kin(q)
+        w = np.empty((self.n, 3))
+        chain_gravity(self.chain, self.n, o, z, I6, np.empty(self.n), w)
+        G = np.empty((self.n, self.n))
+        chain_gravity_jacobian(self.chain, self.n, z, w, G)
+        return G
+
+    def forward_dynamics(self, q, qd, tau) -> np.ndarray:
+        """``M^{-1} (tau - C qd - g)`` (n,), rad/s^2."""
+        out = np.empty(self.n)
+        chain_forward_dynamics(self.chain, self.n, np.asarray(q, dtype=np.float64),
+                               np.asarray(qd, dtype=np.float64),
+                               np.asarray(tau, dtype=np.float64), out)
+        return out
