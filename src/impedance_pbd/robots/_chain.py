@@ -48,6 +48,12 @@ __all__ = ["CHAIN_STRIDE", "chain_from_arm", "chain_fk", "chain_rnea", "chain_cr
 #: placement translation 3, mass 1, centre of mass 3, inertia about it 9.
 CHAIN_STRIDE = 28
 
+#: numba options of every kernel: cached, numpy's division semantics (no Python zero
+#: checks), and the fast-math flags that keep inf/NaN semantics (the divergence check).
+JIT_OPTIONS = {"cache": True, "error_model": "numpy",
+               "fastmath": {"contract", "reassoc", "nsz", "arcp"}}
+_jit = njit(**JIT_OPTIONS)
+
 _AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
          "JointModelRZ": (0.0, 0.0, 1.0)}
 
@@ -114,7 +120,7 @@ def chain_from_arm(arm) -> np.ndarray:
 # ----------------------------------------------------------------------------------------
 # kernels; work arrays: R (n, 3, 3), o (n, 3), z (n, 3), and the end-effector pose
 # ----------------------------------------------------------------------------------------
-@njit(cache=True)
+@_jit
 def chain_fk(ch, n, q, R, o, z, xe, Re):
     """World frames of the joints and the end-effector pose, in place.
 
@@ -175,7 +181,7 @@ def chain_fk(ch, n, q, R, o, z, xe, Re):
                           + R[n - 1, r, 2] * ch[b + 6 + col])
 
 
-@njit(cache=True)
+@_jit
 def _body_inertias(ch, n, R, o, I6):
     """Spatial inertias at the base origin, ``I6[i] = [m, h (3), I_O (3x3 row-major)]``.
 
@@ -206,7 +212,20 @@ def _body_inertias(ch, n, R, o, I6):
                 I6[i, 4 + 3 * r + col] = val
 
 
-@njit(cache=True)
+@_jit
+def _body_masses(ch, n, R, o, I6):
+    """Only ``m`` and ``h = m c`` of :func:`_body_inertias` (enough for gravity)."""
+    for i in range(n):
+        b = CHAIN_STRIDE * i
+        m = ch[b + 15]
+        cl0, cl1, cl2 = ch[b + 16], ch[b + 17], ch[b + 18]
+        I6[i, 0] = m
+        I6[i, 1] = m * (o[i, 0] + R[i, 0, 0] * cl0 + R[i, 0, 1] * cl1 + R[i, 0, 2] * cl2)
+        I6[i, 2] = m * (o[i, 1] + R[i, 1, 0] * cl0 + R[i, 1, 1] * cl1 + R[i, 1, 2] * cl2)
+        I6[i, 3] = m * (o[i, 2] + R[i, 2, 0] * cl0 + R[i, 2, 1] * cl1 + R[i, 2, 2] * cl2)
+
+
+@_jit
 def _inertia_times(I6, i, v0, v1, v2, w0, w1, w2):
     """Spatial inertia ``I6[i]`` times the motion ``[v; w]``: (force, moment)."""
     m, h0, h1, h2 = I6[i, 0], I6[i, 1], I6[i, 2], I6[i, 3]
@@ -220,7 +239,7 @@ def _inertia_times(I6, i, v0, v1, v2, w0, w1, w2):
     return f0, f1, f2, n0, n1, n2
 
 
-@njit(cache=True)
+@_jit
 def chain_rnea(ch, n, o, z, I6, qd, qdd, gscale, tau, fbuf):
     """Inverse dynamics ``tau = M qdd + C qd + gscale g`` (RNEA), after :func:`chain_fk`
     and :func:`_body_inertias`; ``fbuf`` (n, 6) is work space."""
@@ -271,7 +290,7 @@ def chain_rnea(ch, n, o, z, I6, qd, qdd, gscale, tau, fbuf):
         tau[i] = s0 * F0 + s1 * F1 + s2 * F2 + zx * N0 + zy * N1 + zz * N2
 
 
-@njit(cache=True)
+@_jit
 def chain_crba(n, o, z, I6, M, Ic):
     """Joint-space inertia ``M`` (n, n) by the composite-rigid-body algorithm, in place;
     ``Ic`` (n, 13) is work space."""
@@ -294,7 +313,7 @@ def chain_crba(n, o, z, I6, M, Ic):
             M[j, i] = val
 
 
-@njit(cache=True)
+@_jit
 def _cholesky_solve(n, M, b, x):
     """Solve ``M x = b`` for symmetric positive-definite ``M`` (overwritten by its factor)."""
     for j in range(n):
@@ -320,7 +339,7 @@ def _cholesky_solve(n, M, b, x):
         x[i] = s / M[i, i]
 
 
-@njit(cache=True)
+@_jit
 def chain_gravity(ch, n, o, z, I6, g, w):
     """Gravity torque ``g(q)`` (n,) N m in place, after the kinematics; ``w`` (n, 3)
     receives ``w_i = sum_{j>=i} m_j (c_j - o_i)``, kg m."""
@@ -338,7 +357,7 @@ def chain_gravity(ch, n, o, z, I6, g, w):
         g[i] = -(z[i, 0] * c0 + z[i, 1] * c1 + z[i, 2] * c2)
 
 
-@njit(cache=True)
+@_jit
 def chain_gravity_jacobian(ch, n, z, w, G):
     """``G[i, k] = dg_i/dq_k`` (n, n) N m/rad in place, from :func:`chain_gravity`'s ``w``."""
     b = CHAIN_STRIDE * n
@@ -361,7 +380,91 @@ def chain_gravity_jacobian(ch, n, z, w, G):
                 G[i, k] = -(z[i, 0] * rg0 + z[i, 1] * rg1 + z[i, 2] * rg2)
 
 
-@njit(cache=True)
+@_jit
+def chain_aba(ch, n, o, z, I6, qd, tau, qdd, IA, pA, cb, U, du):
+    """Forward dynamics ``qdd = M^{-1} (tau - C qd - g)`` (n,) by the articulated-body
+    algorithm in base coordinates (no frame transforms), in place, after the kinematics.
+
+    Work space: ``IA`` (n, 6, 6), ``pA``, ``cb``, ``U`` (n, 6), ``du`` (n, 2).
+    """
+    b = CHAIN_STRIDE * n
+    v0 = v1 = v2 = w0 = w1 = w2 = 0.0
+    for i in range(n):
+        zx, zy, zz = z[i, 0], z[i, 1], z[i, 2]
+        ox, oy, oz = o[i, 0], o[i, 1], o[i, 2]
+        s0, s1, s2 = oy * zz - oz * zy, oz * zx - ox * zz, ox * zy - oy * zx
+        d = qd[i]
+        v0, v1, v2 = v0 + s0 * d, v1 + s1 * d, v2 + s2 * d
+        w0, w1, w2 = w0 + zx * d, w1 + zy * d, w2 + zz * d
+        sv0, sv1, sv2, sw0, sw1, sw2 = s0 * d, s1 * d, s2 * d, zx * d, zy * d, zz * d
+        cb[i, 0] = w1 * sv2 - w2 * sv1 + v1 * sw2 - v2 * sw1
+        cb[i, 1] = w2 * sv0 - w0 * sv2 + v2 * sw0 - v0 * sw2
+        cb[i, 2] = w0 * sv1 - w1 * sv0 + v0 * sw1 - v1 * sw0
+        cb[i, 3] = w1 * sw2 - w2 * sw1
+        cb[i, 4] = w2 * sw0 - w0 * sw2
+        cb[i, 5] = w0 * sw1 - w1 * sw0
+        h0, h1, h2, l0, l1, l2 = _inertia_times(I6, i, v0, v1, v2, w0, w1, w2)
+        pA[i, 0] = w1 * h2 - w2 * h1
+        pA[i, 1] = w2 * h0 - w0 * h2
+        pA[i, 2] = w0 * h1 - w1 * h0
+        pA[i, 3] = w1 * l2 - w2 * l1 + v1 * h2 - v2 * h1
+        pA[i, 4] = w2 * l0 - w0 * l2 + v2 * h0 - v0 * h2
+        pA[i, 5] = w0 * l1 - w1 * l0 + v0 * h1 - v1 * h0
+        m, hx, hy, hz = I6[i, 0], I6[i, 1], I6[i, 2], I6[i, 3]
+        for r in range(3):
+            for c in range(3):
+                IA[i, r, c] = m if r == c else 0.0
+                IA[i, 3 + r, 3 + c] = I6[i, 4 + 3 * r + c]
+        IA[i, 0, 3], IA[i, 0, 4], IA[i, 0, 5] = 0.0, hz, -hy
+        IA[i, 1, 3], IA[i, 1, 4], IA[i, 1, 5] = -hz, 0.0, hx
+        IA[i, 2, 3], IA[i, 2, 4], IA[i, 2, 5] = hy, -hx, 0.0
+        for r in range(3):
+            for c in range(3):
+                IA[i, 3 + r, c] = IA[i, c, 3 + r]
+    sv = np.empty(6)
+    for i in range(n - 1, -1, -1):
+        zx, zy, zz = z[i, 0], z[i, 1], z[i, 2]
+        ox, oy, oz = o[i, 0], o[i, 1], o[i, 2]
+        sv[0], sv[1], sv[2] = oy * zz - oz * zy, oz * zx - ox * zz, ox * zy - oy * zx
+        sv[3], sv[4], sv[5] = zx, zy, zz
+        d = 0.0
+        u = tau[i]
+        for r in range(6):
+            s = 0.0
+            for c in range(6):
+                s += IA[i, r, c] * sv[c]
+            U[i, r] = s
+            d += sv[r] * s
+            u -= sv[r] * pA[i, r]
+        dinv = 1.0 / d
+        du[i, 0], du[i, 1] = dinv, u
+        if i > 0:
+            ud = u * dinv
+            for r in range(6):
+                s = pA[i, r] + U[i, r] * ud
+                for c in range(6):
+                    ia = IA[i, r, c] - U[i, r] * U[i, c] * dinv
+                    IA[i - 1, r, c] += ia
+                    s += ia * cb[i, c]
+                pA[i - 1, r] += s
+    a = np.zeros(6)
+    a[0], a[1], a[2] = -ch[b + 12], -ch[b + 13], -ch[b + 14]
+    for i in range(n):
+        zx, zy, zz = z[i, 0], z[i, 1], z[i, 2]
+        ox, oy, oz = o[i, 0], o[i, 1], o[i, 2]
+        sv[0], sv[1], sv[2] = oy * zz - oz * zy, oz * zx - ox * zz, ox * zy - oy * zx
+        sv[3], sv[4], sv[5] = zx, zy, zz
+        s = 0.0
+        for r in range(6):
+            a[r] += cb[i, r]
+            s += U[i, r] * a[r]
+        acc = (du[i, 1] - s) * du[i, 0]
+        qdd[i] = acc
+        for r in range(6):
+            a[r] += sv[r] * acc
+
+
+@_jit
 def chain_jacobian(n, o, z, xe, J):
     """Geometric Jacobian (6, n) of the end-effector frame in base axes, in place."""
     for i in range(n):
@@ -372,7 +475,7 @@ def chain_jacobian(n, o, z, xe, J):
         J[3, i], J[4, i], J[5, i] = z[i, 0], z[i, 1], z[i, 2]
 
 
-@njit(cache=True)
+@_jit
 def chain_forward_dynamics(ch, n, q, qd, tau, qdd):
     """``qdd = M^{-1} (tau - C qd - g)`` (n,) rad/s^2 in place (CRBA, RNEA, Cholesky)."""
     R = np.empty((n, 3, 3))

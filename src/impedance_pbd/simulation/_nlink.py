@@ -1,4 +1,4 @@
-"""Closed-loop simulation of an n-joint flexible-joint arm (Pinocchio in a numpy loop).
+"""Closed-loop simulation of an n-joint flexible-joint arm (compiled, or Pinocchio in a loop).
 
 Plant (thesis (4.1)-(4.5) for n joints, :mod:`impedance_pbd.robots._flexible`):
 
@@ -14,9 +14,13 @@ feedback (4.9), continuous (evaluated at every integrator stage) or sampled
 Hunt-Crossley, friction).  Integrator: fixed-step Dormand-Prince (the
 thesis's ode5), the tableau of :data:`impedance_pbd.simulation.DORMAND_PRINCE`.
 
-This path is plain Python around Pinocchio's C++ algorithms (no numba kernel);
-its speed is measured by ``benchmarks/bench_nlink.py``.  The thesis's 2-joint
-arms keep their compiled simulator.
+Two engines compute the same trajectory (tests/test_nlink_kernel.py: 1e-9):
+``engine="compiled"`` (default) runs the whole loop in numba over the chain
+Pinocchio parses (:mod:`impedance_pbd.simulation._nlink_kernel`,
+:mod:`impedance_pbd.robots._chain`); ``engine="pinocchio"`` is plain Python
+around Pinocchio's C++ algorithms, the reference.  Their speeds are measured by
+``benchmarks/bench_nlink.py``.  The thesis's 2-joint arms keep their own
+compiled simulator.
 """
 
 from __future__ import annotations
@@ -317,7 +321,8 @@ class _Loop:
         return np.concatenate([qd, qdd, thd, thdd]), tau, tau_m
 
 
-def simulate_nlink(setup: NLinkSetup, refs: NLinkReferences, y0=None) -> NLinkResult:
+def simulate_nlink(setup: NLinkSetup, refs: NLinkReferences, y0=None,
+                   engine: str = "compiled") -> NLinkResult:
     """Simulate the n-joint flexible-joint arm in closed loop.
 
     Parameters
@@ -328,12 +333,17 @@ def simulate_nlink(setup: NLinkSetup, refs: NLinkReferences, y0=None) -> NLinkRe
     y0 : array_like, shape (4 n,), optional
         Initial ``[q, qd, theta, thetad]``; default the rest state
         (:func:`rest_state_nlink`) at the arm's ``home``.
+    engine : {"compiled", "pinocchio"}
+        The numba kernel (revolute serial chains) or Pinocchio in a numpy loop.
 
     Returns
     -------
     NLinkResult
     """
     import time
+
+    if engine not in ("compiled", "pinocchio"):
+        raise InputError(f"engine: expected 'compiled' or 'pinocchio', got {engine!r}")
 
     arm = setup.arm
     n = arm.dof
@@ -346,6 +356,8 @@ def simulate_nlink(setup: NLinkSetup, refs: NLinkReferences, y0=None) -> NLinkRe
         raise InputError(f"y0: expected shape ({4 * n},), got {y.shape}")
     if setup.hand is not None and refs.hand_position is None:
         raise InputError("references hand_position: expected the hand's path with a hand")
+    if engine == "compiled":
+        return _simulate_compiled(setup, refs, y)
     loop = _Loop(setup, refs)
     N, dt = refs.n_steps, setup.dt
     ratio = max(1, int(round(setup.control_period / dt)))
@@ -387,6 +399,96 @@ def simulate_nlink(setup: NLinkSetup, refs: NLinkReferences, y0=None) -> NLinkRe
                              f"(step too large for the stiffest mode?)")
     wall = time.perf_counter() - t0
     return NLinkResult(t=np.arange(N) * dt, rotation=rot, f_n=f_n, wall_time=wall, **out)
+
+
+def _compiled_inputs(setup: NLinkSetup, refs: NLinkReferences):
+    """The kernel's packed arguments (one numba specialisation: fixed types and ranks)."""
+    from impedance_pbd.robots._chain import chain_from_arm
+    from impedance_pbd.simulation._nlink_kernel import FLAG_INDEX
+
+    arm, gains = setup.arm, setup.gains
+    n = arm.dof
+    j = arm.joints
+    cache = getattr(arm, "_compiled_chain", None)
+    if cache is None:
+        cache = chain_from_arm(arm)
+        arm._compiled_chain = cache
+    one = np.ones(n)
+    jp = np.array([j.stiffness * one, j.damping * one, j.rotor_inertia * one,
+                   j.rotor_inertia / gains.scaling_for(arm), j.torque_limit * one,
+                   j.viscous_friction * one, j.coulomb_friction * one,
+                   j.smoothing_velocity * one], dtype=np.float64)
+    hand = setup.hand
+    g33 = np.array([gains.stiffness, gains.damping, gains.rotational_stiffness,
+                    gains.rotational_damping,
+                    hand.stiffness if hand is not None else np.zeros((3, 3)),
+                    hand.damping if hand is not None else np.zeros((3, 3))], dtype=np.float64)
+    thn = np.zeros(n) if refs.theta_null is None else np.asarray(refs.theta_null, float) * one
+    gn = np.array([gains.nullspace_stiffness * one, gains.nullspace_damping * one, thn])
+    env = setup.environment
+    env = env if env is not None and env.law is not None else None
+    ep = np.zeros(11)
+    fl = np.zeros(len(FLAG_INDEX), dtype=np.int64)
+    if env is not None:
+        law = env.law
+        ep[:3], ep[3:6] = env.plane.point, env.plane.normal
+        ep[6], ep[7] = law.stiffness, law.damping
+        ep[8] = float(getattr(law, "exponent", 1.0))
+        ep[9] = env.friction.coefficient
+        ep[10] = env.friction.regularization_velocity ** 2
+        fl[FLAG_INDEX["env"]] = 1
+        fl[FLAG_INDEX["hunt_crossley"]] = int(isinstance(law, HuntCrossley))
+        fl[FLAG_INDEX["unilateral"]] = int(bool(law.unilateral))
+    if gains.orientation and setup.law == "cartesian" and refs.rotation is None:
+        raise InputError("R_ref: expected a reference orientation with rotational gains")
+    if gains._null_k and setup.law == "cartesian" and refs.theta_null is None:
+        raise InputError("theta_null: expected a null-space rest configuration")
+    flags = {"cartesian": setup.law == "cartesian", "sampled": setup.timing == "sampled",
+             "ratio": max(1, int(round(setup.control_period / setup.dt))),
+             "iterations": -1 if setup.gravity_iterations is None
+             else int(setup.gravity_iterations),
+             "orientation": gains.orientation, "nullspace": gains.nullspace,
+             "null_k": gains._null_k, "hand": hand is not None,
+             "has_xd": refs.xd is not None, "has_stiffness": refs.stiffness is not None,
+             "has_damping": refs.damping is not None,
+             "has_hand_velocity": refs.hand_velocity is not None,
+             "friction": bool(j.friction_active)}
+    for k, v in flags.items():
+        fl[FLAG_INDEX[k]] = int(v)
+    d3, d33 = np.zeros((1, 3)), np.zeros((1, 3, 3))
+
+    def arr(v, dummy):
+        return dummy if v is None else np.ascontiguousarray(v, dtype=np.float64)
+
+    return (cache, n, fl, jp, g33, gn, ep, np.ascontiguousarray(refs.x), arr(refs.xd, d3),
+            arr(refs.stiffness, d33), arr(refs.damping, d33),
+            np.eye(3) if refs.rotation is None else arr(refs.rotation, None),
+            arr(refs.hand_position, d3), arr(refs.hand_velocity, d3))
+
+
+def _simulate_compiled(setup: NLinkSetup, refs: NLinkReferences, y: np.ndarray) -> NLinkResult:
+    import time
+
+    from impedance_pbd.simulation._nlink_kernel import run_nlink_kernel
+
+    args = _compiled_inputs(setup, refs)
+    n, N, dt = setup.arm.dof, refs.n_steps, float(setup.dt)
+    ca = np.zeros((6, 6))
+    for i, row in enumerate(DORMAND_PRINCE["a"]):
+        ca[i, :len(row)] = row
+    cb = np.array([DORMAND_PRINCE["b"], DORMAND_PRINCE["c"]], dtype=np.float64)
+    out_n, out_3 = np.zeros((6, N, n)), np.zeros((4, N, 3))
+    rot, f_n = np.zeros((N, 3, 3)), np.zeros(N)
+    t0 = time.perf_counter()
+    status = run_nlink_kernel(*args, y, dt, ca, cb, out_n, out_3, rot, f_n)
+    wall = time.perf_counter() - t0
+    if status >= 0:
+        raise InputError(f"simulate_nlink: the state diverged at t = {status * dt:.4f} s "
+                         f"(step too large for the stiffest mode?)")
+    return NLinkResult(t=np.arange(N) * dt, q=out_n[0], qd=out_n[1], theta=out_n[2],
+                       thetad=out_n[3], tau=out_n[4], tau_m=out_n[5], x=out_3[0], xd=out_3[1],
+                       rotation=rot, f_env=out_3[2], f_n=f_n, f_hand=out_3[3],
+                       wall_time=wall)
 
 
 def storage_function_nlink(setup: NLinkSetup, refs: NLinkReferences,

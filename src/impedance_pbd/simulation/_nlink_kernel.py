@@ -1,0 +1,406 @@
+"""Compiled n-joint flexible-joint closed loop (numba), the fast path of :func:`simulate_nlink`.
+
+The same model, law and integrator as the Pinocchio-in-the-loop path of
+:mod:`impedance_pbd.simulation._nlink`, step for step (tests/test_nlink_kernel.py
+checks the two trajectories agree to 1e-9):
+
+* plant (4.1)-(4.5) per joint: ``tau = K (theta - q) + D (thetad - qd)``,
+  ``qdd = M^{-1} (tau + J^T f - C qd - g)`` by the compiled chain
+  (:mod:`impedance_pbd.robots._chain`: RNEA, CRBA, Cholesky),
+  ``thetadd = (tau_m - tau_f(thetad) - tau) / B``;
+* contact: a plane with Kelvin-Voigt or Hunt-Crossley normal force and
+  regularised Coulomb friction; the virtual hand's spring-damper;
+* controller: the 6-D Cartesian impedance law at ``q_bar(theta)`` with the
+  null-space term and joint-torque feedback (4.9)
+  (:func:`impedance_pbd.control.cartesian_input_n`), or zero-gravity mode,
+  sampled every ``ratio`` steps with zero-order hold or continuous;
+* fixed-step Dormand-Prince (ode5), tableau of
+  :data:`impedance_pbd.simulation.DORMAND_PRINCE`.
+
+One numba specialisation (every argument a float64/int64 array of fixed rank,
+optional inputs as flags plus dummy arrays), cached on disk.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from impedance_pbd.robots._chain import (
+    JIT_OPTIONS,
+    _body_inertias,
+    _body_masses,
+    chain_aba,
+    chain_fk,
+    chain_gravity,
+    chain_gravity_jacobian,
+    chain_jacobian,
+)
+
+__all__ = ["run_nlink_kernel", "FLAG_INDEX"]
+
+_jit = njit(**JIT_OPTIONS)
+
+#: Positions of the integer options in the kernel's flag array.
+FLAG_INDEX = {name: i for i, name in enumerate((
+    "cartesian", "sampled", "ratio", "iterations", "orientation", "nullspace", "null_k",
+    "env", "hunt_crossley", "unilateral", "hand", "has_xd", "has_stiffness", "has_damping",
+    "has_hand_velocity", "friction"))}
+
+
+@_jit
+def _solve_lu(n, A, B, m):
+    """Solve ``A X = B`` in place (A (n, n) overwritten, B (n, m) becomes X), partial pivoting."""
+    for c in range(n):
+        p = c
+        big = abs(A[c, c])
+        for r in range(c + 1, n):
+            if abs(A[r, c]) > big:
+                big = abs(A[r, c])
+                p = r
+        if p != c:
+            for k in range(n):
+                A[c, k], A[p, k] = A[p, k], A[c, k]
+            for k in range(m):
+                B[c, k], B[p, k] = B[p, k], B[c, k]
+        for r in range(c + 1, n):
+            f = A[r, c] / A[c, c]
+            if f != 0.0:
+                for k in range(c + 1, n):
+                    A[r, k] -= f * A[c, k]
+                for k in range(m):
+                    B[r, k] -= f * B[c, k]
+    for c in range(n - 1, -1, -1):
+        for k in range(m):
+            s = B[c, k]
+            for j in range(c + 1, n):
+                s -= A[c, j] * B[j, k]
+            B[c, k] = s / A[c, c]
+
+
+@_jit
+def _project(n, m, Bm, S, v, out, Y):
+    """``out = v - Jt^T (Jt Jt^T)^{-1} Jt v`` with ``Jt^T = Bm[:, :m]`` and ``S[:m, :m] =
+    Jt Jt^T`` (copied into ``Y`` for the elimination)."""
+    for a in range(m):
+        for b in range(m):
+            Y[a, b] = S[a, b]
+        s = 0.0
+        for i in range(n):
+            s += Bm[i, a] * v[i]
+        Y[a, 6] = s
+    _solve_lu(m, Y[:, :m], Y[:, 6:], 1)
+    for i in range(n):
+        s = 0.0
+        for a in range(m):
+            s += Bm[i, a] * Y[a, 6]
+        out[i] = v[i] - s
+
+
+@_jit
+def _quat_error(R, Rr):
+    """Unit quaternion (eta, eps) of ``Rr^T R`` with eta >= 0 (Shepperd), as
+    :func:`impedance_pbd.control.quaternion_error`."""
+    Re = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            Re[i, j] = Rr[0, i] * R[0, j] + Rr[1, i] * R[1, j] + Rr[2, i] * R[2, j]
+    tr = Re[0, 0] + Re[1, 1] + Re[2, 2]
+    best, i = tr, 0
+    for a in range(3):
+        if Re[a, a] > best:
+            best, i = Re[a, a], a + 1
+    eps = np.zeros(3)
+    if i == 0:
+        eta = 0.5 * np.sqrt(max(1.0 + tr, 0.0))
+        s = 0.25 / eta
+        eps[0] = s * (Re[2, 1] - Re[1, 2])
+        eps[1] = s * (Re[0, 2] - Re[2, 0])
+        eps[2] = s * (Re[1, 0] - Re[0, 1])
+    else:
+        a = i - 1
+        b, c = (a + 1) % 3, (a + 2) % 3
+        ea = 0.5 * np.sqrt(max(1.0 + 2.0 * Re[a, a] - tr, 0.0))
+        s = 0.25 / ea
+        eta = s * (Re[c, b] - Re[b, c])
+        eps[a] = ea
+        eps[b] = s * (Re[b, a] + Re[a, b])
+        eps[c] = s * (Re[c, a] + Re[a, c])
+    if eta < 0.0:
+        eta = -eta
+        for a in range(3):
+            eps[a] = -eps[a]
+    return eta, eps
+
+
+@_jit
+def _kinematics(ch, n, q, R, o, z, xe, Re, I6):
+    chain_fk(ch, n, q, R, o, z, xe, Re)
+    _body_inertias(ch, n, R, o, I6)
+
+
+@_jit
+def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr_all, xdr_all, Ks, Ds, Rr,
+             tau_m, R, o, z, xe, Re, I6, gq, w, G, J, A, Bm, u, qb, qn, wv, P, Y, S):
+    """Motor torque of the law at step ``k`` + fraction ``c`` (cartesian_input_n and
+    motor_torque_n, clipped to the torque limit), into ``tau_m``."""
+    N = xr_all.shape[0]
+    K = jp[0]
+    # q_bar(theta): fixed point q = theta - K^{-1} g(q) (5.10)-(5.11); the convergent
+    # iteration starts from the previous call's q_bar (qb holds it; same fixed point)
+    # (qb[n:] the theta of that call: the guess q_bar + theta - theta_prev)
+    if fl[3] >= 0 or not np.isfinite(qb[0]):
+        for i in range(n):
+            qb[i] = th[i]
+    else:
+        for i in range(n):
+            qb[i] += th[i] - qb[n + i]
+    for i in range(n):
+        qb[n + i] = th[i]
+    n_it = 100 if fl[3] < 0 else fl[3]
+    for _ in range(n_it):
+        chain_fk(ch, n, qb, R, o, z, xe, Re)
+        _body_masses(ch, n, R, o, I6)
+        chain_gravity(ch, n, o, z, I6, gq, w)
+        dmax, dmin = -np.inf, np.inf
+        for i in range(n):
+            qn[i] = th[i] - gq[i] / K[i]
+            d = qn[i] - qb[i]
+            dmax = max(dmax, d)
+            dmin = min(dmin, d)
+            qb[i] = qn[i]
+        if fl[3] < 0 and max(dmax, -dmin) < 1e-14:
+            break
+    chain_fk(ch, n, qb, R, o, z, xe, Re)
+    _body_masses(ch, n, R, o, I6)
+    chain_gravity(ch, n, o, z, I6, gq, w)
+    for i in range(n):
+        u[i] = gq[i]
+    if fl[0] == 1:
+        chain_gravity_jacobian(ch, n, z, w, G)
+        chain_jacobian(n, o, z, xe, J)
+        # J_bar = J A^{-1}, A = I + K^{-1} G: solve A^T J_bar^T = J^T
+        for i in range(n):
+            for j in range(n):
+                A[j, i] = G[i, j] / K[i] + (1.0 if i == j else 0.0)
+            for r in range(6):
+                Bm[i, r] = J[r, i]
+        _solve_lu(n, A, Bm, 6)  # Bm = J_bar^T (n, 6)
+        for r in range(6):
+            s = 0.0
+            for i in range(n):
+                s += Bm[i, r] * thd[i]
+            wv[r] = s
+        kk = min(k + 1, N - 1)
+        F = np.zeros(6)
+        for a in range(3):
+            S[0, a] = xe[a] - (xr_all[k, a] + c * (xr_all[kk, a] - xr_all[k, a]))
+            xd_a = 0.0
+            if fl[11] == 1:
+                xd_a = xdr_all[k, a] + c * (xdr_all[kk, a] - xdr_all[k, a])
+            S[1, a] = wv[a] - xd_a
+        for a in range(3):
+            s = 0.0
+            for b in range(3):
+                if fl[12] == 1:
+                    kx = Ks[k, a, b] + c * (Ks[kk, a, b] - Ks[k, a, b])
+                else:
+                    kx = g33[0, a, b]
+                if fl[13] == 1:
+                    dx = Ds[k, a, b] + c * (Ds[kk, a, b] - Ds[k, a, b])
+                else:
+                    dx = g33[1, a, b]
+                s += -kx * S[0, b] - dx * S[1, b]
+            F[a] = s
+        if fl[4] == 1:
+            eta, eps = _quat_error(Re, Rr)
+            ke = np.empty(3)
+            for a in range(3):
+                ke[a] = g33[2, a, 0] * eps[0] + g33[2, a, 1] * eps[1] + g33[2, a, 2] * eps[2]
+            # t = 2 (eta I - [eps]) K_o eps
+            t0 = 2.0 * (eta * ke[0] - (eps[1] * ke[2] - eps[2] * ke[1]))
+            t1 = 2.0 * (eta * ke[1] - (eps[2] * ke[0] - eps[0] * ke[2]))
+            t2 = 2.0 * (eta * ke[2] - (eps[0] * ke[1] - eps[1] * ke[0]))
+            for a in range(3):
+                F[3 + a] = (-(Re[a, 0] * t0 + Re[a, 1] * t1 + Re[a, 2] * t2)
+                            - (g33[3, a, 0] * wv[3] + g33[3, a, 1] * wv[4]
+                               + g33[3, a, 2] * wv[5]))
+        for i in range(n):
+            s = 0.0
+            for r in range(6):
+                s += Bm[i, r] * F[r]
+            u[i] += s
+        if fl[5] == 1:
+            # P v = v - Jt^T (Jt Jt^T)^{-1} Jt v with Jt = J_bar[:m] (never formed)
+            m = 6 if fl[4] == 1 else 3
+            for a in range(m):
+                for b in range(m):
+                    s = 0.0
+                    for i in range(n):
+                        s += Bm[i, a] * Bm[i, b]
+                    S[a, b] = s
+            _project(n, m, Bm, S, thd, qn, Y)
+            for i in range(n):
+                qn[i] = -gn[1, i] * qn[i]
+                if fl[6] == 1:
+                    qn[i] -= gn[0, i] * (th[i] - gn[2, i])
+            _project(n, m, Bm, S, qn, P[0], Y)
+            for i in range(n):
+                u[i] += P[0, i]
+    for i in range(n):
+        r = jp[3, i]
+        v = r * u[i] + (1.0 - r) * tau[i]
+        lim = jp[4, i]
+        tau_m[i] = min(max(v, -lim), lim)
+
+
+@_jit
+def _contact(ep, fl, x, xd, f):
+    """Reaction of the plane on the end-effector into ``f`` (3,), N; returns the normal
+    force, N (Environment.force_on_robot for one sample)."""
+    f[0] = f[1] = f[2] = 0.0
+    nx, ny, nz = ep[3], ep[4], ep[5]
+    delta = (ep[0] - x[0]) * nx + (ep[1] - x[1]) * ny + (ep[2] - x[2]) * nz
+    if delta < 0.0:
+        return 0.0
+    vn = xd[0] * nx + xd[1] * ny + xd[2] * nz
+    if fl[8] == 1:
+        de = delta ** ep[8]
+        fn = ep[6] * de - ep[7] * de * vn
+    else:
+        fn = ep[6] * delta - ep[7] * vn
+    if fl[9] == 1 and fn < 0.0:
+        fn = 0.0
+    f[0], f[1], f[2] = fn * nx, fn * ny, fn * nz
+    if ep[9] > 0.0:
+        v0, v1, v2 = xd[0] - vn * nx, xd[1] - vn * ny, xd[2] - vn * nz
+        s = ep[9] * fn / np.sqrt(v0 * v0 + v1 * v1 + v2 * v2 + ep[10])
+        f[0] -= s * v0
+        f[1] -= s * v1
+        f[2] -= s * v2
+    return fn
+
+
+@_jit
+def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0, dt,
+                     ca, cb, out_n, out_3, rot, f_n):
+    """Integrate the closed loop over ``xr.shape[0]`` steps; returns -1, or the step at
+    which the state stopped being finite.
+
+    ``out_n`` (6, N, n): q, qd, theta, thetad, tau, tau_m; ``out_3`` (4, N, 3): x, xd,
+    f_env, f_hand; ``rot`` (N, 3, 3); ``f_n`` (N,).
+    """
+    N = xr.shape[0]
+    ny = 4 * n
+    R, o, z = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3))
+    xe, Re, I6 = np.empty(3), np.empty((3, 3)), np.empty((n, 13))
+    h = np.empty(n)
+    gq, w, G, J = np.empty(n), np.empty((n, 3)), np.empty((n, n)), np.empty((6, n))
+    A, Bm, u, qn = np.empty((n, n)), np.empty((n, 6)), np.empty(n), np.empty(n)
+    qb = np.full(2 * n, np.nan)  # q_bar and theta of the previous control call
+    IA, pA, cA, UA, du = (np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6)),
+                          np.empty((n, 6)), np.empty((n, 2)))
+    wv, P, Y, S = np.empty(6), np.empty((n, n)), np.empty((6, 7)), np.empty((6, 6))
+    xd, fc, fh = np.empty(3), np.empty(3), np.empty(3)
+    ks = np.empty((6, ny))
+    y = y0.copy()
+    yi = np.empty(ny)
+    tau, tau_m, held, qdd = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    K, D, B = jp[0], jp[1], jp[2]
+    ratio = fl[2]
+    for k in range(N):
+        if fl[1] == 1 and k % ratio == 0:
+            for i in range(n):
+                tau[i] = K[i] * (y[2 * n + i] - y[i]) + D[i] * (y[3 * n + i] - y[n + i])
+            _control(ch, n, fl, jp, g33, gn, k, 0.0, y[2 * n:3 * n], y[3 * n:], tau, xr, xdr,
+                     Ks, Ds, Rr, held, R, o, z, xe, Re, I6, gq, w, G, J, A, Bm, u, qb, qn, wv,
+                     P, Y, S)
+        for st in range(6):
+            if st == 0:
+                for j in range(ny):
+                    yi[j] = y[j]
+            else:
+                for j in range(ny):
+                    s = 0.0
+                    for m in range(st):
+                        s += ca[st, m] * ks[m, j]
+                    yi[j] = y[j] + dt * s
+            c = cb[1, st]
+            q, qd = yi[:n], yi[n:2 * n]
+            th, thd = yi[2 * n:3 * n], yi[3 * n:]
+            for i in range(n):
+                tau[i] = K[i] * (th[i] - q[i]) + D[i] * (thd[i] - qd[i])
+            if fl[1] == 1:
+                for i in range(n):
+                    tau_m[i] = held[i]
+            else:
+                _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr, xdr, Ks, Ds, Rr,
+                         tau_m, R, o, z, xe, Re, I6, gq, w, G, J, A, Bm, u, qb, qn, wv, P, Y,
+                         S)
+            _kinematics(ch, n, q, R, o, z, xe, Re, I6)
+            chain_jacobian(n, o, z, xe, J)
+            for a in range(3):
+                s = 0.0
+                for i in range(n):
+                    s += J[a, i] * qd[i]
+                xd[a] = s
+            fn = 0.0
+            fc[0] = fc[1] = fc[2] = 0.0
+            fh[0] = fh[1] = fh[2] = 0.0
+            if fl[7] == 1:
+                fn = _contact(ep, fl, xe, xd, fc)
+            if fl[10] == 1:
+                for a in range(3):
+                    if c == 0.0 or k + 1 >= N:
+                        p = hp[k, a]
+                    else:
+                        p = hp[k, a] + c * (hp[k + 1, a] - hp[k, a])
+                    S[0, a] = p - xe[a]
+                    S[1, a] = (hv[k, a] if fl[14] == 1 else 0.0) - xd[a]
+                for a in range(3):
+                    fh[a] = (g33[4, a, 0] * S[0, 0] + g33[4, a, 1] * S[0, 1]
+                             + g33[4, a, 2] * S[0, 2]
+                             + g33[5, a, 0] * S[1, 0] + g33[5, a, 1] * S[1, 1]
+                             + g33[5, a, 2] * S[1, 2])
+            # qdd = M^{-1} (tau + J^T f - C qd - g), articulated-body algorithm
+            f0, f1, f2 = fc[0] + fh[0], fc[1] + fh[1], fc[2] + fh[2]
+            for i in range(n):
+                h[i] = tau[i] + (J[0, i] * f0 + J[1, i] * f1 + J[2, i] * f2)
+            chain_aba(ch, n, o, z, I6, qd, h, qdd, IA, pA, cA, UA, du)
+            for i in range(n):
+                ks[st, i] = qd[i]
+                ks[st, n + i] = qdd[i]
+                ks[st, 2 * n + i] = thd[i]
+                fr = 0.0
+                if fl[15] == 1:
+                    fr = jp[5, i] * thd[i] + jp[6, i] * np.tanh(thd[i] / jp[7, i])
+                ks[st, 3 * n + i] = (tau_m[i] - fr - tau[i]) / B[i]
+            if st == 0:
+                for i in range(n):
+                    out_n[0, k, i] = q[i]
+                    out_n[1, k, i] = qd[i]
+                    out_n[2, k, i] = th[i]
+                    out_n[3, k, i] = thd[i]
+                    out_n[4, k, i] = tau[i]
+                    out_n[5, k, i] = tau_m[i]
+                for a in range(3):
+                    out_3[0, k, a] = xe[a]
+                    out_3[1, k, a] = xd[a]
+                    out_3[2, k, a] = -fc[a]
+                    out_3[3, k, a] = fh[a]
+                    for b in range(3):
+                        rot[k, a, b] = Re[a, b]
+                f_n[k] = fn
+                if k == N - 1:
+                    return -1
+        ok = True
+        for j in range(ny):
+            s = 0.0
+            for m in range(6):
+                s += cb[0, m] * ks[m, j]
+            y[j] = y[j] + dt * s
+            if not np.isfinite(y[j]):
+                ok = False
+        if not ok:
+            return k + 1
+    return -1
