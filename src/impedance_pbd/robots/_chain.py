@@ -51,7 +51,7 @@ CHAIN_STRIDE = 28
 #: numba options of every kernel: cached, numpy's division semantics (no Python zero
 #: checks), and the fast-math flags that keep inf/NaN semantics (the divergence check).
 JIT_OPTIONS = {"cache": True, "error_model": "numpy",
-               "fastmath": {"contract", "reassoc", "nsz", "arcp"}}
+               "fastmath": False}
 _jit = njit(**JIT_OPTIONS)
 
 _AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
