@@ -338,6 +338,10 @@ def parse_task(text: str, where: str = "<string>") -> TaskScenario:
     if "task" not in data:
         raise InputError(f"{where}: not a task scenario (no [task] table); simulation "
                          f"scenarios run with 'impedance-pbd simulate'")
+    from impedance_pbd.pipeline._arm_task import is_arm_task, parse_arm_task
+
+    if is_arm_task(data):  # a 3-D task on an arm from a URDF (pipeline/_arm_task.py)
+        return parse_arm_task(data, where)
     task = parse_table(TaskScenario, data, where)
     check_reach(task, where)
     return task
