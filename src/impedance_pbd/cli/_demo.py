@@ -36,6 +36,9 @@ def register(subparsers) -> None:
     p.add_argument("--no-interactive", action="store_true",
                    help="leave the interactive (plotly) figures out of report.html "
                         "(about 4.7 MB smaller; default: include them)")
+    p.add_argument("--urdf", metavar="FILE", help="3-D tasks: run on this serial arm's URDF "
+                   "instead of the task's (with --ee-frame)")
+    p.add_argument("--ee-frame", metavar="NAME", help="end-effector frame of --urdf")
     add_output_options(p)
     p.set_defaults(func=run_demo)
 
@@ -95,6 +98,10 @@ def run_demo(args: argparse.Namespace) -> int:
     configure(args)
     start = time.perf_counter()
     task = load_task(args.scenario)
+    if getattr(task, "is_arm", False) or args.urdf or args.ee_frame:
+        from impedance_pbd.pipeline._arm_task import run_arm_demo
+
+        return run_arm_demo(args, task, start)
     with Stages(_n_stages(task), quiet=args.quiet) as say:
         say.start = start
         say(f"task {task.name}: {task.task.description}")

@@ -38,7 +38,7 @@ from impedance_pbd.config._validate import parse_table, spec
 from impedance_pbd.errors import InputError
 
 __all__ = ["ArmTaskScenario", "parse_arm_task", "is_arm_task", "run_arm_task",
-           "ArmTaskResult", "write_arm_outputs", "arm_from_urdf"]
+           "ArmTaskResult", "write_arm_outputs", "arm_from_urdf", "run_arm_demo"]
 
 ROBOTS = ("panda", "urdf")
 
@@ -109,8 +109,9 @@ class ArmDesignSpec:
     k_p: float = field(default=5000.0, metadata=spec("float", minimum=0.0,
                                                      exclusive_minimum=True, unit="N/m"))
     damping_ratio: float = field(default=0.8, metadata=spec("float", minimum=0.0))
-    design_mass: float = field(default=3.0, metadata=spec("float", minimum=0.0,
-                                                          exclusive_minimum=True, unit="kg"))
+    design_mass: float = field(default=0.0, metadata=spec(
+        "float", minimum=0.0, unit="kg", doc="mass of D = 2 zeta sqrt(k m); 0: the arm's "
+        "apparent Cartesian mass along each direction"))
     setpoint_ramp: float = field(default=0.2, metadata=spec("float", minimum=0.0, unit="s"))
     settle: float = field(default=0.5, metadata=spec("float", minimum=0.0, unit="s"))
     orientation_stiffness: float = field(default=150.0, metadata=spec(
@@ -343,6 +344,18 @@ def _demonstrate(task, arm, table, xh):
     return sim, log, R0
 
 
+def apparent_masses(arm, q, normal) -> tuple[float, float]:
+    """The arm's apparent Cartesian mass at ``q`` (n,), kg, along ``normal`` (3,) and the
+    mean of the two directions across it: ``Lambda = (J (M + B)^{-1} J^T)^{-1}`` with the
+    rotor inertias B added to the link inertia (rigid joints, translation only)."""
+    J = arm.jacobian(q)
+    Lam = np.linalg.inv(J @ np.linalg.solve(arm.mass_matrix(q) + np.diag(arm.rotor_inertia),
+                                            J.T))
+    n = np.asarray(normal, dtype=float)
+    P = np.eye(3) - np.outer(n, n)
+    return float(n @ Lam @ n), float(0.5 * np.trace(P @ Lam @ P))
+
+
 def _limit_warnings(arm, q: np.ndarray, where: str) -> list[str]:
     lim = arm.limits
     out = []
@@ -422,8 +435,12 @@ def run_arm_task(task: ArmTaskScenario, progress=None) -> ArmTaskResult:
     t = log.t
     Kx = stiffness_design(normal, d.k_f, d.k_p)
     P = np.outer(normal, normal)
-    m = d.design_mass
-    Dx = 2 * d.damping_ratio * (np.sqrt(d.k_f * m) * P + np.sqrt(d.k_p * m) * (np.eye(3) - P))
+    if d.design_mass > 0:
+        m_n = m_t = d.design_mass
+    else:  # apparent mass (J (M + B)^{-1} J^T)^{-1} at the contact's middle, rigid joints
+        m_n, m_t = apparent_masses(arm, sim.q[(seg.start_index + seg.end_index) // 2], normal)
+    Dx = 2 * d.damping_ratio * (np.sqrt(d.k_f * m_n) * P
+                                + np.sqrt(d.k_p * m_t) * (np.eye(3) - P))
     ramp = max(d.setpoint_ramp, dt)
     w = np.clip(np.minimum(t - seg.start_time, seg.end_time - t) / ramp, 0.0, 1.0)
     x_demo = log.position
@@ -515,7 +532,8 @@ def run_arm_task(task: ArmTaskScenario, progress=None) -> ArmTaskResult:
         "plan": {"k_f": d.k_f, "k_p": d.k_p, "damping": Dx.tolist(),
                  "orientation_stiffness": d.orientation_stiffness,
                  "orientation_damping": d.orientation_damping,
-                 "nullspace_damping": d.nullspace_damping, "window_s": [a0, a1]},
+                 "nullspace_damping": d.nullspace_damping, "window_s": [a0, a1],
+                 "design_mass_kg": [m_n, m_t]},
         "replays": replays, "acceptance": acceptance, "warnings": warnings,
     }
     timings["total"] = time.perf_counter() - t0
@@ -584,3 +602,53 @@ def write_arm_outputs(result: ArmTaskResult, stage, say=None) -> dict:
             rep.paragraph(w)
     atomic_write_text(stage / "report.html", rep.render())
     return s
+
+
+def run_arm_demo(args, task, start: float) -> int:
+    """``impedance-pbd demo`` for a 3-D task (``--urdf FILE --ee-frame NAME`` optional)."""
+    import dataclasses
+    import logging
+    from pathlib import Path
+
+    from impedance_pbd._io import staged_dir
+    from impedance_pbd.cli._output import Stages, compile_notice
+
+    if bool(args.urdf) != bool(args.ee_frame):
+        raise InputError("--urdf and --ee-frame: expected both (the URDF and its "
+                         "end-effector frame)")
+    if not getattr(task, "is_arm", False):
+        raise InputError(f"--urdf: task {task.name!r} is a 2-D task on the thesis's arms; "
+                         f"--urdf applies to 3-D tasks (e.g. --scenario wipe-panda)")
+    if args.urdf:
+        import os
+
+        if not os.path.isfile(args.urdf):
+            raise InputError(f"--urdf: no such file {args.urdf!r}")
+        info = dataclasses.replace(task.task, robot="urdf")
+        task = dataclasses.replace(task, task=info,
+                                   arm=arm_from_urdf(os.path.abspath(args.urdf), args.ee_frame,
+                                                     task.arm))
+    n_stages = 2 + 1 + len(task.perturbation) + 3
+    log = logging.getLogger("impedance_pbd.cli")
+    with Stages(n_stages, quiet=args.quiet) as say:
+        say.start = start
+        say(f"task {task.name}: {task.task.description}")
+        compile_notice(modules=("impedance_pbd.perception._kernel",
+                                "impedance_pbd.simulation._nlink_kernel",
+                                "impedance_pbd.robots._chain"))
+        out = Path(args.out)
+        extra = [args.scenario, args.urdf]
+        with staged_dir(out, extra) as stage:
+            result = run_arm_task(task, progress=say)
+            summary = write_arm_outputs(result, stage, say)
+        say("done")
+    for name, ev in summary["replays"].items():
+        log.info("  %9s: mean normal force %.3g N (demonstrated %.3g N); tangential error "
+                 "max %.3g mm; orientation error max %.3g deg; contact losses %d", name,
+                 ev["mean_normal_force_N"], ev["demonstrated_mean_normal_force_N"],
+                 ev["tangential_error_max_mm"], ev["orientation_error_max_deg"],
+                 ev["contact_losses"])
+    for w in summary["warnings"]:
+        log.warning("%s", w)
+    log.info("report: %s", out / "report.html")
+    return 0
