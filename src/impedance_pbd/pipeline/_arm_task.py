@@ -226,6 +226,11 @@ def build_arm(task: ArmTaskScenario, where: str | None = None):
         lo, hi = arm.limits.lower, arm.limits.upper
         arm.home = np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi), 0.0)
     assert isinstance(arm.joints, FlexibleJoints)
+    sv = np.linalg.svd(arm.geometric_jacobian(arm.home), compute_uv=False)
+    if arm.dof < 6 or sv[-1] < 1e-2 * sv[0]:
+        raise InputError(f"{where}: the home pose {np.round(arm.home, 4).tolist()} rad is "
+                         f"singular for a 6-D task (Jacobian singular values "
+                         f"{np.round(sv, 4).tolist()}); give [arm.robot] home")
     return arm
 
 
