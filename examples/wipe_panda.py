@@ -16,7 +16,8 @@
 4. Replay with the 6-D Cartesian impedance law (1 kHz sampled) on the nominal
    table and on one lowered by 2 cm; the force drop is compared with (6.7)-(6.8).
 
-Takes about a minute on one core (Pinocchio in a numpy loop, ~1.4x real time).
+Takes about 15 s on one core (the compiled n-joint simulator); the built-in task
+`impedance-pbd demo --scenario wipe-panda` is the tuned version (k_p = 5000 N/m).
 """
 
 from __future__ import annotations

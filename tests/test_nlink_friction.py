@@ -5,7 +5,7 @@ With ``tau_m = B B_th^{-1} u + (I - B B_th^{-1}) tau`` the motor equation
 tau = u``: the friction torque reaches the outer loop divided by ``B / B_th``.
 In a slow (quasi-static) motion the tracking error it causes is that torque
 through the closed loop's static compliance, so the friction-induced error
-shrinks by the same factor (docs/theory.md §4, (4.9)).  Checked on the Panda
+shrinks by the same factor (docs/theory.md §4.8, (4.9)).  Checked on the Panda
 (7 flexible joints, compiled simulator) against the closed-form ratio B/B_th,
 for a friction small enough (1.7 mm RMS effect) that the motion it perturbs is
 the same; the thesis's 2.2 is one of the ratios.

@@ -1,4 +1,4 @@
-"""Cartesian impedance for n-joint flexible-joint arms (docs/theory.md §4 for n joints).
+"""Cartesian impedance for n-joint flexible-joint arms (docs/theory.md §4.8).
 
 The law of (4.23)-(4.24) with joint-torque feedback (4.9), generalised from the
 thesis's two joints to an n-joint :class:`impedance_pbd.robots.UrdfArm` and

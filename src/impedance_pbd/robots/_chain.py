@@ -26,7 +26,7 @@ base origin (Featherstone, *Rigid Body Dynamics Algorithms*, 2008, ch. 2-6),
 * gravity ``g_i = -z_i . (w_i x g)`` with ``w_i = sum_{j>=i} m_j (c_j - o_i)``
   and its exact derivative ``dg_i/dq_k = z_i . (w_i x (z_k x g))`` (k < i),
   ``-z_i . ((z_k x w_k) x g)`` (k >= i), used by ``q_bar(theta)``'s Jacobian
-  (docs/theory.md §4, (5.10)-(5.11));
+  (docs/theory.md §3.4, §4.8, (5.10)-(5.11));
 * the end-effector frame's pose and its 6 x n geometric Jacobian in the base
   axes (Pinocchio's ``LOCAL_WORLD_ALIGNED``).
 
