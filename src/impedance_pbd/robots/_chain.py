@@ -49,9 +49,8 @@ __all__ = ["CHAIN_STRIDE", "chain_from_arm", "chain_fk", "chain_rnea", "chain_cr
 CHAIN_STRIDE = 28
 
 #: numba options of every kernel: cached, numpy's division semantics (no Python zero
-#: checks), and the fast-math flags that keep inf/NaN semantics (the divergence check).
-JIT_OPTIONS = {"cache": True, "error_model": "numpy",
-               "fastmath": False}
+#: checks); IEEE arithmetic (fast-math measured no faster here).
+JIT_OPTIONS = {"cache": True, "error_model": "numpy", "fastmath": False}
 _jit = njit(**JIT_OPTIONS)
 
 _AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
@@ -128,6 +127,35 @@ def chain_fk(ch, n, q, R, o, z, xe, Re):
     ``z[i]`` (3,) its axis in the base frame; ``xe`` (3,) m and ``Re`` (3, 3) the
     end-effector frame.
     """
+    sn, cs = np.empty(n), np.empty(n)
+    for i in range(n):
+        sn[i], cs[i] = np.sin(q[i]), np.cos(q[i])
+    chain_fk_sc(ch, n, sn, cs, R, o, z, xe, Re)
+
+
+@_jit
+def shifted_sin_cos(n, s0, c0, q0, q, sn, cs):
+    """``sin q``, ``cos q`` (n,) from ``s0 = sin q0``, ``c0 = cos q0`` by angle addition.
+
+    For ``|q - q0| < 0.05`` rad the sine and cosine of the difference come from their
+    Taylor series to the 7th/8th power (truncation below 2e-15 relative, far below
+    for the simulator's steps of milliradians); otherwise directly.
+    """
+    for i in range(n):
+        d = q[i] - q0[i]
+        if abs(d) < 0.05:
+            d2 = d * d
+            sd = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0)))
+            cd = 1.0 - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0)))
+            sn[i] = s0[i] * cd + c0[i] * sd
+            cs[i] = c0[i] * cd - s0[i] * sd
+        else:
+            sn[i], cs[i] = np.sin(q[i]), np.cos(q[i])
+
+
+@_jit
+def chain_fk_sc(ch, n, sn, cs, R, o, z, xe, Re):
+    """:func:`chain_fk` from the joints' sines ``sn`` and cosines ``cs`` (n,)."""
     r00, r01, r02, r10, r11, r12, r20, r21, r22 = 1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0
     p0, p1, p2 = 0.0, 0.0, 0.0
     for i in range(n):
@@ -152,7 +180,7 @@ def chain_fk(ch, n, q, R, o, z, xe, Re):
         z[i, 1] = a10 * ax + a11 * ay + a12 * az
         z[i, 2] = a20 * ax + a21 * ay + a22 * az
         # E = exp([a] q) = c I + s [a] + (1 - c) a a^T (Rodrigues)
-        s, c = np.sin(q[i]), np.cos(q[i])
+        s, c = sn[i], cs[i]
         v = 1.0 - c
         e00, e01, e02 = c + v * ax * ax, v * ax * ay - s * az, v * ax * az + s * ay
         e10, e11, e12 = v * ay * ax + s * az, c + v * ay * ay, v * ay * az - s * ax

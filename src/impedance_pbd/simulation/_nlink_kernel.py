@@ -31,10 +31,11 @@ from impedance_pbd.robots._chain import (
     _body_inertias,
     _body_masses,
     chain_aba,
-    chain_fk,
+    chain_fk_sc,
     chain_gravity,
     chain_gravity_jacobian,
     chain_jacobian,
+    shifted_sin_cos,
 )
 
 __all__ = ["run_nlink_kernel", "FLAG_INDEX"]
@@ -133,10 +134,6 @@ def _quat_error(R, Rr):
     return eta, eps
 
 
-@_jit
-def _kinematics(ch, n, q, R, o, z, xe, Re, I6):
-    chain_fk(ch, n, q, R, o, z, xe, Re)
-    _body_inertias(ch, n, R, o, I6)
 
 
 @_jit
@@ -157,9 +154,13 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr_all, xdr_all, Ks, Ds
             qb[i] += th[i] - qb[n + i]
     for i in range(n):
         qb[n + i] = th[i]
+    st, ct, sq, cq = wv[6:6 + n], wv[6 + n:6 + 2 * n], wv[6 + 2 * n:6 + 3 * n], wv[6 + 3 * n:]
+    for i in range(n):
+        st[i], ct[i] = np.sin(th[i]), np.cos(th[i])
     n_it = 100 if fl[3] < 0 else fl[3]
     for _ in range(n_it):
-        chain_fk(ch, n, qb, R, o, z, xe, Re)
+        shifted_sin_cos(n, st, ct, th, qb, sq, cq)
+        chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
         _body_masses(ch, n, R, o, I6)
         chain_gravity(ch, n, o, z, I6, gq, w)
         dmax, dmin = -np.inf, np.inf
@@ -171,7 +172,8 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr_all, xdr_all, Ks, Ds
             qb[i] = qn[i]
         if fl[3] < 0 and max(dmax, -dmin) < 1e-14:
             break
-    chain_fk(ch, n, qb, R, o, z, xe, Re)
+    shifted_sin_cos(n, st, ct, th, qb, sq, cq)
+    chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
     _body_masses(ch, n, R, o, I6)
     chain_gravity(ch, n, o, z, I6, gq, w)
     for i in range(n):
@@ -300,7 +302,9 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
     qb = np.full(2 * n, np.nan)  # q_bar and theta of the previous control call
     IA, pA, cA, UA, du = (np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6)),
                           np.empty((n, 6)), np.empty((n, 2)))
-    wv, P, Y, S = np.empty(6), np.empty((n, n)), np.empty((6, 7)), np.empty((6, 6))
+    # wv: the task velocity (6) then sin/cos of theta and of q_bar's iterates (4 n)
+    wv, P, Y, S = np.empty(6 + 4 * n), np.empty((n, n)), np.empty((6, 7)), np.empty((6, 6))
+    s0, c0, sq, cq = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     xd, fc, fh = np.empty(3), np.empty(3), np.empty(3)
     ks = np.empty((6, ny))
     y = y0.copy()
@@ -309,6 +313,8 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
     K, D, B = jp[0], jp[1], jp[2]
     ratio = fl[2]
     for k in range(N):
+        for i in range(n):
+            s0[i], c0[i] = np.sin(y[i]), np.cos(y[i])
         if fl[1] == 1 and k % ratio == 0:
             for i in range(n):
                 tau[i] = K[i] * (y[2 * n + i] - y[i]) + D[i] * (y[3 * n + i] - y[n + i])
@@ -337,7 +343,9 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
                 _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr, xdr, Ks, Ds, Rr,
                          tau_m, R, o, z, xe, Re, I6, gq, w, G, J, A, Bm, u, qb, qn, wv, P, Y,
                          S)
-            _kinematics(ch, n, q, R, o, z, xe, Re, I6)
+            shifted_sin_cos(n, s0, c0, y, q, sq, cq)
+            chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
+            _body_inertias(ch, n, R, o, I6)
             chain_jacobian(n, o, z, xe, J)
             for a in range(3):
                 s = 0.0
