@@ -57,3 +57,49 @@ def test_torque_feedback_divides_the_friction_error_by_b_over_b_theta(ratio):
     assert effect[float(B[0])] > 1e-3  # friction matters: > 1 mm RMS without feedback
     # measured 2.18 and 3.95: the small rest is the friction-induced change of the motion
     assert measured == pytest.approx(ratio, rel=0.05)
+
+
+def _lab_error(bt, friction):
+    from impedance_pbd.control import ControllerConfig, ImpedanceGains
+    from impedance_pbd.robots import LaboratoryArm
+    from impedance_pbd.simulation import (
+        FlexibleJointPlant,
+        InitialState,
+        MotorFriction,
+        ReferenceInputs,
+        SimulationSetup,
+        simulate,
+    )
+
+    arm = LaboratoryArm()
+    q0 = np.array([0.5, 1.0])  # rad, mid-workspace
+    t = np.arange(0, 3.0, 1e-3)
+    w = 2 * np.pi * 0.25
+    q = q0 + 0.15 * np.column_stack([np.sin(w * t), 1 - np.cos(w * t)])
+    qd = 0.15 * w * np.column_stack([np.cos(w * t), np.sin(w * t)])
+    x = np.array([arm.forward_kinematics(qi) for qi in q])
+    xd = np.array([arm.jacobian(qi) @ v for qi, v in zip(q, qd, strict=True)])
+    fr = MotorFriction(viscous=np.full(2, 0.075 if friction else 0.0),
+                       coulomb=np.full(2, 0.05 if friction else 0.0),
+                       smoothing_velocity=np.full(2, 0.02))
+    g = ImpedanceGains(stiffness_x=1000.0, damping_x=80.0, inertia_scaling=bt)
+    cfg = ControllerConfig(law="cartesian", free=g, axes=("x", "z"))
+    setup = SimulationSetup(arm, cfg, plant=FlexibleJointPlant(friction=fr))
+    r = simulate(setup, InitialState(q=q0), ReferenceInputs(t=t, x=x, xd=xd))
+    return (r.x - x)[:, [0, 2]]
+
+
+def test_torque_feedback_divides_the_friction_error_on_the_laboratory_arm():
+    """The thesis's laboratory arm (section 6: about 2.2x measured): B/B_theta = 2.2.
+
+    Friction small enough to act linearly (a 1.4 mm RMS effect without feedback;
+    measured ratio 2.22; with four times the friction, a 4 mm effect dominated by
+    the Coulomb part, the ratio drops to 1.96)."""
+    B = 0.1592  # kg m^2, Table 6.1
+    late = slice(1000, None)
+    effect = {}
+    for bt in (B, B / 2.2):
+        d = _lab_error(bt, True) - _lab_error(bt, False)
+        effect[bt] = np.sqrt(np.mean(np.sum(d[late] ** 2, axis=1)))
+    assert effect[B] > 1e-3
+    assert effect[B] / effect[B / 2.2] == pytest.approx(2.2, rel=0.05)
