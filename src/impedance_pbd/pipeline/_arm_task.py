@@ -496,8 +496,7 @@ def run_arm_task(task: ArmTaskScenario, progress=None) -> ArmTaskResult:
                                                    / arm.joints.torque_limit)),
               "surface": {"offset_m": 0.0 if p is None else p.offset,
                           "stiffness_N_per_m": env.law.stiffness,
-                          "tilt_deg": 0.0 if p is None else p.tilt},
-              "wall_s": r.wall_time}
+                          "tilt_deg": 0.0 if p is None else p.tilt}}
         replays[name] = ev
         warnings += _torque_warnings(arm, r.tau_m, f"replay {name}")
         warnings += _limit_warnings(arm, r.q, f"replay {name}")
@@ -571,6 +570,13 @@ def write_arm_outputs(result: ArmTaskResult, stage, say=None) -> dict:
     write_json(stage / "summary.json", s)
     say("writing figures and report.html")
     rep = HtmlReport(f"{s['task']}: {s['robot']} ({s['joints']} joints)")
+    rep.section("Task").paragraph(
+        "Demonstration in zero-gravity mode guided by a virtual hand, identification on x, y "
+        "and z, the 3-D plan K_x = k_f n n^T + k_p (I - n n^T) (F.3) with the (F.4) setpoint "
+        "and the demonstrated orientation held, replayed with the 6-D Cartesian impedance "
+        "law (1 kHz sampled, null-space damping) on the nominal and perturbed tables. "
+        "Figures of the window " + f"{s['plan']['window_s'][0]:.2f}-"
+        f"{s['plan']['window_s'][1]:.2f} s (the contact without its settling ends).")
     rep.section("Acceptance").table([[k, v] for k, v in s["acceptance"].items()],
                                     header=["figure", "value"])
     rep.section("Replays").table(
