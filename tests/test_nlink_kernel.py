@@ -67,8 +67,9 @@ def test_chain_dynamics_equal_pinocchio(which, arm, ur5):
                                    a.velocity_product(q, qd), rtol=0, atol=1e-10)
         # ABA: relative to the size of the accelerations (M is ill-conditioned at the wrist)
         qa = a.forward_dynamics(q, qd, tau)
-        np.testing.assert_allclose(cd.forward_dynamics(q, qd, tau), qa, rtol=0,
-                                   atol=1e-12 * max(1.0, np.abs(qa).max()))
+        for fd in (cd.forward_dynamics, cd.aba):  # CRBA + Cholesky, articulated-body
+            np.testing.assert_allclose(fd(q, qd, tau), qa, rtol=0,
+                                       atol=1e-12 * max(1.0, np.abs(qa).max()))
 
 
 def _compare(setup, refs, steps_tol=1e-9):

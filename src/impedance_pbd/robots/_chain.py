@@ -409,11 +409,11 @@ def chain_gravity_jacobian(ch, n, z, w, G):
 
 
 @_jit
-def chain_aba(ch, n, o, z, I6, qd, tau, qdd, IA, pA, cb, U, du):
+def chain_aba(ch, n, o, z, I6, qd, tau, qdd, IA, pA, cb, U, du, wk):
     """Forward dynamics ``qdd = M^{-1} (tau - C qd - g)`` (n,) by the articulated-body
     algorithm in base coordinates (no frame transforms), in place, after the kinematics.
 
-    Work space: ``IA`` (n, 6, 6), ``pA``, ``cb``, ``U`` (n, 6), ``du`` (n, 2).
+    Work space: ``IA`` (n, 6, 6), ``pA``, ``cb``, ``U`` (n, 6), ``du`` (n, 2), ``wk`` (2, 6).
     """
     b = CHAIN_STRIDE * n
     v0 = v1 = v2 = w0 = w1 = w2 = 0.0
@@ -449,7 +449,7 @@ def chain_aba(ch, n, o, z, I6, qd, tau, qdd, IA, pA, cb, U, du):
         for r in range(3):
             for c in range(3):
                 IA[i, 3 + r, c] = IA[i, c, 3 + r]
-    sv = np.empty(6)
+    sv, a = wk[0], wk[1]
     for i in range(n - 1, -1, -1):
         zx, zy, zz = z[i, 0], z[i, 1], z[i, 2]
         ox, oy, oz = o[i, 0], o[i, 1], o[i, 2]
@@ -475,8 +475,8 @@ def chain_aba(ch, n, o, z, I6, qd, tau, qdd, IA, pA, cb, U, du):
                     IA[i - 1, r, c] += ia
                     s += ia * cb[i, c]
                 pA[i - 1, r] += s
-    a = np.zeros(6)
     a[0], a[1], a[2] = -ch[b + 12], -ch[b + 13], -ch[b + 14]
+    a[3] = a[4] = a[5] = 0.0
     for i in range(n):
         zx, zy, zz = z[i, 0], z[i, 1], z[i, 2]
         ox, oy, oz = o[i, 0], o[i, 1], o[i, 2]
@@ -597,8 +597,19 @@ class ChainDynamics:
         chain_gravity_jacobian(self.chain, self.n, z, w, G)
         return G
 
+    def aba(self, q, qd, tau) -> np.ndarray:
+        """``M^{-1} (tau - C qd - g)`` (n,) rad/s^2 by the articulated-body algorithm."""
+        n = self.n
+        _, o, z, _, _, I6 = self._kin(q)
+        out = np.empty(n)
+        chain_aba(self.chain, n, o, z, I6, np.asarray(qd, dtype=np.float64),
+                  np.asarray(tau, dtype=np.float64), out, np.empty((n, 6, 6)),
+                  np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 2)),
+                  np.empty((2, 6)))
+        return out
+
     def forward_dynamics(self, q, qd, tau) -> np.ndarray:
-        """``M^{-1} (tau - C qd - g)`` (n,), rad/s^2."""
+        """``M^{-1} (tau - C qd - g)`` (n,) rad/s^2 by CRBA and Cholesky."""
         out = np.empty(self.n)
         chain_forward_dynamics(self.chain, self.n, np.asarray(q, dtype=np.float64),
                                np.asarray(qd, dtype=np.float64),

@@ -194,7 +194,8 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr_all, xdr_all, Ks, Ds
                 s += Bm[i, r] * thd[i]
             wv[r] = s
         kk = min(k + 1, N - 1)
-        F = np.zeros(6)
+        F = S[2]  # the wrench [F; m] (6,)
+        F[3] = F[4] = F[5] = 0.0
         for a in range(3):
             S[0, a] = xe[a] - (xr_all[k, a] + c * (xr_all[kk, a] - xr_all[k, a]))
             xd_a = 0.0
@@ -216,7 +217,7 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr_all, xdr_all, Ks, Ds
             F[a] = s
         if fl[4] == 1:
             eta, eps = _quat_error(Re, Rr)
-            ke = np.empty(3)
+            ke = S[3]
             for a in range(3):
                 ke[a] = g33[2, a, 0] * eps[0] + g33[2, a, 1] * eps[1] + g33[2, a, 2] * eps[2]
             # t = 2 (eta I - [eps]) K_o eps
@@ -305,6 +306,7 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
     # wv: the task velocity (6) then sin/cos of theta and of q_bar's iterates (4 n)
     wv, P, Y, S = np.empty(6 + 4 * n), np.empty((n, n)), np.empty((6, 7)), np.empty((6, 6))
     s0, c0, sq, cq = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    wk = np.empty((2, 6))
     xd, fc, fh = np.empty(3), np.empty(3), np.empty(3)
     ks = np.empty((6, ny))
     y = y0.copy()
@@ -374,7 +376,7 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
             f0, f1, f2 = fc[0] + fh[0], fc[1] + fh[1], fc[2] + fh[2]
             for i in range(n):
                 h[i] = tau[i] + (J[0, i] * f0 + J[1, i] * f1 + J[2, i] * f2)
-            chain_aba(ch, n, o, z, I6, qd, h, qdd, IA, pA, cA, UA, du)
+            chain_aba(ch, n, o, z, I6, qd, h, qdd, IA, pA, cA, UA, du, wk)
             for i in range(n):
                 ks[st, i] = qd[i]
                 ks[st, n + i] = qdd[i]
