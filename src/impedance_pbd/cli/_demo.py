@@ -35,6 +35,9 @@ def register(subparsers) -> None:
                    help="identify the friction along the surface and replay the plan whose "
                         "setpoints lead by the drag; summary.json's friction_compensation gives "
                         "the nominal replay's errors with and without it (beyond the thesis)")
+    p.add_argument("--urdf", metavar="FILE", help="3-D tasks: run on this serial arm's URDF "
+                   "instead of the task's (with --ee-frame)")
+    p.add_argument("--ee-frame", metavar="NAME", help="end-effector frame of --urdf")
     add_output_options(p)
     p.set_defaults(func=run)
 
@@ -56,6 +59,10 @@ def run(args: argparse.Namespace) -> int:
     configure(args)
     start = time.perf_counter()
     task = load_task(args.scenario)
+    if getattr(task, "is_arm", False) or args.urdf or args.ee_frame:
+        from impedance_pbd.pipeline._arm_task import run_arm_demo
+
+        return run_arm_demo(args, task, start)
     with Stages(_n_stages(task), quiet=args.quiet) as say:
         say.start = start
         say(f"task {task.name}: {task.task.description}")

@@ -42,6 +42,10 @@ class Dialect:
     where_is_name : bool
         Name a file in messages (and in ``finish``) by its file name rather than
         by the path it was given as.
+    variant : callable, optional
+        ``variant(data, where) -> obj | None``: a file of another root type in the
+        same dialect (e.g. a 3-D task on a URDF arm) parsed by its own code, or
+        ``None`` for the usual ``root``.
     """
 
     kind: str
@@ -51,6 +55,7 @@ class Dialect:
     builtin_label: str
     finish: Callable | None = None
     where_is_name: bool = False
+    variant: Callable | None = None
 
     def _dir(self):
         return resources.files(self.package) / self.folder
@@ -74,6 +79,10 @@ class Dialect:
             raise InputError(f"{where}: invalid TOML ({exc})") from None
         if self.finish is not None:
             self.finish(data, None, where)
+        if self.variant is not None:
+            alt = self.variant(data, where)
+            if alt is not None:
+                return alt
         obj = parse_table(self.root, data, where)
         return obj if self.finish is None else self.finish(data, obj, where)
 

@@ -373,8 +373,15 @@ def _finish(data: dict, task: TaskScenario | None, where: str) -> TaskScenario |
 
 
 #: Task files (``impedance-pbd demo``), built-ins in ``pipeline/tasks``.
+def _arm_variant(data: dict, where: str):
+    """A 3-D task on an arm from a URDF (pipeline/_arm_task.py), or ``None``."""
+    from impedance_pbd.pipeline._arm_task import is_arm_task, parse_arm_task
+
+    return parse_arm_task(data, where) if is_arm_task(data) else None
+
+
 TASK = Dialect("task", TaskScenario, "impedance_pbd.pipeline", "tasks", "task scenario",
-               finish=_finish)
+               finish=_finish, variant=_arm_variant)
 
 
 def builtin_tasks() -> list[str]:
