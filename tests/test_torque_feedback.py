@@ -164,3 +164,60 @@ def test_coulomb_motor_friction_is_scaled_by_b_theta_over_b(arm):
         # laboratory arm (B/B_theta = 2.274);
         # laboratory arm; the friction-induced part falls by the same factor
         assert np.all((2.20 < rms) & (rms < 2.31))
+
+
+# --- n joints: the Panda on the n-joint path (simulate_nlink, Cartesian law (4.23)) ---
+PANDA_MOVE = np.array([0.10, 0.06, 0.0])  # m, rest-to-rest in PANDA_T
+PANDA_T = 1.0  # s (four runs of about 1.5-2 s each on the shared 2-core machine)
+PANDA_B_THETA = 0.04  # kg m^2, against the shipped B = 0.1: B/B_theta = 2.5
+
+
+def test_panda_motor_friction_is_scaled_by_b_theta_over_b(tmp_path):
+    """Per-joint viscous + Coulomb motor friction from the robot configuration.
+
+    The Cartesian law's closed loop (4.26) carries ``-B_th B^-1 tau_f`` like (4.12),
+    so the friction-induced tip error falls by B/B_th = 2.5 in the slow-motion limit.
+    The move (10 cm, 6 cm in 1 s, 1 - cos profile: rest to rest) is slow against the
+    law's modes; the slow-motion correction (B - B_th) w^2 / k (k: the law's joint-space
+    stiffness, a few hundred N m/rad) is a few 1e-3, and on joints that barely move the
+    Coulomb tanh acts as damping (f_c/v_c), which the feedback scales too, so it alters
+    the loop rather than entering as a pure disturbance.  Tolerance: 1 % on the RMS of
+    the error norm, 3 % on its peak (measured 0.3 % and < 1.5 %).
+    """
+    pytest.importorskip("pinocchio")
+    from importlib import resources
+
+    from impedance_pbd.control import CartesianGainsN
+    from impedance_pbd.robots import panda
+    from impedance_pbd.simulation import NLinkReferences, NLinkSetup, simulate_nlink
+
+    shipped = (resources.files("impedance_pbd.robots") / "arms" / "panda.toml").read_text()
+    text = (shipped.replace("viscous_friction = 0.0", "viscous_friction = 0.5")
+            .replace("coulomb_friction = 0.0", "coulomb_friction = 0.3")
+            .replace("smoothing_velocity = 0.001", "smoothing_velocity = 0.01"))
+    assert text.count("_friction = 0.") == 2 and "0.01\n" in text  # the keys were replaced
+    (tmp_path / "panda-friction.toml").write_text(text)
+    plain, rough = panda(), panda(tmp_path / "panda-friction.toml")
+    np.testing.assert_array_equal(rough.joints.coulomb_friction, np.full(7, 0.3))
+    B = float(plain.rotor_inertia[0])
+
+    t = np.arange(int(round(PANDA_T / 1e-3)) + 1) * 1e-3
+    w = np.pi / PANDA_T
+    x0, R0 = plain.end_effector_pose(plain.home)
+    s = 0.5 * (1.0 - np.cos(w * t))
+    refs = NLinkReferences(x=x0 + np.outer(s, PANDA_MOVE),
+                           xd=np.outer(0.5 * w * np.sin(w * t), PANDA_MOVE), rotation=R0,
+                           theta_null=plain.home + plain.gravity(plain.home)
+                           / plain.joint_stiffness)
+    err = {}
+    for bt in (B, PANDA_B_THETA):
+        gains = CartesianGainsN(stiffness=3000.0, damping=80.0, rotational_stiffness=200.0,
+                                rotational_damping=5.0, nullspace_stiffness=100.0,
+                                nullspace_damping=10.0, inertia_scaling=bt)
+        r0, r1 = (simulate_nlink(NLinkSetup(arm, gains), refs) for arm in (plain, rough))
+        err[bt] = np.linalg.norm(r1.x - r0.x, axis=1)  # friction-induced tip error, m
+    ratio_rms = np.sqrt((err[B] ** 2).mean() / (err[PANDA_B_THETA] ** 2).mean())
+    ratio_peak = err[B].max() / err[PANDA_B_THETA].max()
+    assert err[B].max() > 5e-4  # m: the friction's effect is resolved
+    assert ratio_rms == pytest.approx(B / PANDA_B_THETA, rel=0.01)
+    assert ratio_peak == pytest.approx(B / PANDA_B_THETA, rel=0.03)
