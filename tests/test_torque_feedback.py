@@ -182,7 +182,7 @@ def test_panda_motor_friction_is_scaled_by_b_theta_over_b(tmp_path):
     stiffness, a few hundred N m/rad) is a few 1e-3, and on joints that barely move the
     Coulomb tanh acts as damping (f_c/v_c), which the feedback scales too, so it alters
     the loop rather than entering as a pure disturbance.  Tolerance: 1 % on the RMS of
-    the error norm, 3 % on its peak (measured 0.3 % and < 1.5 %).
+    the error norm, 2 % on its peak (measured: ratios 2.492 and 2.491, -0.3 %).
     """
     pytest.importorskip("pinocchio")
     from importlib import resources
@@ -220,4 +220,4 @@ def test_panda_motor_friction_is_scaled_by_b_theta_over_b(tmp_path):
     ratio_peak = err[B].max() / err[PANDA_B_THETA].max()
     assert err[B].max() > 5e-4  # m: the friction's effect is resolved
     assert ratio_rms == pytest.approx(B / PANDA_B_THETA, rel=0.01)
-    assert ratio_peak == pytest.approx(B / PANDA_B_THETA, rel=0.03)
+    assert ratio_peak == pytest.approx(B / PANDA_B_THETA, rel=0.02)
