@@ -8,7 +8,7 @@ same run without) shrinks by ``B/B_th``.  Known truth here is that closed form, 
 its first-order correction derived below; the simulator is the public
 :func:`impedance_pbd.simulation.simulate` (compiled, cached by the other tests).
 
-Derivation of the tolerance (docs/theory.md §4.1, "friction with torque feedback").
+Derivation of the tolerance (docs/theory.md §4.1).
 Linearise about the reference: the friction torque along the reference is an
 exogenous input ``tau_f(t) ~ tau_f(th_ref'(t))`` (the friction-induced error is
 < 1e-3 of the motion here).  Per joint, with link inertia ``M`` and spring ``K``,
@@ -17,8 +17,9 @@ the error ``d_q = -(b/B) K tau_f / den_b(w)`` with
 ``den_b = (-b w^2 + j D_th w + K_th + K)(K - M w^2) - K^2``.  Hence
 ``|d_q(B)| / |d_q(B_th)| = (B/B_th) |den_Bth| / |den_B|
 = (B/B_th) (1 + (B - B_th) w^2 / K_th + O(M w^2/K, (D_th w/K_th)^2))``:
-exact ``B/B_th`` in the limit of slow motion, a correction of 1e-4 at the 0.25 Hz
-motion used here, whose neglected terms are a few per cent of it.
+exact ``B/B_th`` in the limit of slow motion; at the 0.25 Hz motion used here the
+correction is 2.4e-5 (laboratory arm) and 2.2e-4 (simulation arm), its neglected terms
+1 % and 14 % of it (hence the 20 % check of the closed form below).
 
 * Viscous friction is linear in the velocity: the ratio must equal the linearised
   model's frequency response (with M(q) and dg/dq, :func:`_linear_ratio`) within 5 %
@@ -161,8 +162,7 @@ def test_coulomb_motor_friction_is_scaled_by_b_theta_over_b(arm):
     if arm == "laboratory":
         # the thesis's C1/C2 (B_theta = B -> 0.07, docs/theory.md §6.3.2) measured the
         # whole tracking error falling 1.63/0.74 = 2.2x and 1.66/0.72 = 2.3x on the
-        # laboratory arm (B/B_theta = 2.274);
-        # laboratory arm; the friction-induced part falls by the same factor
+        # laboratory arm (B/B_theta = 2.274); the friction-induced part falls by as much
         assert np.all((2.20 < rms) & (rms < 2.31))
 
 
