@@ -206,8 +206,9 @@ def build_arm(task: ArmTaskScenario, where: str | None = None):
     if task.task.robot == "panda" and task.arm is None:
         return panda()
     where = where or f"{task.name}: [arm]"
-    doc = {"robot": dict(task.arm.get("robot", {})), "joints": dict(task.arm.get("joints", {}))}
-    extra = set(task.arm) - {"robot", "joints"}
+    tables = task.arm or {}
+    doc = {"robot": dict(tables.get("robot", {})), "joints": dict(tables.get("joints", {}))}
+    extra = set(tables) - {"robot", "joints"}
     if extra:
         raise InputError(f"{where}: unknown table(s) {sorted(extra)}; expected robot, joints")
     scalar = {k: v for k, v in doc["joints"].items() if not isinstance(v, list)}
@@ -401,7 +402,7 @@ def run_arm_task(task: ArmTaskScenario, progress=None) -> ArmTaskResult:
         the key says so).
     """
     from impedance_pbd.control import CartesianGainsN, apparent_stiffness, quaternion_error
-    from impedance_pbd.perception import EstimatorParams, identify
+    from impedance_pbd.perception import EstimatorParams, identify, parse_axes
     from impedance_pbd.perception._design import replay_setpoint, stiffness_design
     from impedance_pbd.simulation import NLinkReferences, NLinkSetup, simulate_nlink
 
@@ -422,7 +423,7 @@ def run_arm_task(task: ArmTaskScenario, progress=None) -> ArmTaskResult:
     t1 = time.perf_counter()
     say("identification on x, y, z")
     d = task.design
-    ident = identify(log, EstimatorParams(axes="xyz"), k_f=d.k_f, k_p=d.k_p)
+    ident = identify(log, EstimatorParams(axes=parse_axes("xyz")), k_f=d.k_f, k_p=d.k_p)
     segs = [s for s in ident.segments if s.in_contact and s.normal is not None]
     if not segs:
         raise InputError(f"{task.name}: no contact segment with a normal was identified")
@@ -452,8 +453,8 @@ def run_arm_task(task: ArmTaskScenario, progress=None) -> ArmTaskResult:
     x_ref = x_demo + w[:, None] * (replay_setpoint(x_demo, log.force, normal, d.k_f) - x_demo)
     xd_ref = np.gradient(x_demo, dt, axis=0)
     gains = CartesianGainsN(stiffness=Kx, damping=Dx,
-                            rotational_stiffness=d.orientation_stiffness,
-                            rotational_damping=d.orientation_damping,
+                            rotational_stiffness=np.asarray(d.orientation_stiffness),
+                            rotational_damping=np.asarray(d.orientation_damping),
                             nullspace_damping=d.nullspace_damping)
     refs = NLinkReferences(x=x_ref, xd=xd_ref, rotation=R_ref)
     plan = {"t": t, "x_ref": x_ref, "xd_ref": xd_ref, "stiffness": Kx, "damping": Dx,
@@ -475,7 +476,8 @@ def run_arm_task(task: ArmTaskScenario, progress=None) -> ArmTaskResult:
                          f"({d.settle} s)")
     f_demo = float(sim.f_n[win].mean())
     surfaces = [("nominal", None)] + [(p.name, p) for p in task.perturbation]
-    replays, results = {}, {}
+    replays: dict[str, dict[str, Any]] = {}
+    results = {}
     for name, p in surfaces:
         t2 = time.perf_counter()
         say(f"replay on the {name} table")
@@ -483,7 +485,8 @@ def run_arm_task(task: ArmTaskScenario, progress=None) -> ArmTaskResult:
         r = simulate_nlink(NLinkSetup(arm, gains, env, dt=dt, control_period=dt), refs)
         results[name] = r
         tang = (r.x - sim.x) @ (np.eye(3) - P)
-        ori = [np.degrees(2 * np.arcsin(min(1.0, np.linalg.norm(quaternion_error(R, R_ref)[1]))))
+        ori = [np.degrees(2 * np.arcsin(min(1.0, float(np.linalg.norm(
+                   quaternion_error(R, R_ref)[1])))))
                for R in r.rotation[win]]
         on = r.f_n[win] > 0
         losses = int(np.sum(np.diff(on.astype(int)) < 0)) + int(not on[0])
@@ -505,7 +508,7 @@ def run_arm_task(task: ArmTaskScenario, progress=None) -> ArmTaskResult:
         timings[f"replay {name}"] = time.perf_counter() - t2
 
     nominal = replays["nominal"]
-    acceptance = {
+    acceptance: dict[str, Any] = {
         "surface_error_mm": 1e3 * surf_err, "surface_within_1mm": surf_err < 1e-3,
         "normal_error_deg": normal_err, "normal_within_1deg": normal_err < 1.0,
         "nominal_force_error_percent": 100 * (nominal["mean_normal_force_N"] - f_demo) / f_demo,

@@ -35,6 +35,8 @@ tests/test_chain.py checks each against Pinocchio to 1e-10 at random states.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from numba import njit
 
@@ -50,7 +52,7 @@ CHAIN_STRIDE = 28
 
 #: numba options of every kernel: cached, numpy's division semantics (no Python zero
 #: checks); IEEE arithmetic (fast-math measured no faster here).
-JIT_OPTIONS = {"cache": True, "error_model": "numpy", "fastmath": False}
+JIT_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "fastmath": False}
 _jit = njit(**JIT_OPTIONS)
 
 _AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),

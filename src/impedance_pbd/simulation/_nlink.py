@@ -418,10 +418,11 @@ def _compiled_inputs(setup: NLinkSetup, refs: NLinkReferences):
     arm, gains = setup.arm, setup.gains
     n = arm.dof
     j = arm.joints
+    assert j is not None  # NLinkSetup checks that the arm has flexible joints
     cache = getattr(arm, "_compiled_chain", None)
     if cache is None:
         cache = chain_from_arm(arm)
-        arm._compiled_chain = cache
+        setattr(arm, "_compiled_chain", cache)  # noqa: B010  # parsed once per arm
     one = np.ones(n)
     jp = np.array([j.stiffness * one, j.damping * one, j.rotor_inertia * one,
                    j.rotor_inertia / gains.scaling_for(arm), j.torque_limit * one,
@@ -440,6 +441,7 @@ def _compiled_inputs(setup: NLinkSetup, refs: NLinkReferences):
     fl = np.zeros(len(FLAG_INDEX), dtype=np.int64)
     if env is not None:
         law = env.law
+        assert law is not None  # env is None without a law (above)
         ep[:3], ep[3:6] = env.plane.point, env.plane.normal
         ep[6], ep[7] = law.stiffness, law.damping
         ep[8] = float(getattr(law, "exponent", 1.0))
