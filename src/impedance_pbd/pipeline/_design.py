@@ -186,6 +186,44 @@ def smooth_demonstration(log: DemonstrationLog, position_hz: float = D.POSITION_
     return pos, frc
 
 
+def _span_segment(span: list, frc: np.ndarray, min_contact: float, f_high: float):
+    """The segment whose normal designs a constrained span, or ``None`` for a touch.
+
+    A span shorter than ``min_contact`` (s), with no identified normal, or whose
+    median demonstrated normal force stays below ``f_high`` (N: the replay could
+    not even enter contact control) is replayed as free motion; otherwise its
+    longest segment with a normal designs it.
+    """
+    if span[-1].end_time - span[0].start_time < min_contact:
+        return None
+    best = max((s for s in span if s.normal is not None),
+               key=lambda s: s.end_time - s.start_time, default=None)
+    if best is None:
+        return None
+    sl = slice(span[0].start_index, span[-1].end_index + 1)
+    if np.median(-(frc[sl] @ np.asarray(best.normal, dtype=float))) < f_high:
+        return None
+    return best
+
+
+def _offset_weight(t: np.ndarray, fn: np.ndarray, f_high: float, ramp: float,
+                   ramp_out: float) -> np.ndarray:
+    """Weight of the (F.4) offset over one constrained span, shape (m,), in [0, 1].
+
+    The offset acts while the demonstrated normal force ``fn`` (N) is above
+    ``f_high``: after its last crossing the setpoint returns to the demonstrated
+    path, so that the free gains, back below f_low, find no offset inside the
+    surface; it is faded in over ``ramp`` and out over ``ramp_out`` seconds
+    (:func:`_ramp`) up to that crossing.
+    """
+    strong = np.flatnonzero(fn >= f_high)
+    w = np.zeros(fn.size)
+    if strong.size:
+        last = strong[-1]
+        w[:last + 1] = _ramp(t[:last + 1], ramp, ramp_out)
+    return w
+
+
 def design_plan(
     log: DemonstrationLog,
     identification: Identification,
@@ -221,7 +259,6 @@ def design_plan(
     identification : Identification
         Its identification (:func:`impedance_pbd.perception.identify`).
     free_gains : GainSet
-        Gains of free motion.
     damping_normal, damping_tangent : float
         Constrained-motion damping along and across the normal, N s/m.
     constrained_inertia_scaling : array, shape (2,)
@@ -239,40 +276,22 @@ def design_plan(
     factor : int
         Downsampling factor.
     merge_gap : float
-        Contact segments separated by less than this (s) -- the bounces of an
-        impact -- form one constrained span, designed with the normal of its
-        longest segment.
+        Contact segments closer than this (s; an impact's bounces) form one
+        constrained span (:func:`contact_spans`).
     min_contact : float
-        Spans shorter than this (s), or whose median demonstrated normal force
-        stays below ``f_high``, are touches, replayed as free motion.
+        Shorter spans are touches, replayed as free motion (:func:`_span_segment`), s.
     ramp, ramp_out : float
-        The setpoint offset of (F.4) is faded in over the first ``ramp`` and
-        out over the last ``ramp_out`` seconds of each constrained span by a
-        minimum-jerk blend (0 = the thesis's literal design).  Beyond the
-        thesis: without the fade-in the zero-phase filtered demonstrated force
-        makes the setpoint jump into the surface while the free-motion gains
-        are still active (the thesis's replay saw a 31 N impact;
-        recommendation 7.2 item 11 asks for smoother force setpoints).  The
-        fade-out is short and ends where the demonstrated normal force last
-        exceeds ``f_high``: once the replayed force falls below f_low the free
-        gains return, and any offset left inside the surface then pushes with
-        k_free instead of k_f (4000 vs 150 N/m for C8: f_low k_free / k_f =
-        13 N > f_high), which re-enters contact and chatters.
+        Fade-in and fade-out of the (F.4) offset over each constrained span, s
+        (minimum-jerk blends, :func:`_offset_weight`; 0 = the thesis's literal
+        design; why: docs/theory.md §4.5, "The (F.4) offset's fade").
     friction_compensation : bool
-        Beyond the thesis (issue 14), off by default: lead the setpoint along
-        the surface by the identified friction drag over the tangential
-        stiffness, ``f_fric / k_p`` (faded like the (F.4) offset), so that the
-        tangential spring supplies the drag instead of lagging behind by it.
-        Needs the identification's ``quality["friction"]``
-        (``identify(..., friction=True)``).
+        Beyond the thesis, off by default: lead the setpoint along the surface by
+        the identified drag over ``k_p`` (faded like the (F.4) offset; needs
+        ``identify(..., friction=True)``; docs/theory.md §7).
     approach_speed, approach_band, approach_depth, approach_catch_up : float
-        Guarded approach (:func:`guarded_approach`), beyond the thesis: from
-        ``defaults.APPROACH_LOOKBACK`` (0.5 s) before each constrained span (or
-        the previous span's end) the setpoint crosses the band from ``approach_band`` above to
-        ``approach_depth`` below the span's identified surface (m) at
-        ``approach_speed`` at most (m/s), then catches up with the designed
-        setpoint at ``approach_catch_up`` at most (m/s).  ``approach_speed =
-        0`` (the default) leaves the design as above.
+        Guarded approach (:func:`guarded_approach`, docs/theory.md §4.6), beyond
+        the thesis, from ``defaults.APPROACH_LOOKBACK`` before each constrained
+        span: m/s, m, m, m/s; ``approach_speed = 0`` (the default) turns it off.
 
     Returns
     -------
@@ -298,27 +317,13 @@ def design_plan(
     velocity = derivative(pos, log.sample_time)
     previous_end = -np.inf
     for span in contact_spans(contacts, merge_gap):
-        if span[-1].end_time - span[0].start_time < min_contact:
-            continue  # a touch, not a constrained phase: keep free-motion gains
-        best = max((s for s in span if s.normal is not None),
-                   key=lambda s: s.end_time - s.start_time, default=None)
+        best = _span_segment(span, frc, min_contact, f_high)
         if best is None:
-            continue
+            continue  # a touch, not a constrained phase: keep free-motion gains
         nrm = np.asarray(best.normal, dtype=float)
         sl = slice(span[0].start_index, span[-1].end_index + 1)
-        if np.median(-(frc[sl] @ nrm)) < f_high:
-            continue  # a light touch: the replay could not even enter contact control
-        P = np.outer(nrm, nrm)
-        # the (F.4) offset acts while the demonstrated normal force is above f_high:
-        # after its last crossing the setpoint returns to the demonstrated path, so
-        # that the free gains, back below f_low, find no offset inside the surface
-        fn = -(frc[sl] @ nrm)
-        strong = np.flatnonzero(fn >= f_high)
-        w = np.zeros(fn.size)
-        if strong.size:
-            last = strong[-1]
-            w[:last + 1] = _ramp(t[sl][:last + 1], ramp, ramp_out)
-        setpoint[sl] = pos[sl] + w[:, None] * (frc[sl] @ P.T) / k_f  # (F.4), ramped
+        w = _offset_weight(t[sl], -(frc[sl] @ nrm), f_high, ramp, ramp_out)
+        setpoint[sl] = pos[sl] + w[:, None] * (frc[sl] @ np.outer(nrm, nrm).T) / k_f  # (F.4)
         if friction_compensation:
             from impedance_pbd.perception._friction import friction_setpoint_offset
 
@@ -344,11 +349,7 @@ def design_plan(
     constrained = GainSet(directional_matrix(first, k_f, k_p),
                           directional_matrix(first, damping_normal, damping_tangent),
                           np.asarray(constrained_inertia_scaling, dtype=float))
-    # The velocity reference is that of the demonstrated motion only.  The (F.4)
-    # offset n n^T F / k_f encodes a force, not a motion: the surface stops the
-    # tip, so feeding its rate forward would turn D_x (xd - xd_ref) into a
-    # force-rate term that amplifies the demonstrated force's ripple (the guarded
-    # approach caps its normal component in its band, see guarded_approach).
+    # the velocity reference is the demonstrated motion's only (docs/theory.md §4.5)
     return ReplayPlan(
         t=downsample(t, factor), setpoint=downsample(setpoint, factor),
         setpoint_velocity=downsample(velocity, factor), phase=downsample(phase, factor),
