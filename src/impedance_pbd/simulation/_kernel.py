@@ -13,7 +13,15 @@ Performance notes: the whole time loop is one compiled function; the helpers
 are inlined at numba-IR level (``inline="always"``) and take the parameter
 vectors, references and gains as tuples of floats and the state as a tuple,
 because every array passed to a helper costs two atomic reference-count
-updates per call.  Scalar-style 2x2 algebra, no allocation inside the loop.
+updates per call.  One exception, for compile time: :func:`_gains` (28
+IR-inlined :func:`_blend`) is compiled once as a function of its own,
+with the kernel's flags, instead of being inlined at both of its call sites;
+it is called once per stage only when the gains vary, and its results are
+the same bits (each entry ends in an addition, so no multiply-add can fuse
+across the call).  Compiling the demo's kernel on a cold cache takes about
+30 s of CPU instead of 40 (README, Performance).  Constant integer arguments
+of a non-inlined kernel compile a ``Literal[int]`` specialisation each, so
+none is passed one.  Scalar-style 2x2 algebra, no allocation inside the loop.
 Per step: six closed-loop evaluations, each with the controller's fixed-point
 iteration (five sequential gravity evaluations).  Sines and cosines: libm is
 called four times per step, for the link and motor angles at the start of the
@@ -158,7 +166,7 @@ def _blend(gains, k, k1, c, s, j, const):
     return g + (gains[k, 1, j] + c * (gains[k1, 1, j] - gains[k, 1, j]) - g) * s
 
 
-@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
+@njit(cache=True, fastmath={"contract"}, error_model="numpy")
 def _gains(gains, k, c, s):
     """The gain set at sample ``k`` + ``c`` as a tuple (GAIN_NPARAM) of
     :func:`_blend`; ``gains`` has 1 (constant) or n rows.  A tuple, not an
@@ -355,7 +363,8 @@ def simulate_kernel(arm, prm, plant_a, env_a, ctrl_a, gains, refs, y0, dt, n):
     # parameter vectors as tuples: passing arrays into the (inlined) helpers costs
     # atomic reference counting at every call
     P = np.zeros(ARM_NPARAM)
-    P[:prm.shape[0]] = prm
+    for i in range(prm.shape[0]):  # a slice assignment would compile a shape check
+        P[i] = prm[i]
     prm = to_fixed_tuple(P, ARM_NPARAM)
     plant = to_fixed_tuple(plant_a, PLANT_NPARAM)
     env = to_fixed_tuple(env_a, ENV_NPARAM)
@@ -383,7 +392,7 @@ def simulate_kernel(arm, prm, plant_a, env_a, ctrl_a, gains, refs, y0, dt, n):
     tmh2 = 0.0
     # constant gains without transition: blend once
     vary_gains = transition or gains.shape[0] > 1
-    gn = _gains(gains, 0, 0.0, 0.0)
+    gn = _gains(gains, n * 0, 0.0, 0.0)  # n * 0: no Literal[int](0) specialisation
     for k in range(n):
         sample = k % ratio == 0
         base = _base(y)
