@@ -197,3 +197,44 @@ def test_envelope_keeps_peaks_and_thins():
     assert keep is not None and keep.size < 4 * 900 + 8
     assert 12345 in keep and 777 in keep and 0 in keep and 20000 in keep
     assert np.all(np.diff(keep) > 0)
+
+
+def test_envelope_thins_lines_with_nan_gaps_piece_by_piece():
+    """A line broken by NaNs (a recursive estimate before its first value) is thinned:
+    one NaN per NaN run is kept, so the same pieces are drawn, each with its extremes."""
+    import numpy as np
+
+    from impedance_pbd.report._html import envelope_indices
+
+    t = np.linspace(0.0, 10.0, 20001)
+    y = np.cos(3.0 * t)
+    y[:3000] = np.nan  # leading NaNs
+    y[9000:9100] = np.nan  # a gap
+    y[9100] = 7.0  # a peak right after the gap
+    y[15000] = -4.0
+    keep = envelope_indices(t, y, 0.0, 10.0, 900)
+    assert keep is not None and keep.size < 4 * 900 + 8
+
+    def pieces(v):
+        fin = ~np.isnan(v)
+        edges = np.flatnonzero(np.diff(np.r_[0, fin.astype(int), 0]))
+        return [v[a:b] for a, b in zip(edges[::2], edges[1::2], strict=True)]
+
+    full, thin = pieces(y), pieces(y[keep])
+    assert len(thin) == len(full) == 2
+    for a, b in zip(full, thin, strict=True):
+        assert (a[0], a[-1], a.min(), a.max()) == (b[0], b[-1], b.min(), b.max())
+    assert 9100 in keep and 15000 in keep and np.isnan(y[keep]).sum() == 2
+
+
+def test_report_draws_the_png_twins_of_interactive_figures_only_on_request():
+    from types import SimpleNamespace
+
+    from impedance_pbd.report._pipeline_figures import _figure_makers
+
+    res = SimpleNamespace(identification=None, replays=[
+        SimpleNamespace(perturbation=SimpleNamespace(name=n)) for n in ("nominal", "tilted")])
+    every = set(_figure_makers(res))
+    static = set(_figure_makers(res, twins=False))
+    assert every - static == {"demonstration", "replay_nominal", "replay_tilted"}
+    assert {"force", "stiffness", "errors", "stiffness_schedule"} <= static

@@ -35,7 +35,13 @@ def register(subparsers) -> None:
                         "built-in: see 'impedance-pbd scenarios')")
     p.add_argument("--no-interactive", action="store_true",
                    help="leave the interactive (plotly) figures out of report.html "
-                        "(about 4.7 MB smaller; default: include them)")
+                        "(about 4.7 MB smaller; default: include them); the report then "
+                        "shows the PNG versions of the demonstration and the replays")
+    p.add_argument("--static-figures", action="store_true",
+                   help="also draw the PNG versions of the interactive figures (the "
+                        "demonstration and each replay) into figures/ and the report "
+                        "(default: only with --no-interactive; about a third of the "
+                        "drawing time)")
     add_output_options(p)
     p.set_defaults(func=run_demo)
 
@@ -48,8 +54,10 @@ def _progress(start: float):
     return stages
 
 
-def write_task_outputs(result, stage: Path, say, interactive: bool = True) -> dict:
-    """Write summary.json, report.html, identification.json, the log and the plan."""
+def write_task_outputs(result, stage: Path, say, interactive: bool = True,
+                       static_figures: bool | None = None) -> dict:
+    """Write summary.json, report.html, identification.json, the log and the plan
+    (``static_figures``: see :func:`~impedance_pbd.report.write_pipeline_report`)."""
     from impedance_pbd._io import write_json
     from impedance_pbd.logs import write_log
     from impedance_pbd.pipeline import summarize
@@ -61,7 +69,8 @@ def write_task_outputs(result, stage: Path, say, interactive: bool = True) -> di
     write_log(result.log, stage / "demonstration.csv")
     write_json(stage / "identification.json", result.identification.to_dict())
     say("writing figures and report.html")
-    write_pipeline_report(result, summary, stage, interactive=interactive)
+    write_pipeline_report(result, summary, stage, interactive=interactive,
+                          static_figures=static_figures)
     write_json(stage / "summary.json", summary)
     return summary
 
@@ -103,7 +112,8 @@ def run_demo(args: argparse.Namespace) -> int:
         with staged_dir(out, [args.scenario]) as stage:
             result = run_task(task, progress=say)
             summary = write_task_outputs(result, stage, say,
-                                         interactive=not args.no_interactive)
+                                         interactive=not args.no_interactive,
+                                         static_figures=args.static_figures or None)
         say("done")
     for k, v in result.timings.items():
         _log.debug("time %s: %.2f s", k, v)

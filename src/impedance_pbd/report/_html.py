@@ -116,12 +116,15 @@ def envelope_indices(x: np.ndarray, y: np.ndarray, x0: float, x1: float,
     Per pixel column of ``[x0, x1]`` the first, lowest, highest and last point
     are kept (in their order), so the rasterised line is the same to the pixel:
     peaks (impacts) and steps survive.  Points outside ``[x0, x1]`` are dropped
-    except the neighbours that carry the line to the edge.
+    except the neighbours that carry the line to the edge.  NaN values of ``y``
+    break a line into pieces: each piece is thinned on its own and the first
+    NaN of each run of NaNs is kept, so the same pieces are drawn (a recursive
+    estimate that starts as NaN is thinned too).
 
     Parameters
     ----------
     x, y : ndarray, shape (m,)
-        Line data; ``x`` non-decreasing, both finite.
+        Line data; ``x`` non-decreasing and finite, ``y`` finite or NaN.
     x0, x1 : float
         The axes' x-limits.
     n_columns : int
@@ -137,6 +140,25 @@ def envelope_indices(x: np.ndarray, y: np.ndarray, x0: float, x1: float,
         return None
     col = np.floor((x - x0) * (n_columns / (x1 - x0))).astype(np.int64)
     col = np.clip(col, -1, n_columns)  # -1 / n_columns: everything left / right of the axes
+    nan = np.isnan(y)
+    if nan.any():
+        # a new group at every NaN run: the pieces between NaNs are thinned apart
+        key = col + (n_columns + 2) * np.cumsum(nan)
+        fin = np.flatnonzero(~nan)
+        first_nan = np.flatnonzero(nan & ~np.r_[False, nan[:-1]])
+        keep = np.union1d(fin[_column_envelope(key[fin], y[fin])], first_nan)
+    else:
+        keep = _column_envelope(col, y)
+    if 2 * keep.size > m:
+        return None
+    return keep
+
+
+def _column_envelope(col: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """First, last, lowest and highest point of each run of equal ``col`` (sorted)."""
+    m = col.size
+    if m == 0:
+        return np.zeros(0, dtype=np.int64)
     starts = np.flatnonzero(np.r_[True, col[1:] != col[:-1]])
     ends = np.r_[starts[1:], m] - 1
     lo = np.minimum.reduceat(y, starts)
@@ -148,10 +170,7 @@ def envelope_indices(x: np.ndarray, y: np.ndarray, x0: float, x1: float,
     idx = np.arange(m)
     np.minimum.at(i_lo, run[y == lo[run]], idx[y == lo[run]])
     np.minimum.at(i_hi, run[y == hi[run]], idx[y == hi[run]])
-    keep = np.unique(np.concatenate([starts, ends, i_lo, i_hi]))
-    if 2 * keep.size > m:
-        return None
-    return keep
+    return np.unique(np.concatenate([starts, ends, i_lo, i_hi]))
 
 
 def _thin_lines(fig) -> list:
@@ -173,7 +192,8 @@ def _thin_lines(fig) -> list:
                 continue
             if x.ndim != 1 or x.shape != y.shape or x.size <= 8 * width_px:
                 continue
-            if not (np.isfinite(x).all() and np.isfinite(y).all()) or np.any(np.diff(x) < 0):
+            if (not np.isfinite(x).all() or np.isinf(y).any()
+                    or np.any(np.diff(x) < 0)):
                 continue
             if ax.get_xscale() != "linear":
                 continue

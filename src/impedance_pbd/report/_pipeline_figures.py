@@ -262,11 +262,25 @@ def _layout(fig, title: str, height: int) -> None:
                       legend={"orientation": "h", "y": -0.08, "x": 0})
 
 
+def _row_spans(rows: int, kind: str, x0: float, x1: float, **style) -> list[dict]:
+    """Full-height shapes (``kind`` "rect" or "line") from ``x0`` to ``x1`` in each row of
+    a one-column subplot grid: what ``add_vrect``/``add_vline`` add, as plain dicts
+    (one ``update_layout`` for all of them instead of a layout pass per shape)."""
+    return [{"type": kind, "x0": x0, "x1": x1, "y0": 0, "y1": 1,
+             "xref": "x" if r == 1 else f"x{r}", "yref": ("y" if r == 1 else f"y{r}") + " domain",
+             **style} for r in range(1, rows + 1)]
+
+
+def _add_shapes(fig, shapes: list[dict]) -> None:
+    if shapes:
+        fig.update_layout(shapes=[*fig.layout.shapes, *shapes])
+
+
 def _shade_contacts(fig, plan, rows: int) -> None:
-    for c in plan.contacts:
-        for r in range(1, rows + 1):
-            fig.add_vrect(x0=c["start"], x1=c["end"], fillcolor="rgba(120,120,120,0.10)",
-                          line_width=0, layer="below", row=r, col=1)
+    _add_shapes(fig, [sh for c in plan.contacts
+                      for sh in _row_spans(rows, "rect", c["start"], c["end"],
+                                           fillcolor="rgba(120,120,120,0.10)",
+                                           line={"width": 0}, layer="below")])
 
 
 def interactive_demonstration(result):
@@ -367,10 +381,10 @@ def interactive_identification(result):
             fig.update_yaxes(range=[min(pts) - 0.2 * span, max(pts) + 0.2 * span], row=r,
                              col=1)
         fig.update_yaxes(title_text=f"K_{letters[a]}{letters[b]} [N/m]", row=r, col=1)
-    for dsc in ident.discontinuities:
-        for r in range(1, rows + 1):
-            fig.add_vline(x=dsc.onset_time, line={"color": "black", "dash": "dot",
-                                                  "width": 1}, row=r, col=1)
+    _add_shapes(fig, [sh for dsc in ident.discontinuities
+                      for sh in _row_spans(rows, "line", dsc.onset_time, dsc.onset_time,
+                                           line={"color": "black", "dash": "dot",
+                                                 "width": 1})])
     fig.update_xaxes(title_text="time [s]", row=rows, col=1)
     _layout(fig, f"Identification: recursive stiffness estimates (K_ab = dF_b/dp_a, "
                  f"A = {prm.A:g}); dotted: discontinuities", 200 * rows + 60)
@@ -452,8 +466,18 @@ def _c8_replay(summary: dict) -> str | None:
 _JOB: dict = {}
 
 
-def _figure_makers(result) -> dict:
-    """File stem -> a function drawing that PNG figure of the report (None: no figure)."""
+# The PNG figures that the report also shows as interactive (plotly) figures:
+# drawn only when asked for or when the report has no interactive figures.
+_INTERACTIVE_TWINS = ("demonstration", "replay_")
+
+
+def _is_twin(stem: str) -> bool:
+    return stem == _INTERACTIVE_TWINS[0] or stem.startswith(_INTERACTIVE_TWINS[1])
+
+
+def _figure_makers(result, twins: bool = True) -> dict:
+    """File stem -> a function drawing that PNG figure of the report (None: no figure);
+    without ``twins``, leaving out those shown interactively (:data:`_INTERACTIVE_TWINS`)."""
     from impedance_pbd.report._perception_figures import (
         _BLOCKS,
         plot_contact_directions,
@@ -474,6 +498,8 @@ def _figure_makers(result) -> dict:
     makers["errors"] = lambda: plot_errors(result)
     for o in result.replays:
         makers[f"replay_{o.perturbation.name}"] = lambda o=o: plot_replay(result, o)
+    if not twins:
+        makers = {s: f for s, f in makers.items() if not _is_twin(s)}
     return makers
 
 
@@ -483,7 +509,7 @@ def _render(stem: str) -> bytes | None:
     return None if fig is None else figure_to_png(fig)
 
 
-def _start_figures(result, workers: int):
+def _start_figures(result, workers: int, twins: bool = True):
     """Start drawing the report's PNGs; returns ``(stems, collect)``.
 
     With ``workers > 1`` (where the platform forks) the figures are drawn in
@@ -492,7 +518,7 @@ def _start_figures(result, workers: int):
     """
     import multiprocessing as mp
 
-    stems = list(_figure_makers(result))
+    stems = list(_figure_makers(result, twins))
     if workers <= 1 or "fork" not in mp.get_all_start_methods():
         def draw_here() -> list:
             _JOB["result"] = result
@@ -550,7 +576,8 @@ def render_figures(result, workers: int = 2) -> dict:
 
 
 def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
-                          interactive: bool = True, workers: int = 2) -> Path:
+                          interactive: bool = True, workers: int = 2,
+                          static_figures: bool | None = None) -> Path:
     """Write every figure into ``out_dir/figures`` and ``out_dir/report.html``.
 
     Parameters
@@ -565,6 +592,11 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
     workers : int
         Processes drawing the PNG figures (:func:`render_figures`); the
         interactive figures are built here meanwhile.
+    static_figures : bool, optional
+        Also draw the PNG versions of the figures the report shows
+        interactively (the demonstration and each replay: 6 of the 16 PNGs,
+        about a third of the drawing time).  Default: only when
+        ``interactive`` is False (the report then shows the PNGs instead).
 
     Returns
     -------
@@ -577,7 +609,9 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
     figdir = out / "figures"
     figdir.mkdir(parents=True, exist_ok=True)
     # the PNGs are drawn in worker processes while this one builds the plotly figures
-    stems, collect = _start_figures(result, workers)
+    if static_figures is None:
+        static_figures = not interactive
+    stems, collect = _start_figures(result, workers, twins=static_figures)
     try:
         plots = {}
         if interactive:
@@ -631,8 +665,9 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
     if interactive:
         rep.interactive(plots["demonstration"],
                         "Demonstrated positions and normal force (interactive).")
-    rep.figure(png("demonstration"), "Demonstrated positions and force.",
-               "demonstration.png")
+    if "demonstration" in pngs:
+        rep.figure(png("demonstration"), "Demonstrated positions and force.",
+                   "demonstration.png")
 
     rep.section("Identification")
     seg_rows = [[s["start"], s["end"], _fmt(s.get("apparent_stiffness")),
@@ -689,8 +724,9 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
         if interactive:
             rep.interactive(plots[name],
                             f"Replay on the {name} surface (interactive).")
-        rep.figure(png(f"replay_{name}"), f"Replay on the {name} surface.",
-                   f"replay_{name}.png")
+        if f"replay_{name}" in pngs:
+            rep.figure(png(f"replay_{name}"), f"Replay on the {name} surface.",
+                       f"replay_{name}.png")
 
     rep.section("Simulation and the thesis's experiment")
     rep.paragraph(
