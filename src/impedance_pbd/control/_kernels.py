@@ -59,15 +59,26 @@ def static_link_position_cs(arm, prm, k1, k2, th1, th2, ct1, st1, ct2, st2, a1, 
     """
     ic1 = 1.0 / k1
     ic2 = 1.0 / k2
+    if solver == 0.0 and arm == rk.SIM_ARM:
+        return rk.sim_arm_fixed_point_cs(prm, ic1, ic2, th1, th2, a1, a2, ca1, sa1, ca2, sa2,
+                                         n)
+    return _static_link_position_loop_cs(arm, prm, ic1, ic2, th1, th2, ct1, st1, ct2, st2, a1,
+                                         a2, ca1, sa1, ca2, sa2, n, solver)
+
+
+@njit(cache=True, fastmath={"contract"}, error_model="numpy")
+def _static_link_position_loop_cs(arm, prm, ic1, ic2, th1, th2, ct1, st1, ct2, st2, a1, a2,
+                                  ca1, sa1, ca2, sa2, n, solver):
+    """The iterations of :func:`static_link_position_cs` other than the simulation
+    arm's fixed point: a kernel of its own, not inlined (compile time), with the
+    simulator's flags; its results end in additions or come from ``sincos_near``
+    (a call either way), so no multiply-add fuses across the call."""
     q1 = th1
     q2 = th2
     c1 = ct1
     s1 = st1
     c2 = ct2
     s2 = st2
-    if solver == 0.0 and arm == rk.SIM_ARM:
-        return rk.sim_arm_fixed_point_cs(prm, ic1, ic2, th1, th2, a1, a2, ca1, sa1, ca2, sa2,
-                                         n)
     if solver == 0.0:
         for _ in range(n):
             g1, g2 = gravity_cs(arm, prm, c1, s1, c2, s2)
