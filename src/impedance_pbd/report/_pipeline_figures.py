@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -603,8 +604,6 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
     Path
         ``out_dir/report.html``.
     """
-    from impedance_pbd._io import atomic_write_bytes
-
     out = Path(out_dir)
     figdir = out / "figures"
     figdir.mkdir(parents=True, exist_ok=True)
@@ -622,23 +621,63 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
     finally:
         pngs = {s: b for s, b in zip(stems, collect(), strict=True) if b is not None}
 
-    def png(stem: str) -> bytes:
-        atomic_write_bytes(figdir / f"{stem}.png", pngs[stem])
-        _log.debug("wrote figures/%s.png", stem)
-        return pngs[stem]
+    figs = _ReportFigures(figdir, pngs, plots)
+    rep = HtmlReport(f"impedance-pbd demo: {result.task.name}")
+    _summary_section(rep, result, summary, interactive)
+    _demonstration_section(rep, figs)
+    _identification_section(rep, summary, figs)
+    _plan_and_replay_sections(rep, result, summary, figs)
+    _thesis_section(rep, summary)
+    path = rep.write(out / "report.html")
+    _log.debug("wrote report.html (%.1f MB)", path.stat().st_size / 1e6)
+    return path
 
+
+@dataclass
+class _ReportFigures:
+    """The drawn PNGs (by stem, written to ``figdir`` when added) and plotly figures."""
+
+    figdir: Path
+    pngs: dict
+    plots: dict
+
+    def png(self, rep: HtmlReport, stem: str, caption: str) -> None:
+        """Write ``figures/<stem>.png`` and add it to ``rep``; nothing if it was not drawn."""
+        from impedance_pbd._io import atomic_write_bytes
+
+        if stem not in self.pngs:
+            return
+        atomic_write_bytes(self.figdir / f"{stem}.png", self.pngs[stem])
+        _log.debug("wrote figures/%s.png", stem)
+        rep.figure(self.pngs[stem], caption, f"{stem}.png")
+
+    def interactive(self, rep: HtmlReport, key: str, caption: str) -> None:
+        """Add the plotly figure ``key`` to ``rep`` (nothing without interactive figures)."""
+        if key in self.plots:
+            rep.interactive(self.plots[key], caption)
+
+
+def _main_contact(summary: dict) -> dict:
+    cs = summary["identification"]["contact_segments"]
+    return max(cs, key=lambda s: s["end"] - s["start"]) if cs else {}
+
+
+def _c8(summary: dict) -> tuple[str | None, dict]:
+    name = _c8_replay(summary)
+    return name, (summary["replays"].get(name, {}) if name else {})
+
+
+def _summary_section(rep: HtmlReport, result, summary: dict, interactive: bool) -> None:
     task = result.task
-    rep = HtmlReport(f"impedance-pbd demo: {task.name}")
     rep.section("Summary")
     rep.paragraph(task.task.description or task.name)
     nominal = summary["replays"].get("nominal", {})
-    c8_name = _c8_replay(summary)
-    c8 = summary["replays"].get(c8_name, {}) if c8_name else {}
-    cs = summary["identification"]["contact_segments"]
-    main = max(cs, key=lambda s: s["end"] - s["start"]) if cs else {}
+    c8_name, c8 = _c8(summary)
+    main = _main_contact(summary)
+    demo = summary.get("demonstration", {})
     rows = [
-        ["contact gained / lost (true)", _fmt(summary.get("demonstration", {}).get(
-            "contact_gained")), _fmt(summary.get("demonstration", {}).get("contact_lost")), "s"],
+        ["contact gained / lost (true)", _fmt(demo.get("contact_gained")),
+         _fmt(demo.get("contact_lost")), "s"],
         ["constrained phase (identified)", _fmt(main.get("start")), _fmt(main.get("end")), "s"],
         ["normal error / surface error", _fmt(main.get("normal_error_deg")),
          _fmt(main.get("surface_distance_error"), 1e3), "deg / mm"],
@@ -657,19 +696,33 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
         rep.paragraph("Interactive figures: drag to zoom (double-click to reset), hover for "
                       "values, click a legend entry to hide or show its traces.")
 
+
+def _demonstration_section(rep: HtmlReport, figs: _ReportFigures) -> None:
     rep.section("Demonstration")
     rep.paragraph("The arm runs in zero-gravity mode while a virtual hand (a spring-damper "
                   "on the controlled axes) guides it through approach, pressing and wiping, "
                   "and retreat. The log holds what the sensors measure: Lambda(theta) from "
                   "quantised encoders and the F/T force with noise.")
-    if interactive:
-        rep.interactive(plots["demonstration"],
-                        "Demonstrated positions and normal force (interactive).")
-    if "demonstration" in pngs:
-        rep.figure(png("demonstration"), "Demonstrated positions and force.",
-                   "demonstration.png")
+    figs.interactive(rep, "demonstration",
+                     "Demonstrated positions and normal force (interactive).")
+    figs.png(rep, "demonstration", "Demonstrated positions and force.")
 
+
+_IDENTIFICATION_CAPTIONS = {
+    "force": "Measured force (thesis Fig. 5.2 style).",
+    "speed": "Speed of the VSF position and the low-speed bound X_H/T_H (Fig. 5.4).",
+    "bias": "Bias c: recursive (lines), batch (dash-dot), uncertainty (gray) (Fig. 5.5).",
+    "stiffness": "Stiffness K (Fig. 5.6).",
+    "damping": "Damping B (Fig. 5.7).",
+    "mass": "Mass M (Fig. F.1).",
+    "output": "Measured vs model output (Fig. 5.8).",
+    "contact_directions": "Contact directions by SVD (Figs. F.25-F.27).",
+}
+
+
+def _identification_section(rep: HtmlReport, summary: dict, figs: _ReportFigures) -> None:
     rep.section("Identification")
+    cs = summary["identification"]["contact_segments"]
     seg_rows = [[s["start"], s["end"], _fmt(s.get("apparent_stiffness")),
                  _fmt(s.get("apparent_stiffness_uncertainty")),
                  _fmt(s.get("environment_stiffness")),
@@ -677,32 +730,22 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
                 for s in cs]
     rep.table(seg_rows, ["start [s]", "end [s]", "k_app [N/m]", "+- [N/m]", "k_E [N/m]",
                          "normal err [deg]", "surface err [mm]"])
-    if interactive:
-        rep.interactive(plots["identification"],
-                        "Recursive stiffness estimates with their uncertainty bands, batch "
-                        "estimates and discontinuities (interactive).")
-    captions = {
-        "force": "Measured force (thesis Fig. 5.2 style).",
-        "speed": "Speed of the VSF position and the low-speed bound X_H/T_H (Fig. 5.4).",
-        "bias": "Bias c: recursive (lines), batch (dash-dot), uncertainty (gray) (Fig. 5.5).",
-        "stiffness": "Stiffness K (Fig. 5.6).",
-        "damping": "Damping B (Fig. 5.7).",
-        "mass": "Mass M (Fig. F.1).",
-        "output": "Measured vs model output (Fig. 5.8).",
-        "contact_directions": "Contact directions by SVD (Figs. F.25-F.27).",
-    }
-    for stem in captions:
-        if stem in pngs:
-            rep.figure(png(stem), captions[stem], f"{stem}.png")
+    figs.interactive(rep, "identification",
+                     "Recursive stiffness estimates with their uncertainty bands, batch "
+                     "estimates and discontinuities (interactive).")
+    for stem, caption in _IDENTIFICATION_CAPTIONS.items():
+        figs.png(rep, stem, caption)
 
+
+def _plan_and_replay_sections(rep: HtmlReport, result, summary: dict,
+                              figs: _ReportFigures) -> None:
     rep.section("Plan")
     rep.paragraph("Constrained phases get K_x = k_f n n^T + k_p (I - n n^T) (F.3) and the "
                   "setpoint x_demo + n n^T F_demo / k_f (F.4), faded in at touch-down; free "
                   "phases keep the demonstrated path with the free-motion gains. Positions "
                   "are smoothed (2nd-order 20 Hz), forces (1st-order 5 Hz), both zero-phase, "
                   "then downsampled by 10 (plan.csv).")
-    rep.figure(png("stiffness_schedule"), "Stiffness schedule and gain blend.",
-               "stiffness_schedule.png")
+    figs.png(rep, "stiffness_schedule", "Stiffness schedule and gain blend.")
 
     rep.section("Replays")
     ev_rows = []
@@ -717,17 +760,14 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
                         "force rms [N]", "force steady [N]", "mean force [N]",
                         "predicted (6.7) [N]", "impact [N]", "impact width [s]",
                         "contact losses"])
-    rep.figure(png("errors"), "Tangential position and normal force errors.",
-               "errors.png")
+    figs.png(rep, "errors", "Tangential position and normal force errors.")
     for o in result.replays:
         name = o.perturbation.name
-        if interactive:
-            rep.interactive(plots[name],
-                            f"Replay on the {name} surface (interactive).")
-        if f"replay_{name}" in pngs:
-            rep.figure(png(f"replay_{name}"), f"Replay on the {name} surface.",
-                       f"replay_{name}.png")
+        figs.interactive(rep, name, f"Replay on the {name} surface (interactive).")
+        figs.png(rep, f"replay_{name}", f"Replay on the {name} surface.")
 
+
+def _thesis_section(rep: HtmlReport, summary: dict) -> None:
     rep.section("Simulation and the thesis's experiment")
     rep.paragraph(
         "The thesis replayed this task on the real arm (C8): contact at 12.4 s with a z-force "
@@ -740,6 +780,8 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
         "encoder and force noise are models, so its errors are smaller than the experiment's "
         "(C5, C6: nominal surface); the impact peak depends on the setpoint fade-in (0 gives "
         "the thesis's literal design).")
+    nominal = summary["replays"].get("nominal", {})
+    c8_name, c8 = _c8(summary)
 
     def errors(ev: dict, which: str) -> str:
         return (f"{_fmt(ev.get('position_error', {}).get(which), 1e3)} mm / "
@@ -753,6 +795,3 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
              f"{_fmt(c8.get('impact', {}).get('peak'))} N / "
              f"{_fmt(c8.get('impact', {}).get('duration'))} s"]]
     rep.table(rows, ["figure", "thesis (experiment)", "replay surface", "this simulation"])
-    path = rep.write(out / "report.html")
-    _log.debug("wrote report.html (%.1f MB)", path.stat().st_size / 1e6)
-    return path
