@@ -325,6 +325,36 @@ def _normal_force(arm, prm, env, y, base):
     return contact_force(env, x0, x1, x2, v0, v1, v2)[3]
 
 
+@njit(cache=True, fastmath=False, error_model="numpy", inline="always")
+def _stage_state(y, kk, dt, a, st):
+    """The Dormand-Prince stage state ``y + dt sum_j a[st, j] k_j`` as a tuple (NSTATE)."""
+    a0 = dt * a[st, 0]
+    a1 = dt * a[st, 1]
+    a2 = dt * a[st, 2]
+    a3 = dt * a[st, 3]
+    a4 = dt * a[st, 4]
+    return (y[0] + a0 * kk[0, 0] + a1 * kk[1, 0] + a2 * kk[2, 0] + a3 * kk[3, 0]
+          + a4 * kk[4, 0],
+          y[1] + a0 * kk[0, 1] + a1 * kk[1, 1] + a2 * kk[2, 1] + a3 * kk[3, 1]
+          + a4 * kk[4, 1],
+          y[2] + a0 * kk[0, 2] + a1 * kk[1, 2] + a2 * kk[2, 2] + a3 * kk[3, 2]
+          + a4 * kk[4, 2],
+          y[3] + a0 * kk[0, 3] + a1 * kk[1, 3] + a2 * kk[2, 3] + a3 * kk[3, 3]
+          + a4 * kk[4, 3],
+          y[4] + a0 * kk[0, 4] + a1 * kk[1, 4] + a2 * kk[2, 4] + a3 * kk[3, 4]
+          + a4 * kk[4, 4],
+          y[5] + a0 * kk[0, 5] + a1 * kk[1, 5] + a2 * kk[2, 5] + a3 * kk[3, 5]
+          + a4 * kk[4, 5],
+          y[6] + a0 * kk[0, 6] + a1 * kk[1, 6] + a2 * kk[2, 6] + a3 * kk[3, 6]
+          + a4 * kk[4, 6],
+          y[7] + a0 * kk[0, 7] + a1 * kk[1, 7] + a2 * kk[2, 7] + a3 * kk[3, 7]
+          + a4 * kk[4, 7],
+          y[8] + a0 * kk[0, 8] + a1 * kk[1, 8] + a2 * kk[2, 8] + a3 * kk[3, 8]
+          + a4 * kk[4, 8],
+          y[9] + a0 * kk[0, 9] + a1 * kk[1, 9] + a2 * kk[2, 9] + a3 * kk[3, 9]
+          + a4 * kk[4, 9])
+
+
 @njit(cache=True, fastmath={"contract"}, error_model="numpy")
 def simulate_kernel(arm, prm, plant_a, env_a, ctrl_a, gains, refs, y0, dt, n):
     """Integrate ``n - 1`` fixed steps of size ``dt`` from ``y0``.
@@ -403,31 +433,7 @@ def simulate_kernel(arm, prm, plant_a, env_a, ctrl_a, gains, refs, y0, dt, n):
             elif Q == 1.0 and fn <= flo:
                 Q = 0.0
         for st in range(6):
-            a0 = dt * a[st, 0]
-            a1 = dt * a[st, 1]
-            a2 = dt * a[st, 2]
-            a3 = dt * a[st, 3]
-            a4 = dt * a[st, 4]
-            yt = (y[0] + a0 * kk[0, 0] + a1 * kk[1, 0] + a2 * kk[2, 0] + a3 * kk[3, 0]
-                  + a4 * kk[4, 0],
-                  y[1] + a0 * kk[0, 1] + a1 * kk[1, 1] + a2 * kk[2, 1] + a3 * kk[3, 1]
-                  + a4 * kk[4, 1],
-                  y[2] + a0 * kk[0, 2] + a1 * kk[1, 2] + a2 * kk[2, 2] + a3 * kk[3, 2]
-                  + a4 * kk[4, 2],
-                  y[3] + a0 * kk[0, 3] + a1 * kk[1, 3] + a2 * kk[2, 3] + a3 * kk[3, 3]
-                  + a4 * kk[4, 3],
-                  y[4] + a0 * kk[0, 4] + a1 * kk[1, 4] + a2 * kk[2, 4] + a3 * kk[3, 4]
-                  + a4 * kk[4, 4],
-                  y[5] + a0 * kk[0, 5] + a1 * kk[1, 5] + a2 * kk[2, 5] + a3 * kk[3, 5]
-                  + a4 * kk[4, 5],
-                  y[6] + a0 * kk[0, 6] + a1 * kk[1, 6] + a2 * kk[2, 6] + a3 * kk[3, 6]
-                  + a4 * kk[4, 6],
-                  y[7] + a0 * kk[0, 7] + a1 * kk[1, 7] + a2 * kk[2, 7] + a3 * kk[3, 7]
-                  + a4 * kk[4, 7],
-                  y[8] + a0 * kk[0, 8] + a1 * kk[1, 8] + a2 * kk[2, 8] + a3 * kk[3, 8]
-                  + a4 * kk[4, 8],
-                  y[9] + a0 * kk[0, 9] + a1 * kk[1, 9] + a2 * kk[2, 9] + a3 * kk[3, 9]
-                  + a4 * kk[4, 9])
+            yt = _stage_state(y, kk, dt, a, st)
             r = _interp(refs, k, c[st], joint_refs, hand)
             if vary_gains:
                 gn = _gains(gains, k, c[st], yt[8])
