@@ -61,8 +61,10 @@ def _cli(out: Path, env: dict) -> dict:
     """Wall and CPU seconds (command + its children) of one ``impedance-pbd demo``."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "impedance_pbd.cli", "demo", "--out", str(out), "-q"],
-                   env=env, check=True, stdout=subprocess.DEVNULL)
+    run = subprocess.run([sys.executable, "-m", "impedance_pbd.cli", "demo", "--out", str(out),
+                          "-q"], env=env, capture_output=True, text=True)
+    if run.returncode:
+        raise RuntimeError(f"impedance-pbd demo failed ({run.returncode}): {run.stderr}")
     wall = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)

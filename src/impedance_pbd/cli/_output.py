@@ -27,7 +27,9 @@ LOGGER = "impedance_pbd"
 # an empty cache means a first run that compiles them.
 _KERNEL_MODULES = ("impedance_pbd.simulation._kernel", "impedance_pbd.perception._kernel")
 # Wall time of that compilation on the reference 2-core machine, s.
-FIRST_RUN_COMPILE_S = 55  # measured: 53 s of the 64 s first demo (NUMBA_CACHE_DIR empty)
+# measured (benchmarks/bench_demo.py, NUMBA_CACHE_DIR empty): 48.5 s CPU for the first demo
+# minus 12.2 s for a warm one, i.e. about 36 s compiling (README, Performance)
+FIRST_RUN_COMPILE_S = 40
 
 
 def add_output_options(parser: argparse.ArgumentParser) -> None:
