@@ -77,7 +77,9 @@ def reset_rls(R, Q, F, eps):
         F[i, i] = eps
 
 
-@njit(cache=True)
+# inlined: called with the event kinds as constants, each would compile a Literal[int]
+# specialisation of its own
+@njit(cache=True, inline="always")
 def _emit(ev, n_ev, kind, onset, det, onset_t, det_t):
     ev[n_ev, 0] = onset
     ev[n_ev, 1] = det
