@@ -57,20 +57,24 @@ def _progress(start: float):
 def write_task_outputs(result, stage: Path, say, interactive: bool = True,
                        static_figures: bool | None = None) -> dict:
     """Write summary.json, report.html, identification.json, the log and the plan
-    (``static_figures``: see :func:`~impedance_pbd.report.write_pipeline_report`)."""
+    (``static_figures``: see :func:`~impedance_pbd.report.write_pipeline_report`); the
+    plan, the log and identification.json are written while the PNG workers draw."""
     from impedance_pbd._io import write_json
     from impedance_pbd.logs import write_log
     from impedance_pbd.pipeline import summarize
     from impedance_pbd.report._pipeline_figures import write_pipeline_report
 
     summary = summarize(result)
-    say("writing the plan, the log and identification.json")
-    result.plan.write(stage)
-    write_log(result.log, stage / "demonstration.csv")
-    write_json(stage / "identification.json", result.identification.to_dict())
-    say("writing figures and report.html")
+
+    def plan_log_identification() -> None:  # while the figure workers draw
+        say("writing the plan, the log and identification.json (figures being drawn)")
+        result.plan.write(stage)
+        write_log(result.log, stage / "demonstration.csv")
+        write_json(stage / "identification.json", result.identification.to_dict())
+        say("writing figures and report.html")
+
     write_pipeline_report(result, summary, stage, interactive=interactive,
-                          static_figures=static_figures)
+                          static_figures=static_figures, while_drawing=plan_log_identification)
     write_json(stage / "summary.json", summary)
     return summary
 

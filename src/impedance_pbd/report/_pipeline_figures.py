@@ -11,6 +11,7 @@ from __future__ import annotations
 import logging
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -578,7 +579,8 @@ def render_figures(result, workers: int = 2) -> dict:
 
 def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
                           interactive: bool = True, workers: int = 2,
-                          static_figures: bool | None = None) -> Path:
+                          static_figures: bool | None = None,
+                          while_drawing: Callable[[], None] | None = None) -> Path:
     """Write every figure into ``out_dir/figures`` and ``out_dir/report.html``.
 
     Parameters
@@ -598,6 +600,10 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
         interactively (the demonstration and each replay: 6 of the 16 PNGs,
         about a third of the drawing time).  Default: only when
         ``interactive`` is False (the report then shows the PNGs instead).
+    while_drawing : callable, optional
+        Called here once the PNG workers have started (other output the
+        caller writes meanwhile: the plan and the log, say); the workers are
+        waited for even when it raises.
 
     Returns
     -------
@@ -612,6 +618,8 @@ def write_pipeline_report(result, summary: dict, out_dir: str | os.PathLike,
         static_figures = not interactive
     stems, collect = _start_figures(result, workers, twins=static_figures)
     try:
+        if while_drawing is not None:
+            while_drawing()
         plots = {}
         if interactive:
             plots["demonstration"] = interactive_demonstration(result)
