@@ -30,7 +30,13 @@ def register(subparsers) -> None:
                         "built-in: see 'impedance-pbd scenarios')")
     p.add_argument("--no-interactive", action="store_true",
                    help="leave the interactive (plotly) figures out of report.html "
-                        "(about 4.7 MB smaller; default: include them)")
+                        "(about 4.7 MB smaller; default: include them); the report then "
+                        "shows the PNG versions of the demonstration and the replays")
+    p.add_argument("--static-figures", action="store_true",
+                   help="also draw the PNG versions of the interactive figures (the "
+                        "demonstration and each replay) into figures/ and the report "
+                        "(default: only with --no-interactive; about a third of the "
+                        "drawing time)")
     p.add_argument("--friction-compensation", action="store_true",
                    help="identify the friction along the surface and replay the plan whose "
                         "setpoints lead by the drag; summary.json's friction_compensation gives "
@@ -80,7 +86,8 @@ def run(args: argparse.Namespace) -> int:
             else:
                 result = run_task(task, progress=say)
             summary = write_task_outputs(result, stage, say,
-                                         interactive=not args.no_interactive, extra=extra)
+                                         interactive=not args.no_interactive, extra=extra,
+                                         static_figures=args.static_figures or None)
         say("done")
     for k, v in result.timings.items():
         _log.debug("time %s: %.2f s", k, v)

@@ -12,6 +12,7 @@ import logging
 import math
 import os
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -270,11 +271,25 @@ def _layout(fig, title: str, height: int) -> None:
                       legend={"orientation": "h", "y": -0.08, "x": 0})
 
 
+def _row_spans(rows: int, kind: str, x0: float, x1: float, **style) -> list[dict]:
+    """Full-height shapes (``kind`` "rect" or "line") from ``x0`` to ``x1`` in each row of
+    a one-column subplot grid: what ``add_vrect``/``add_vline`` add, as plain dicts
+    (one ``update_layout`` for all of them instead of a layout pass per shape)."""
+    return [{"type": kind, "x0": x0, "x1": x1, "y0": 0, "y1": 1,
+             "xref": "x" if r == 1 else f"x{r}", "yref": ("y" if r == 1 else f"y{r}") + " domain",
+             **style} for r in range(1, rows + 1)]
+
+
+def _add_shapes(fig, shapes: list[dict]) -> None:
+    if shapes:
+        fig.update_layout(shapes=[*fig.layout.shapes, *shapes])
+
+
 def _shade_contacts(fig, plan, rows: int) -> None:
-    for c in plan.contacts:
-        for r in range(1, rows + 1):
-            fig.add_vrect(x0=c["start"], x1=c["end"], fillcolor="rgba(120,120,120,0.10)",
-                          line_width=0, layer="below", row=r, col=1)
+    _add_shapes(fig, [sh for c in plan.contacts
+                      for sh in _row_spans(rows, "rect", c["start"], c["end"],
+                                           fillcolor="rgba(120,120,120,0.10)",
+                                           line={"width": 0}, layer="below")])
 
 
 def interactive_demonstration(result: TaskResult) -> go.Figure:
@@ -377,10 +392,10 @@ def interactive_identification(result: TaskResult) -> go.Figure:
             fig.update_yaxes(range=[min(pts) - 0.2 * span, max(pts) + 0.2 * span], row=r,
                              col=1)
         fig.update_yaxes(title_text=f"K_{letters[a]}{letters[b]} [N/m]", row=r, col=1)
-    for dsc in ident.discontinuities:
-        for r in range(1, rows + 1):
-            fig.add_vline(x=dsc.onset_time, line={"color": "black", "dash": "dot",
-                                                  "width": 1}, row=r, col=1)
+    _add_shapes(fig, [sh for dsc in ident.discontinuities
+                      for sh in _row_spans(rows, "line", dsc.onset_time, dsc.onset_time,
+                                           line={"color": "black", "dash": "dot",
+                                                 "width": 1})])
     fig.update_xaxes(title_text="time [s]", row=rows, col=1)
     _layout(fig, f"Identification: recursive stiffness estimates (K_ab = dF_b/dp_a, "
                  f"A = {prm.A:g}); dotted: discontinuities", 200 * rows + 60)
@@ -462,8 +477,18 @@ def _c8_replay(summary: dict) -> str | None:
 _JOB: dict = {}
 
 
-def _figure_makers(result) -> dict:
-    """File stem -> a function drawing that PNG figure of the report (None: no figure)."""
+# The PNG figures that the report also shows as interactive (plotly) figures:
+# drawn only when asked for or when the report has no interactive figures.
+_INTERACTIVE_TWINS = ("demonstration", "replay_")
+
+
+def _is_twin(stem: str) -> bool:
+    return stem == _INTERACTIVE_TWINS[0] or stem.startswith(_INTERACTIVE_TWINS[1])
+
+
+def _figure_makers(result, twins: bool = True) -> dict:
+    """File stem -> a function drawing that PNG figure of the report (None: no figure);
+    without ``twins``, leaving out those shown interactively (:data:`_INTERACTIVE_TWINS`)."""
     from impedance_pbd.report._perception_figures import (
         _BLOCKS,
         plot_contact_directions,
@@ -484,6 +509,8 @@ def _figure_makers(result) -> dict:
     makers["errors"] = lambda: plot_errors(result)
     for o in result.replays:
         makers[f"replay_{o.perturbation.name}"] = lambda o=o: plot_replay(result, o)
+    if not twins:
+        makers = {s: f for s, f in makers.items() if not _is_twin(s)}
     return makers
 
 
@@ -493,7 +520,7 @@ def _render(stem: str) -> bytes | None:
     return None if fig is None else figure_to_png(fig)
 
 
-def _start_figures(result, workers: int):
+def _start_figures(result, workers: int, twins: bool = True):
     """Start drawing the report's PNGs; returns ``(stems, collect)``.
 
     With ``workers > 1`` (where the platform forks) the figures are drawn in
@@ -502,7 +529,7 @@ def _start_figures(result, workers: int):
     """
     import multiprocessing as mp
 
-    stems = list(_figure_makers(result))
+    stems = list(_figure_makers(result, twins))
     if workers <= 1 or "fork" not in mp.get_all_start_methods():
         def draw_here() -> list:
             _JOB["result"] = result
@@ -560,7 +587,9 @@ def render_figures(result: TaskResult, workers: int = 2) -> dict:
 
 
 def write_pipeline_report(result: TaskResult, summary: dict, out_dir: str | os.PathLike,
-                          interactive: bool = True, workers: int = 2) -> Path:
+                          interactive: bool = True, workers: int = 2,
+                          static_figures: bool | None = None,
+                          while_drawing: Callable[[], None] | None = None) -> Path:
     """Write every figure into ``out_dir/figures`` and ``out_dir/report.html``.
 
     Parameters
@@ -575,20 +604,31 @@ def write_pipeline_report(result: TaskResult, summary: dict, out_dir: str | os.P
     workers : int
         Processes drawing the PNG figures (:func:`render_figures`); the
         interactive figures are built here meanwhile.
+    static_figures : bool, optional
+        Also draw the PNG versions of the figures the report shows
+        interactively (the demonstration and each replay: 6 of the 16 PNGs,
+        about a third of the drawing time).  Default: only when
+        ``interactive`` is False (the report then shows the PNGs instead).
+    while_drawing : callable, optional
+        Called here once the PNG workers have started (other output the
+        caller writes meanwhile: the plan and the log, say); the workers are
+        waited for even when it raises.
 
     Returns
     -------
     Path
         ``out_dir/report.html``.
     """
-    from impedance_pbd._io import atomic_write_bytes
-
     out = Path(out_dir)
     figdir = out / "figures"
     figdir.mkdir(parents=True, exist_ok=True)
     # the PNGs are drawn in worker processes while this one builds the plotly figures
-    stems, collect = _start_figures(result, workers)
+    if static_figures is None:
+        static_figures = not interactive
+    stems, collect = _start_figures(result, workers, twins=static_figures)
     try:
+        if while_drawing is not None:
+            while_drawing()
         plots = {}
         if interactive:
             plots["demonstration"] = interactive_demonstration(result)
@@ -598,23 +638,63 @@ def write_pipeline_report(result: TaskResult, summary: dict, out_dir: str | os.P
     finally:
         pngs = {s: b for s, b in zip(stems, collect(), strict=True) if b is not None}
 
-    def png(stem: str) -> bytes:
-        atomic_write_bytes(figdir / f"{stem}.png", pngs[stem])
-        _log.debug("wrote figures/%s.png", stem)
-        return pngs[stem]
+    figs = _ReportFigures(figdir, pngs, plots)
+    rep = HtmlReport(f"impedance-pbd demo: {result.task.name}")
+    _summary_section(rep, result, summary, interactive)
+    _demonstration_section(rep, figs)
+    _identification_section(rep, summary, figs)
+    _plan_and_replay_sections(rep, result, summary, figs)
+    _thesis_section(rep, summary)
+    path = rep.write(out / "report.html")
+    _log.debug("wrote report.html (%.1f MB)", path.stat().st_size / 1e6)
+    return path
 
+
+@dataclass
+class _ReportFigures:
+    """The drawn PNGs (by stem, written to ``figdir`` when added) and plotly figures."""
+
+    figdir: Path
+    pngs: dict
+    plots: dict
+
+    def png(self, rep: HtmlReport, stem: str, caption: str) -> None:
+        """Write ``figures/<stem>.png`` and add it to ``rep``; nothing if it was not drawn."""
+        from impedance_pbd._io import atomic_write_bytes
+
+        if stem not in self.pngs:
+            return
+        atomic_write_bytes(self.figdir / f"{stem}.png", self.pngs[stem])
+        _log.debug("wrote figures/%s.png", stem)
+        rep.figure(self.pngs[stem], caption, f"{stem}.png")
+
+    def interactive(self, rep: HtmlReport, key: str, caption: str) -> None:
+        """Add the plotly figure ``key`` to ``rep`` (nothing without interactive figures)."""
+        if key in self.plots:
+            rep.interactive(self.plots[key], caption)
+
+
+def _main_contact(summary: dict) -> dict:
+    cs = summary["identification"]["contact_segments"]
+    return max(cs, key=lambda s: s["end"] - s["start"]) if cs else {}
+
+
+def _c8(summary: dict) -> tuple[str | None, dict]:
+    name = _c8_replay(summary)
+    return name, (summary["replays"].get(name, {}) if name else {})
+
+
+def _summary_section(rep: HtmlReport, result, summary: dict, interactive: bool) -> None:
     task = result.task
-    rep = HtmlReport(f"impedance-pbd demo: {task.name}")
     rep.section("Summary")
     rep.paragraph(task.task.description or task.name)
     nominal = summary["replays"].get("nominal", {})
-    c8_name = _c8_replay(summary)
-    c8 = summary["replays"].get(c8_name, {}) if c8_name else {}
-    cs = summary["identification"]["contact_segments"]
-    main = max(cs, key=lambda s: s["end"] - s["start"]) if cs else {}
+    c8_name, c8 = _c8(summary)
+    main = _main_contact(summary)
+    demo = summary.get("demonstration", {})
     rows = [
-        ["contact gained / lost (true)", _fmt(summary.get("demonstration", {}).get(
-            "contact_gained")), _fmt(summary.get("demonstration", {}).get("contact_lost")), "s"],
+        ["contact gained / lost (true)", _fmt(demo.get("contact_gained")),
+         _fmt(demo.get("contact_lost")), "s"],
         ["constrained phase (identified)", _fmt(main.get("start")), _fmt(main.get("end")), "s"],
         ["normal error / surface error", _fmt(main.get("normal_error_deg")),
          _fmt(main.get("surface_distance_error"), 1e3), "deg / mm"],
@@ -633,18 +713,33 @@ def write_pipeline_report(result: TaskResult, summary: dict, out_dir: str | os.P
         rep.paragraph("Interactive figures: drag to zoom (double-click to reset), hover for "
                       "values, click a legend entry to hide or show its traces.")
 
+
+def _demonstration_section(rep: HtmlReport, figs: _ReportFigures) -> None:
     rep.section("Demonstration")
     rep.paragraph("The arm runs in zero-gravity mode while a virtual hand (a spring-damper "
                   "on the controlled axes) guides it through approach, pressing and wiping, "
                   "and retreat. The log holds what the sensors measure: Lambda(theta) from "
                   "quantised encoders and the F/T force with noise.")
-    if interactive:
-        rep.interactive(plots["demonstration"],
-                        "Demonstrated positions and normal force (interactive).")
-    rep.figure(png("demonstration"), "Demonstrated positions and force.",
-               "demonstration.png")
+    figs.interactive(rep, "demonstration",
+                     "Demonstrated positions and normal force (interactive).")
+    figs.png(rep, "demonstration", "Demonstrated positions and force.")
 
+
+_IDENTIFICATION_CAPTIONS = {
+    "force": "Measured force (thesis Fig. 5.2 style).",
+    "speed": "Speed of the VSF position and the low-speed bound X_H/T_H (Fig. 5.4).",
+    "bias": "Bias c: recursive (lines), batch (dash-dot), uncertainty (gray) (Fig. 5.5).",
+    "stiffness": "Stiffness K (Fig. 5.6).",
+    "damping": "Damping B (Fig. 5.7).",
+    "mass": "Mass M (Fig. F.1).",
+    "output": "Measured vs model output (Fig. 5.8).",
+    "contact_directions": "Contact directions by SVD (Figs. F.25-F.27).",
+}
+
+
+def _identification_section(rep: HtmlReport, summary: dict, figs: _ReportFigures) -> None:
     rep.section("Identification")
+    cs = summary["identification"]["contact_segments"]
     seg_rows = [[s["start"], s["end"], _fmt(s.get("apparent_stiffness")),
                  _fmt(s.get("apparent_stiffness_uncertainty")),
                  _fmt(s.get("environment_stiffness")),
@@ -652,32 +747,22 @@ def write_pipeline_report(result: TaskResult, summary: dict, out_dir: str | os.P
                 for s in cs]
     rep.table(seg_rows, ["start [s]", "end [s]", "k_app [N/m]", "+- [N/m]", "k_E [N/m]",
                          "normal err [deg]", "surface err [mm]"])
-    if interactive:
-        rep.interactive(plots["identification"],
-                        "Recursive stiffness estimates with their uncertainty bands, batch "
-                        "estimates and discontinuities (interactive).")
-    captions = {
-        "force": "Measured force (thesis Fig. 5.2 style).",
-        "speed": "Speed of the VSF position and the low-speed bound X_H/T_H (Fig. 5.4).",
-        "bias": "Bias c: recursive (lines), batch (dash-dot), uncertainty (gray) (Fig. 5.5).",
-        "stiffness": "Stiffness K (Fig. 5.6).",
-        "damping": "Damping B (Fig. 5.7).",
-        "mass": "Mass M (Fig. F.1).",
-        "output": "Measured vs model output (Fig. 5.8).",
-        "contact_directions": "Contact directions by SVD (Figs. F.25-F.27).",
-    }
-    for stem in captions:
-        if stem in pngs:
-            rep.figure(png(stem), captions[stem], f"{stem}.png")
+    figs.interactive(rep, "identification",
+                     "Recursive stiffness estimates with their uncertainty bands, batch "
+                     "estimates and discontinuities (interactive).")
+    for stem, caption in _IDENTIFICATION_CAPTIONS.items():
+        figs.png(rep, stem, caption)
 
+
+def _plan_and_replay_sections(rep: HtmlReport, result, summary: dict,
+                              figs: _ReportFigures) -> None:
     rep.section("Plan")
     rep.paragraph("Constrained phases get K_x = k_f n n^T + k_p (I - n n^T) (F.3) and the "
                   "setpoint x_demo + n n^T F_demo / k_f (F.4), faded in at touch-down; free "
                   "phases keep the demonstrated path with the free-motion gains. Positions "
                   "are smoothed (2nd-order 20 Hz), forces (1st-order 5 Hz), both zero-phase, "
                   "then downsampled by 10 (plan.csv).")
-    rep.figure(png("stiffness_schedule"), "Stiffness schedule and gain blend.",
-               "stiffness_schedule.png")
+    figs.png(rep, "stiffness_schedule", "Stiffness schedule and gain blend.")
 
     rep.section("Replays")
     ev_rows = []
@@ -692,16 +777,14 @@ def write_pipeline_report(result: TaskResult, summary: dict, out_dir: str | os.P
                         "force rms [N]", "force steady [N]", "mean force [N]",
                         "predicted (6.7) [N]", "impact [N]", "impact width [s]",
                         "contact losses"])
-    rep.figure(png("errors"), "Tangential position and normal force errors.",
-               "errors.png")
+    figs.png(rep, "errors", "Tangential position and normal force errors.")
     for o in result.replays:
         name = o.perturbation.name
-        if interactive:
-            rep.interactive(plots[name],
-                            f"Replay on the {name} surface (interactive).")
-        rep.figure(png(f"replay_{name}"), f"Replay on the {name} surface.",
-                   f"replay_{name}.png")
+        figs.interactive(rep, name, f"Replay on the {name} surface (interactive).")
+        figs.png(rep, f"replay_{name}", f"Replay on the {name} surface.")
 
+
+def _thesis_section(rep: HtmlReport, summary: dict) -> None:
     rep.section("Simulation and the thesis's experiment")
     rep.paragraph(
         "The thesis replayed this task on the real arm (C8): contact at 12.4 s with a z-force "
@@ -714,6 +797,8 @@ def write_pipeline_report(result: TaskResult, summary: dict, out_dir: str | os.P
         "encoder and force noise are models, so its errors are smaller than the experiment's "
         "(C5, C6: nominal surface); the impact peak depends on the setpoint fade-in (0 gives "
         "the thesis's literal design).")
+    nominal = summary["replays"].get("nominal", {})
+    c8_name, c8 = _c8(summary)
 
     def errors(ev: dict, which: str) -> str:
         return (f"{_fmt(ev.get('position_error', {}).get(which), 1e3)} mm / "
@@ -727,6 +812,3 @@ def write_pipeline_report(result: TaskResult, summary: dict, out_dir: str | os.P
              f"{_fmt(c8.get('impact', {}).get('peak'))} N / "
              f"{_fmt(c8.get('impact', {}).get('duration'))} s"]]
     rep.table(rows, ["figure", "thesis (experiment)", "replay surface", "this simulation"])
-    path = rep.write(out / "report.html")
-    _log.debug("wrote report.html (%.1f MB)", path.stat().st_size / 1e6)
-    return path
