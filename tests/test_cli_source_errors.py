@@ -104,15 +104,22 @@ def test_out_may_not_be_the_profile_or_a_urdf(bags, tmp_path, capsys, command):
     prof.write_text('[log]\npose_topic = "/robot/ee_pose"\n')
     urdf = tmp_path / "arm.urdf"
     urdf.write_text("<robot name='a'/>")
+    # a URDF arm named only in a profile is an input too
+    arm_prof = tmp_path / "arm.toml"
+    arm_prof.write_text(f'[log]\narm = "{urdf}"\n')
     extra = ["--scenario", "wipe-laboratory"] if command == "replay" else []
     for argv, target in ((["--profile", str(prof), "--out", str(prof)], prof),
                          (["--profile", str(prof), "--out", str(prof / "sub")], prof),
-                         (["--arm", str(urdf), "--out", str(urdf)], urdf)):
-        if command == "identify" and target == urdf:
-            continue  # identify's own input list (not this file): SOURCE and profile
+                         (["--arm", str(urdf), "--out", str(urdf)], urdf),
+                         (["--arm", str(urdf), "--out", str(urdf / "sub")], urdf),
+                         (["--profile", str(arm_prof), "--out", str(urdf)], urdf),
+                         (["--profile", str(arm_prof), "--out", str(urdf / "x" / "y")], urdf)):
         rc = main([command, str(bags["good"]), *extra, *argv])
         err = capsys.readouterr().err.strip().splitlines()
         assert rc == 2 and len(err) == 1, err
         assert f"lies inside the input {target}" in err[0], err
+        assert "Traceback" not in err[0]
     assert prof.read_text() == '[log]\npose_topic = "/robot/ee_pose"\n'
     assert urdf.read_text() == "<robot name='a'/>"
+    assert arm_prof.read_text() == f'[log]\narm = "{urdf}"\n'
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["arm.toml", "arm.urdf", "p.toml"]

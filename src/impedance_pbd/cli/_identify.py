@@ -141,7 +141,7 @@ def handler(args: argparse.Namespace) -> int:
     if (rc := fleet_dispatch(args, handler)) is not None:  # several logs: one folder each
         return rc
     from impedance_pbd._io import check_out_dir, staged_dir, write_json
-    from impedance_pbd.cli._source import read_source
+    from impedance_pbd.cli._source import read_source, source_inputs
     from impedance_pbd.errors import InputError
     from impedance_pbd.logs import write_table
     from impedance_pbd.perception import EstimatorParams, data_axes, identify, parse_axes
@@ -152,9 +152,8 @@ def handler(args: argparse.Namespace) -> int:
     def say(msg: str) -> None:
         _log.info(msg)
 
-    inputs = [args.log] + ([args.scenario] if args.scenario else []) + (
-        [args.profile] if args.profile else [])
-    check_out_dir(args.out, inputs)
+    inputs = [*source_inputs(args)] + ([args.scenario] if args.scenario else [])
+    check_out_dir(args.out, inputs)  # SOURCE, --profile, a URDF --arm, the scenario
     task = None
     if args.scenario is not None:
         from impedance_pbd.pipeline import load_task
@@ -235,7 +234,7 @@ def handler(args: argparse.Namespace) -> int:
             say(f"    contact model: {cm['preferred']} preferred (BIC difference "
                 f"{cm['delta_bic']:.1f}); Hunt-Crossley k = {hc['k']:.4g} N/m^n, n = "
                 f"{hc['exponent']:.3f} +- {1.96 * hc['exponent_stderr']:.3f}")
-    with staged_dir(args.out, [args.log]) as stage:
+    with staged_dir(args.out, inputs) as stage:
         write_json(stage / "identification.json", ident.to_dict())
         write_table(ident.recursive.columns(), stage / "recursive.csv", missing_as_empty=True)
         n_fig = 0

@@ -30,8 +30,9 @@ def register(subparsers) -> None:
                    help="task scenario with the settings (default: %(default)s)")
     p.add_argument("--robot", metavar="NAME|none", default=None,
                    help="the arm the plan is for, named in plan.json (default: the scenario's "
-                        "arm for a canonical log, none for a bag or HDF5 recording); "
-                        "inertia_scaling is kept only for the scenario's arm")
+                        "arm for a canonical log, --arm's for a JointState recording, none for "
+                        "another bag or HDF5 recording); inertia_scaling (one per joint) is "
+                        "kept for the scenario's arm only, omitted for any other")
     p.add_argument("--rotational-stiffness", type=float, default=None, metavar="NM_PER_RAD",
                    help="rotational stiffness written with the per-phase gains (default none)")
     p.add_argument("--rotational-damping", type=float, default=None, metavar="NMS_PER_RAD",
@@ -65,15 +66,18 @@ def run_plan(args: argparse.Namespace) -> int:
     task = load_task(args.scenario)
     log, report = read_source(args)  # any source, the force sign and sensor options applied
     _log.info(f"read {log.n_samples} samples ({log.duration:.3g} s) from {args.log}")
-    # the task's arm must reach the plan when the plan is for that arm (a table log with no
-    # --robot, as 'replay' checks); a bag from another arm is planned for that arm
-    for_task_arm = args.robot is None and report.get("kind") == "table"
     ident, plan = plan_from_log(task, log, check_reach=False)
     for w in ident.warnings:
         _log.warning("%s", w)
-    if for_task_arm:
+    robot = _plan_robot(args, report, plan.robot)
+    # a plan for the task's arm (its inertia scaling kept) must be in that arm's reach, as
+    # 'replay' checks; a recording from another arm is planned for that arm (or none)
+    if robot == plan.robot:
         check_plan_reach(plan, task_robot(task), args.log)  # the same check as 'replay'
-    plan = _for_source(plan, log, report, args)
+    elif robot is not None:
+        _log.warning(f"plan.json: inertia_scaling omitted: the scenario designs it for the "
+                     f"{plan.robot} arm's joints, not for {robot}")
+    plan = _for_source(plan, log, report, args, robot)
     prims = None
     if args.primitives:
         from impedance_pbd.pipeline._primitives import encode_plan, plan_motion
@@ -97,7 +101,21 @@ def run_plan(args: argparse.Namespace) -> int:
     return 0
 
 
-def _for_source(plan, log, report, args):
+def _plan_robot(args, report, designed: str | None) -> str | None:
+    """The arm plan.json names: ``--robot``, else the scenario's arm for a canonical log,
+    the ``--arm`` of a JointState recording, or none (issue 10, README "plan.json")."""
+    if args.robot is not None:
+        return None if args.robot.lower() == "none" else args.robot
+    if report.get("kind") == "table":
+        return designed
+    if report.get("arm"):
+        from impedance_pbd.logs._joints import arm_name
+
+        return arm_name(report["arm"])
+    return None
+
+
+def _for_source(plan, log, report, args, robot):
     """Robot name, frame and orientation of the plan from the source and the options."""
     from impedance_pbd.errors import InputError
     from impedance_pbd.pipeline._plan import for_robot
@@ -106,10 +124,6 @@ def _for_source(plan, log, report, args):
         v = getattr(args, name)
         if v is not None and not v >= 0:
             raise InputError(f"--{name.replace('_', '-')}: expected a number >= 0, got {v!r}")
-    if args.robot is not None:
-        robot = None if args.robot.lower() == "none" else args.robot
-    else:
-        robot = plan.robot if report.get("kind") == "table" else None
     return for_robot(plan, log, robot, (report.get("frames") or {}).get("base") or None,
                      args.rotational_stiffness, args.rotational_damping)
 

@@ -189,6 +189,9 @@ def read_source(args: argparse.Namespace, path: str | None = None):
 def source_inputs(args: argparse.Namespace) -> list[str]:
     """The files the source options read: SOURCE, the ``--profile`` and a URDF ``--arm``.
 
+    The URDF may be named by ``--arm`` or by the profile's ``arm`` key (an
+    unreadable profile is left to the reader to report).
+
     An output directory may not lie inside one of them nor overwrite one
     (:func:`impedance_pbd._io.check_out_dir`, :func:`impedance_pbd._io.staged_dir`).
 
@@ -207,6 +210,14 @@ def source_inputs(args: argparse.Namespace) -> list[str]:
     if getattr(args, "profile", None):
         out.append(args.profile)
     arm = getattr(args, "arm", None)
+    if not arm and getattr(args, "profile", None):
+        from impedance_pbd.errors import InputError
+        from impedance_pbd.logs import load_profile
+
+        try:
+            arm = load_profile(args.profile).arm
+        except InputError:
+            arm = None  # read_source names the profile and what is wrong with it
     if arm and os.path.isfile(arm):
         out.append(arm)
     return out

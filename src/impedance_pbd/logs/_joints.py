@@ -23,7 +23,7 @@ import numpy as np
 
 from impedance_pbd.errors import InputError
 
-__all__ = ["ArmKinematics", "load_arm", "THESIS_JOINT_NAMES", "ARM_CHOICES"]
+__all__ = ["ArmKinematics", "load_arm", "arm_name", "THESIS_JOINT_NAMES", "ARM_CHOICES"]
 
 #: Joint names the thesis's planar arms answer to in a JointState message.
 THESIS_JOINT_NAMES = ("joint1", "joint2")
@@ -172,3 +172,30 @@ def load_arm(spec: str, ee_frame: str | None = None, option: str = "--arm") -> A
         arm = cfg.build()
         return ArmKinematics("panda", arm.joint_names, _root_link(arm), arm.ee_frame, arm)
     return _urdf_arm(str(spec), ee_frame, option)
+
+
+def arm_name(spec: str) -> str:
+    """The name of the arm ``--arm`` gives, without building its model.
+
+    Parameters
+    ----------
+    spec : str
+        ``laboratory``, ``simulation``, ``panda`` or a URDF file.
+
+    Returns
+    -------
+    str
+        The named arm, or the URDF's ``<robot name="...">`` (the name
+        :class:`ArmKinematics` and Pinocchio give it), or the file's stem
+        when the URDF names none (Pinocchio would then call it
+        ``urdf-arm``; the stem says more).
+    """
+    if spec in ARM_CHOICES:
+        return spec
+    import xml.etree.ElementTree as ET
+
+    try:
+        name = ET.parse(spec).getroot().get("name")
+    except (OSError, ET.ParseError):
+        name = None  # (read_source has reported an unreadable URDF before this is asked)
+    return name.strip() if name and name.strip() else os.path.splitext(os.path.basename(spec))[0]
