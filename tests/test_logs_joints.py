@@ -217,3 +217,116 @@ def test_urdf_arm_matches_the_closed_form(tmp_path):
     assert np.max(np.abs(back.position - x)) < 2e-6  # linear interpolation of 500 Hz samples
     yaw = np.column_stack([np.zeros_like(b), np.zeros_like(b), np.sin(b / 2), np.cos(b / 2)])
     assert np.max(np.abs(np.abs(np.sum(back.orientation * yaw, 1)) - 1)) < 1e-9
+
+
+def _joint_bag(path, fmt, publishers, n=300):
+    """A JointState topic from several publishers (names, frame_id, velocity/effort size),
+    interleaved, with rosbags' own writer and serializer."""
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS1_NOETIC if fmt == "ros1" else Stores.ROS2_HUMBLE)
+    Ty = ts.types
+    typ = "sensor_msgs/msg/JointState"
+    rng = np.random.default_rng(3)
+    rows, truth = [], {}
+    for k in range(n):
+        names, frame, extra = publishers[k % len(publishers)]
+        ns = 1_700_000_000_000_000_000 + k * 2_000_000 + int(rng.integers(0, 1000))
+        pos = rng.normal(size=len(names))
+        truth.setdefault(names, []).append((ns, pos))
+        h = dict(stamp=Ty["builtin_interfaces/msg/Time"](sec=ns // 10**9, nanosec=ns % 10**9),
+                 frame_id=frame)
+        if fmt == "ros1":
+            h["seq"] = k
+        m = Ty[typ](header=Ty["std_msgs/msg/Header"](**h), name=list(names), position=pos,
+                    velocity=rng.normal(size=extra), effort=rng.normal(size=extra))
+        rows.append((ns, m))
+    if fmt == "ros1":
+        from rosbags.rosbag1 import Writer
+
+        w, ser = Writer(path), ts.serialize_ros1
+    else:
+        from rosbags.rosbag2 import StoragePlugin, Writer
+
+        w, ser = Writer(path, version=9, storage_plugin=StoragePlugin.MCAP), ts.serialize_cdr
+    with w:
+        c = w.add_connection("/joint_states", typ, typestore=ts)
+        for ns, m in rows:
+            w.write(c, ns, ser(m, typ))
+    return path, truth
+
+
+# odd name and frame lengths: every CDR padding case (names of length 1..4 mod 4)
+ARM = ("a", "elbow_joint", "wr", "j_3")
+
+
+@pytest.mark.parametrize("fmt", ["ros1", "mcap"])
+@pytest.mark.parametrize("extra", [0, 4])
+def test_bulk_joint_state_decoding_is_rosbags_deserializer(tmp_path, fmt, extra):
+    """One publisher: decoded in bulk with numpy; the stamps and the arm's positions (picked
+    by name from a message of other order and more joints) are those rosbags gives."""
+    from impedance_pbd.logs._ros import _FixedJoints, open_bag, read_joint_stream
+
+    names = ("wr", "gripper", "j_3", "a", "elbow_joint")
+    path, truth = _joint_bag(tmp_path / ("j.bag" if fmt == "ros1" else "j"), fmt,
+                             [(names, "base_x", extra)])
+    with open_bag(path) as r:
+        conns = [c for c in r.connections if c.topic == "/joint_states"]
+        acc = _FixedJoints(r.is2, 7)  # capacity exceeded: grown
+        assert all(acc.add(ts, raw) for _c, ts, raw in r.messages(connections=conns))
+        assert acc.finish(r, "sensor_msgs/msg/JointState") is not None  # the bulk path
+        st, q, frame = read_joint_stream(r, path, "/joint_states", ARM)
+    ns = np.array([x[0] for x in truth[names]])
+    ref = np.array([x[1] for x in truth[names]])[:, [names.index(j) for j in ARM]]
+    assert np.array_equal(st, ns) and np.array_equal(q, ref) and frame == "base_x"
+
+
+@pytest.mark.parametrize("fmt", ["ros1", "mcap"])
+def test_two_publishers_on_one_joint_topic(tmp_path, fmt):
+    """A gripper's JointState interleaved with the arm's: the layout changes, the message by
+    message path skips the gripper's and gives the arm's exactly."""
+    from impedance_pbd.logs._ros import open_bag, read_joint_stream
+
+    pubs = [(tuple(reversed(ARM)), "", 0), (("finger_1", "finger_2"), "hand", 2)]
+    path, truth = _joint_bag(tmp_path / ("j2.bag" if fmt == "ros1" else "j2"), fmt, pubs)
+    with open_bag(path) as r:
+        st, q, _frame = read_joint_stream(r, path, "/joint_states", ARM)
+    names = pubs[0][0]
+    ns = np.array([x[0] for x in truth[names]])
+    ref = np.array([x[1] for x in truth[names]])[:, [names.index(j) for j in ARM]]
+    assert np.array_equal(st, ns) and np.array_equal(q, ref)
+
+
+def test_bulk_joint_state_errors_are_one_line(tmp_path):
+    from impedance_pbd.logs._ros import open_bag, read_joint_stream
+
+    path, _ = _joint_bag(tmp_path / "j.bag", "ros1", [(("a", "wr"), "", 0)], n=20)
+    with open_bag(path) as r:
+        with pytest.raises(InputError, match=r"message 0 has no joint 'elbow_joint' of the arm"
+                                             r" \(it has a, wr\)"):
+            read_joint_stream(r, path, "/joint_states", ARM)
+        with pytest.raises(InputError, match=r"has no joint 'x' of the arm \(its joints: a, "
+                                             r"wr\); expected x"):
+            read_joint_stream(r, path, "/joint_states", ("x",))
+
+
+@pytest.mark.parametrize("name", ["laboratory", "simulation"])
+def test_vectorised_thesis_kinematics_is_the_arms_own(name):
+    """All samples at once, the same numbers as the arm's per-sample (C.1)-(C.3) / (B.2)-(B.5)
+    methods, and quaternions that are scipy's of those rotations (every Shepperd branch)."""
+    from scipy.spatial.transform import Rotation
+
+    from impedance_pbd.logs._joints import load_arm
+
+    arm = load_arm(name)
+    rb = arm.model
+    q = np.random.default_rng(4).uniform(-np.pi, np.pi, (3000, 2))
+    pos, quat = arm.poses(q)
+    assert np.max(np.abs(pos - np.array([rb.forward_kinematics(x) for x in q]))) <= 1e-15
+    R = np.array([rb.end_effector_rotation(x) for x in q])
+    ref = Rotation.from_matrix(R).as_quat()
+    assert np.max(np.abs(np.abs(np.sum(quat * ref, 1)) - 1)) < 1e-14
+    assert np.max(np.abs(quat_to_matrix(quat) - R)) < 1e-14
+    assert np.all(quat[:, 3] >= 0)
+    tr = np.trace(R, axis1=1, axis2=2)
+    assert np.any(tr > 0) and np.any(tr <= 0)  # both branches exercised

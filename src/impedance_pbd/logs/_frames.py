@@ -108,22 +108,28 @@ def matrix_to_quat(R: np.ndarray) -> np.ndarray:
     R = R.reshape(-1, 3, 3)
     q = np.empty((R.shape[0], 4))
     tr = np.trace(R, axis1=1, axis2=2)
-    for k in range(R.shape[0]):
-        m = R[k]
-        if tr[k] > 0:
-            s = 2.0 * np.sqrt(1.0 + tr[k])
-            q[k] = [(m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s,
-                    0.25 * s]
-        else:
-            i = int(np.argmax(np.diag(m)))
-            j, kk = (i + 1) % 3, (i + 2) % 3
-            s = 2.0 * np.sqrt(max(1e-300, 1.0 + m[i, i] - m[j, j] - m[kk, kk]))
-            v = np.empty(4)
-            v[i] = 0.25 * s
-            v[j] = (m[j, i] + m[i, j]) / s
-            v[kk] = (m[kk, i] + m[i, kk]) / s
-            v[3] = (m[kk, j] - m[j, kk]) / s
-            q[k] = v
+    # Shepperd's method, all samples at once: from w where the trace is positive, else
+    # from the largest diagonal element's axis i (j, k the next two, cyclically)
+    w = tr > 0
+    if np.any(w):
+        m = R[w]
+        sw = 2.0 * np.sqrt(1.0 + tr[w])
+        q[w] = np.column_stack([(m[:, 2, 1] - m[:, 1, 2]) / sw, (m[:, 0, 2] - m[:, 2, 0]) / sw,
+                                (m[:, 1, 0] - m[:, 0, 1]) / sw, 0.25 * sw])
+    axis = np.argmax(np.diagonal(R, axis1=1, axis2=2), axis=1)
+    for i in range(3):
+        sel = ~w & (axis == i)
+        if not np.any(sel):
+            continue
+        m = R[sel]
+        j, kk = (i + 1) % 3, (i + 2) % 3
+        si = 2.0 * np.sqrt(np.maximum(1e-300, 1.0 + m[:, i, i] - m[:, j, j] - m[:, kk, kk]))
+        v = np.empty((m.shape[0], 4))
+        v[:, i] = 0.25 * si
+        v[:, j] = (m[:, j, i] + m[:, i, j]) / si
+        v[:, kk] = (m[:, kk, i] + m[:, i, kk]) / si
+        v[:, 3] = (m[:, kk, j] - m[:, j, kk]) / si
+        q[sel] = v
     q = quat_normalize(q)
     q[q[:, 3] < 0] *= -1.0
     return q[0] if single else q

@@ -74,18 +74,84 @@ class ArmKinematics:
         from impedance_pbd.logs._frames import matrix_to_quat
 
         q = np.asarray(q, dtype=float)
-        n = q.shape[0]
-        pos = np.empty((n, 3))
-        rot = np.empty((n, 3, 3))
-        m = self.model
-        if hasattr(m, "end_effector_pose"):  # UrdfArm: one Pinocchio pass gives both
-            for k in range(n):
-                pos[k], rot[k] = m.end_effector_pose(q[k])
+        if self.name in ("laboratory", "simulation") and q.ndim == 2 and q.shape[1] == 2:
+            pos, rot = _thesis_poses(self.name, self.model, q)
         else:
-            for k in range(n):
-                pos[k] = m.forward_kinematics(q[k])
-                rot[k] = m.end_effector_rotation(q[k])
+            pos, rot = _pinocchio_poses(self.model, q)
         return pos, matrix_to_quat(rot)
+
+
+def _thesis_poses(name: str, rb, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Tip positions and rotations of a thesis arm for every sample at once.
+
+    The closed forms of :meth:`impedance_pbd.robots.LaboratoryArm.forward_kinematics`
+    (C.1)-(C.3) and ``end_effector_rotation`` (table C.1, docs/theory.md §3.3),
+    and of :class:`impedance_pbd.robots.SimulationArm` (B.2)-(B.5)
+    (docs/theory.md §3.2), evaluated on arrays (``tests/test_logs_joints.py``
+    checks them against those per-sample methods).
+
+    Parameters
+    ----------
+    name : {"laboratory", "simulation"}
+    rb : Robot
+        The arm (its link lengths).
+    q : array, shape (n, 2)
+        Link positions, rad.
+
+    Returns
+    -------
+    position : array, shape (n, 3)
+        m, base frame.
+    rotation : array, shape (n, 3, 3)
+    """
+    q1, q2 = q[:, 0], q[:, 1]
+    c1, s1, c2, s2 = np.cos(q1), np.sin(q1), np.cos(q2), np.sin(q2)
+    n = q.shape[0]
+    pos = np.empty((n, 3))
+    rot = np.zeros((n, 3, 3))
+    if name == "laboratory":
+        a, b, l = rb.a, rb.b, rb.l
+        m = a * s2 + b * c2
+        pos[:, 0] = m * c1 - l * s1  # (C.1)
+        pos[:, 1] = -b * s2 + a * c2  # (C.2)
+        pos[:, 2] = -m * s1 - l * c1  # (C.3)
+        cb, sb = np.cos(rb.beta - q2), np.sin(rb.beta - q2)
+        rot[:, 0, 0], rot[:, 0, 1], rot[:, 0, 2] = c1 * cb, c1 * sb, -s1
+        rot[:, 1, 0], rot[:, 1, 1] = sb, -cb
+        rot[:, 2, 0], rot[:, 2, 1], rot[:, 2, 2] = -s1 * cb, -s1 * sb, -c1
+    else:
+        L, l = rb.L, rb.l
+        pos[:, 0] = L * c1 * c2 - l * s1  # (B.3)
+        pos[:, 1] = L * s1 * c2 + l * c1  # (B.4)
+        pos[:, 2] = -L * s2  # (B.5)
+        rot[:, 0, 0], rot[:, 0, 1], rot[:, 0, 2] = c1 * c2, -c1 * s2, -s1  # (B.2)
+        rot[:, 1, 0], rot[:, 1, 1], rot[:, 1, 2] = s1 * c2, -s1 * s2, c1
+        rot[:, 2, 0], rot[:, 2, 1] = -s2, -c2
+    return pos, rot
+
+
+def _pinocchio_poses(m, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sample by sample: Pinocchio's forward kinematics and frame placement (a UrdfArm),
+    or the model's own methods (any other arm)."""
+    n = q.shape[0]
+    pos = np.empty((n, 3))
+    rot = np.empty((n, 3, 3))
+    if hasattr(m, "end_effector_pose"):  # UrdfArm: one Pinocchio pass gives both
+        if q.shape[1:] != (m.dof,):
+            raise InputError(f"joint positions: expected shape (n, {m.dof}), got {q.shape}")
+        pin, model, data, fid = m._pin, m.model, m.data, m.frame_id
+        fk, place = pin.forwardKinematics, pin.updateFramePlacement
+        qc = np.ascontiguousarray(q)
+        for k in range(n):
+            fk(model, data, qc[k])
+            oMf = place(model, data, fid)
+            pos[k] = oMf.translation
+            rot[k] = oMf.rotation
+    else:
+        for k in range(n):
+            pos[k] = m.forward_kinematics(q[k])
+            rot[k] = m.end_effector_rotation(q[k])
+    return pos, rot
 
 
 def _urdf_arm(path: str, ee_frame: str | None, option: str) -> ArmKinematics:

@@ -333,6 +333,76 @@ def _count(conns) -> int:
         return 0
 
 
+class _FixedJoints(_Fixed):
+    """:class:`_Fixed` for ``sensor_msgs/msg/JointState`` messages of one fixed layout.
+
+    The first message gives the layout: the header, the joint names and the
+    position, velocity and effort counts.  Every message must have the same
+    size and the same bytes from the ``frame_id`` up to the position array
+    (the frame, every name, the position count); the positions are then the
+    float64 values at one offset, read for a whole block with numpy.  In
+    ROS 2 CDR (little-endian) each sequence count is aligned to 4 bytes and
+    the float64 data to 8, counted from the end of the 4-byte encapsulation
+    header; ROS 1 has no padding.  ``names`` holds the joint names.
+    """
+
+    def __init__(self, is2: bool, capacity: int = 0, keep_recv: bool = True,
+                 block: int = 65536) -> None:
+        super().__init__(is2, 1, capacity, keep_recv, block)
+        self.names: tuple[str, ...] = ()
+        self.capacity = max(int(capacity), 16)
+
+    def _layout(self, raw: bytes) -> bool:
+        b = self.first = bytes(raw)
+        self.size = size = len(b)
+        if size < 16 or (self.is2 and b[:2] != b"\x00\x01"):  # little-endian CDR only
+            return False
+
+        def u32(at: int) -> int:
+            return int.from_bytes(b[at:at + 4], "little")
+
+        def align(at: int, n: int) -> int:
+            return at if not self.is2 else 4 + -(-(at - 4) // n) * n
+
+        try:
+            n = u32(12)
+            frame = b[16:16 + n]
+            at = align(16 + n, 4)
+            names = []
+            count = u32(at)
+            at += 4
+            if count > size:
+                return False
+            for _ in range(count):
+                at = align(at, 4)
+                m = u32(at)
+                text = b[at + 4:at + 4 + m]
+                names.append((text.rstrip(b"\x00") if self.is2 else text).decode("utf-8"))
+                at += 4 + m
+            at = align(at, 4)
+            npos = u32(at)
+            data_at = align(at + 4, 8) if npos else at + 4
+        except UnicodeDecodeError:
+            return False
+        if npos != count or npos == 0 or data_at + 8 * npos > size:
+            return False  # (the message by message path names what is wrong)
+        self.frame = (frame.rstrip(b"\x00") if self.is2 else frame).decode("utf-8", "replace")
+        self.names, self.n_values, self.data_at = tuple(names), npos, data_at
+        self.strlen = data_at - 16  # _flush compares bytes 12 .. data_at across messages
+        self.vals = np.empty((self.capacity, npos))
+        return True
+
+    def finish(self, reader, msgtype: str):
+        first, last = self.first, self.last
+        got = super().finish(reader, msgtype)
+        if got is None or first is None:
+            return got
+        for raw in (first, bytes(last)):
+            if tuple(reader.deserialize(raw, msgtype).name) != self.names:
+                return None
+        return got
+
+
 def _bulk(reader, conns, msgtype: str, n_values: int):
     """Decode one topic's fixed-layout stamped messages (see :class:`_Fixed`), or ``None``."""
     acc = _Fixed(reader.is2, n_values, _count(conns))
@@ -392,6 +462,8 @@ def _values(msg, msgtype: str) -> np.ndarray:
     if msgtype == "geometry_msgs/msg/TransformStamped":
         p, o = msg.transform.translation, msg.transform.rotation
         return np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w])
+    if msgtype == "sensor_msgs/msg/JointState":
+        return np.asarray(msg.position, dtype=float)
     raise AssertionError(msgtype)
 
 
@@ -631,6 +703,28 @@ def read_joint_stream(reader, path, topic: str, joint_names: tuple[str, ...],
     """
     conns, msgtype = _topic(reader, topic, path, JOINT_TYPES, "joint positions")
     want = tuple(joint_names)
+    acc = _FixedJoints(reader.is2, _count(conns), stamp == "bag")
+    for _c, ts, raw in reader.messages(connections=conns):
+        if not acc.add(ts, raw):
+            break
+    got = acc.finish(reader, msgtype) if acc.ok else None
+    if got is not None:  # one layout: every message has the same joints
+        st, rv, vals, frame = got
+        names = acc.names
+        if not any(j in names for j in want):
+            miss = want[0]
+            raise InputError(f"{path}: topic {topic!r} has no joint {miss!r} of the arm (its "
+                             f"joints: {', '.join(sorted(names)) or 'none'}); expected "
+                             f"{', '.join(want)}")
+        if st.size and not all(j in names for j in want):
+            miss = next(j for j in want if j not in names)
+            raise InputError(f"{path}: topic {topic!r}: message 0 has no joint {miss!r} "
+                             f"of the arm (it has {', '.join(names) or 'no names'})")
+        if st.size < 2:
+            raise InputError(f"{path}: topic {topic!r} holds {st.size} message(s) with the "
+                             f"arm's joints; expected a joint stream")
+        q = vals[:, [names.index(j) for j in want]]
+        return _pick(st, rv, stamp, topic, path), q, frame
     index: dict[tuple[str, ...], np.ndarray | None] = {}
     stamps, recv, rows, frames = [], [], [], set()
     seen: set[str] = set()
