@@ -16,8 +16,14 @@ process too.  The one-hour figure (3.6 M wrench + 1.8 M pose messages) is a
 linear fit over the durations measured, stated as an extrapolation;
 ``--durations 3600`` measures it.
 
+``--joint-states ARM`` records the pose as ``sensor_msgs/JointState`` at
+500 Hz instead (``laboratory``: the thesis arm's two joints, the pose from its
+closed-form kinematics (C.1)-(C.3) for all samples at once; ``panda``: seven
+joints and two finger joints, the pose from Pinocchio sample by sample) and
+reads it with ``--joint-topic --arm``.
+
     python benchmarks/bench_bag.py [--durations 30,60,120] [--bag-dir DIR] [--json PATH]
-                                   [--figure PNG] [--tracemalloc]
+                                   [--figure PNG] [--tracemalloc] [--joint-states ARM]
 """
 
 from __future__ import annotations
@@ -36,7 +42,8 @@ import numpy as np
 _READ = r"""
 import json, sys, time, warnings
 t0 = time.perf_counter()
-trace = len(sys.argv) > 2
+arm = sys.argv[2] or None
+trace = len(sys.argv) > 3
 if trace:
     import tracemalloc
     tracemalloc.start()
@@ -53,7 +60,8 @@ def hwm_mb():
 
 
 s = RecordingSpec()
-opts = SourceOptions(pose_topic=s.pose_topic, wrench_topic=s.wrench_topic, force_sign=-1,
+pose = dict(joint_topic="/joint_states", arm=arm) if arm else dict(pose_topic=s.pose_topic)
+opts = SourceOptions(**pose, wrench_topic=s.wrench_topic, force_sign=-1,
                      sensor_rotation=s.sensor_rotation, tool_mass=s.tool_mass, bias="auto")
 before = hwm_mb()
 t1, c1 = time.perf_counter(), time.process_time()
@@ -71,14 +79,20 @@ print(json.dumps({"read_s": t2 - t1, "cpu_s": c2 - c1, "import_s": t1 - t0,
 _WRITE = r"""
 import sys
 sys.path.insert(0, sys.argv[3])
-from bench_bag import synthetic_log
+from bench_bag import recording_spec, synthetic_log
 from impedance_pbd.logs import write_recording
-write_recording(synthetic_log(float(sys.argv[1])), sys.argv[2], "mcap")
+arm = sys.argv[4] or None
+write_recording(synthetic_log(float(sys.argv[1]), arm), sys.argv[2], "mcap", recording_spec(arm))
 """
 
 
-def synthetic_log(duration: float):
-    """A 1 kHz press-and-wipe-like log of ``duration`` s (periodic, bounded)."""
+def synthetic_log(duration: float, arm: str | None = None):
+    """A 1 kHz press-and-wipe-like log of ``duration`` s (periodic, bounded).
+
+    With ``arm``, it also holds that arm's joint positions (columns named by
+    :func:`recording_spec`) on a periodic path, from which a JointState
+    recording takes its pose (the log's own positions are then unused).
+    """
     from impedance_pbd.logs import DemonstrationLog
 
     t = np.arange(int(duration * 1000) + 1) * 1e-3
@@ -87,7 +101,30 @@ def synthetic_log(duration: float):
     fz = -np.maximum(0.0, 8.0 * np.sin(2 * np.pi * 0.1 * t))
     pos = np.column_stack([x, np.zeros_like(t), z])
     frc = np.column_stack([0.1 * fz, np.zeros_like(t), fz])
-    return DemonstrationLog(t=t, position=pos, force=frc, source="bench")
+    extra = {}
+    if arm == "laboratory":
+        extra = {"theta1": 0.3 + 0.2 * np.sin(2 * np.pi * 0.2 * t),
+                 "theta2": 0.8 + 0.3 * np.sin(2 * np.pi * 0.1 * t)}
+    elif arm == "panda":
+        from impedance_pbd.robots import panda
+
+        a = panda()
+        for j, name in enumerate(a.joint_names):
+            extra[name] = a.home[j] + 0.15 * np.sin(2 * np.pi * (0.05 + 0.02 * j) * t)
+    elif arm is not None:
+        raise SystemExit(f"--joint-states: expected laboratory or panda, got {arm!r}")
+    return DemonstrationLog(t=t, position=pos, force=frc, source="bench", extra=extra or None)
+
+
+def recording_spec(arm: str | None = None):
+    """The recording: PoseStamped, or JointState of ``arm`` at 500 Hz."""
+    from impedance_pbd.logs import RecordingSpec
+
+    if arm is None:
+        return RecordingSpec()
+    cols = ("theta1", "theta2") if arm == "laboratory" else ()
+    return RecordingSpec(pose_type="JointState", pose_topic="/joint_states", arm=arm,
+                         joint_columns=cols)
 
 
 def main(argv=None) -> int:
@@ -100,6 +137,9 @@ def main(argv=None) -> int:
                     help="keep the bags there and reuse those already written")
     ap.add_argument("--tracemalloc", action="store_true",
                     help="also the peak of traced allocations (slower reading)")
+    ap.add_argument("--joint-states", metavar="ARM", choices=("laboratory", "panda"),
+                    default=None, help="the pose as sensor_msgs/JointState of this arm "
+                                       "(laboratory or panda) instead of PoseStamped")
     args = ap.parse_args(argv)
     durations = [float(v) for v in args.durations.split(",")]
     rows = []
@@ -109,13 +149,15 @@ def main(argv=None) -> int:
         root = Path(args.bag_dir or tmp)
         root.mkdir(parents=True, exist_ok=True)
         for d in durations:
-            path = root / f"bag_{int(d)}"
+            path = root / (f"bag_{int(d)}" if args.joint_states is None
+                           else f"bag_{args.joint_states}_{int(d)}")
             t0 = time.perf_counter()
             if not (path / "metadata.yaml").exists():
-                subprocess.run([sys.executable, "-c", _WRITE, str(d), str(path), here],
-                               check=True, env=env)
+                subprocess.run([sys.executable, "-c", _WRITE, str(d), str(path), here,
+                                args.joint_states or ""], check=True, env=env)
             w = time.perf_counter() - t0
-            out = subprocess.run([sys.executable, "-c", _READ, str(path)]
+            out = subprocess.run([sys.executable, "-c", _READ, str(path),
+                                  args.joint_states or ""]
                                  + (["trace"] if args.tracemalloc else []),
                                  capture_output=True, text=True, check=True, env=env)
             r = json.loads(out.stdout.strip().splitlines()[-1])
@@ -140,14 +182,15 @@ def main(argv=None) -> int:
         hour = {"cpu_s": float(np.polyval(ct, 3600.0)),
                 "peak_rss_mb": float(np.polyval(cm, 3600)),
                 "per_message_us": float(ct[0] / 1500.0 * 1e6)}
-        print(f"one hour (3.6 M wrench + 1.8 M pose messages), extrapolated linearly from "
+        kind = "pose" if args.joint_states is None else f"{args.joint_states} JointState"
+        print(f"one hour (3.6 M wrench + 1.8 M {kind} messages), extrapolated linearly from "
               f"{', '.join(f'{v:g}' for v in d)} s: {hour['cpu_s']:.0f} s CPU, "
               f"{hour['peak_rss_mb']:.0f} MB peak ({hour['per_message_us']:.2f} us CPU per "
               f"message); targets 60 s, 1000 MB")
     else:
         hour = None
-    result = {"rows": rows, "one_hour_extrapolated": hour, "targets": {"cpu_s": 60,
-                                                                       "peak_rss_mb": 1000}}
+    result = {"rows": rows, "one_hour_extrapolated": hour, "joint_states": args.joint_states,
+              "targets": {"cpu_s": 60, "peak_rss_mb": 1000}}
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
     if args.figure and ct is not None:
@@ -167,7 +210,9 @@ def main(argv=None) -> int:
         a2.plot(xs / 60, np.polyval(cm, xs), "--")
         a2.axhline(1000, color="r", lw=0.8)
         a2.set(xlabel="bag duration (min)", ylabel="peak RSS, VmHWM (MB)")
-        fig.suptitle("MCAP bag, 1 kHz wrench + 500 Hz pose, one core", fontsize=10)
+        what = ("500 Hz pose" if args.joint_states is None
+                else f"500 Hz {args.joint_states} JointState")
+        fig.suptitle(f"MCAP bag, 1 kHz wrench + {what}, one core", fontsize=10)
         fig.tight_layout()
         fig.savefig(args.figure, dpi=110)
     return 0

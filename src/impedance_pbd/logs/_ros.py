@@ -30,7 +30,7 @@ from impedance_pbd.errors import InputError
 from impedance_pbd.logs._frames import quat_multiply, quat_normalize, quat_to_matrix, slerp
 
 __all__ = ["TopicInfo", "list_topics", "is_bag", "read_pose_stream", "read_wrench_stream",
-           "read_pose_and_wrench", "read_joint_stream",
+           "read_pose_and_wrench", "read_joint_stream", "read_joints_and_wrench",
            "POSE_TYPES", "WRENCH_TYPES", "JOINT_TYPES", "open_bag"]
 
 POSE_TYPES = ("geometry_msgs/msg/PoseStamped", "geometry_msgs/msg/TransformStamped",
@@ -709,22 +709,76 @@ def read_joint_stream(reader, path, topic: str, joint_names: tuple[str, ...],
             break
     got = acc.finish(reader, msgtype) if acc.ok else None
     if got is not None:  # one layout: every message has the same joints
-        st, rv, vals, frame = got
-        names = acc.names
-        if not any(j in names for j in want):
-            miss = want[0]
-            raise InputError(f"{path}: topic {topic!r} has no joint {miss!r} of the arm (its "
-                             f"joints: {', '.join(sorted(names)) or 'none'}); expected "
-                             f"{', '.join(want)}")
-        if st.size and not all(j in names for j in want):
-            miss = next(j for j in want if j not in names)
-            raise InputError(f"{path}: topic {topic!r}: message 0 has no joint {miss!r} "
-                             f"of the arm (it has {', '.join(names) or 'no names'})")
-        if st.size < 2:
-            raise InputError(f"{path}: topic {topic!r} holds {st.size} message(s) with the "
-                             f"arm's joints; expected a joint stream")
-        q = vals[:, [names.index(j) for j in want]]
-        return _pick(st, rv, stamp, topic, path), q, frame
+        return _joint_result(got, acc.names, path, topic, want, stamp)
+    return _joint_slow(reader, conns, msgtype, path, topic, want, stamp)
+
+
+def _joint_result(got, names: tuple[str, ...], path, topic: str, want: tuple[str, ...],
+                  stamp: str):
+    """The bulk-decoded JointState of one layout: the arm's joints picked by name."""
+    st, rv, vals, frame = got
+    if not any(j in names for j in want):
+        raise InputError(f"{path}: topic {topic!r} has no joint {want[0]!r} of the arm (its "
+                         f"joints: {', '.join(sorted(names)) or 'none'}); expected "
+                         f"{', '.join(want)}")
+    if st.size and not all(j in names for j in want):
+        miss = next(j for j in want if j not in names)
+        raise InputError(f"{path}: topic {topic!r}: message 0 has no joint {miss!r} "
+                         f"of the arm (it has {', '.join(names) or 'no names'})")
+    if st.size < 2:
+        raise InputError(f"{path}: topic {topic!r} holds {st.size} message(s) with the "
+                         f"arm's joints; expected a joint stream")
+    q = vals[:, [names.index(j) for j in want]]
+    return _pick(st, rv, stamp, topic, path), q, frame
+
+
+def read_joints_and_wrench(reader, path, joint_topic: str, joint_names: tuple[str, ...],
+                           wrench_topic: str, stamp: str = "header"):
+    """Both streams in one pass over the bag when both have one fixed layout.
+
+    Parameters
+    ----------
+    reader : rosbags.highlevel.AnyReader
+    path : str or path-like
+    joint_topic : str
+        A ``sensor_msgs/msg/JointState`` topic.
+    joint_names : tuple of str
+        The arm's joints, in the order of its ``q``.
+    wrench_topic : str
+    stamp : {"header", "bag"}
+
+    Returns
+    -------
+    joints : tuple
+        As :func:`read_joint_stream`.
+    wrench : tuple
+        As :func:`read_wrench_stream`.
+    """
+    jc, jtype = _topic(reader, joint_topic, path, JOINT_TYPES, "joint positions")
+    wc, wtype = _topic(reader, wrench_topic, path, WRENCH_TYPES, "a wrench")
+    if joint_topic != wrench_topic:
+        keep = stamp == "bag"
+        accs = {joint_topic: _FixedJoints(reader.is2, _count(jc), keep),
+                wrench_topic: _Fixed(reader.is2, 6, _count(wc), keep)}
+        ok = True
+        for c, ts, raw in reader.messages(connections=jc + wc):
+            if not accs[c.topic].add(ts, raw):
+                ok = False
+                break
+        if ok:
+            jg = accs[joint_topic].finish(reader, jtype)
+            wg = accs[wrench_topic].finish(reader, wtype)
+            if jg is not None and wg is not None:
+                return (_joint_result(jg, accs[joint_topic].names, path, joint_topic,
+                                      tuple(joint_names), stamp),
+                        _wrench_result(wg, path, wrench_topic, stamp))
+    return (read_joint_stream(reader, path, joint_topic, joint_names, stamp),
+            read_wrench_stream(reader, path, wrench_topic, stamp))
+
+
+def _joint_slow(reader, conns, msgtype: str, path, topic: str, want: tuple[str, ...],
+                stamp: str):
+    """JointState message by message (rosbags' deserializer): any mix of layouts."""
     index: dict[tuple[str, ...], np.ndarray | None] = {}
     stamps, recv, rows, frames = [], [], [], set()
     seen: set[str] = set()

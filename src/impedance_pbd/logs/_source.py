@@ -460,9 +460,8 @@ def _bag_streams(path, opts: SourceOptions):
     from impedance_pbd.logs._ros import (
         list_topics,
         open_bag,
-        read_joint_stream,
+        read_joints_and_wrench,
         read_pose_and_wrench,
-        read_wrench_stream,
     )
 
     if not (opts.pose_topic or opts.joint_topic) or not opts.wrench_topic:
@@ -481,10 +480,9 @@ def _bag_streams(path, opts: SourceOptions):
     if opts.frames is not None and opts.frames[0] != arm.base_frame:
         raise InputError(f"--frames: the {arm.name} arm gives the pose in its base frame "
                          f"{arm.base_frame!r}; frame {opts.frames[0]!r} does not exist there")
-    with open_bag(path) as reader:
-        st_p, q, _jframe = read_joint_stream(reader, path, opts.joint_topic, arm.joint_names,
-                                             opts.stamp)
-        wrench = read_wrench_stream(reader, path, opts.wrench_topic, opts.stamp)
+    with open_bag(path) as reader:  # one pass when both layouts are fixed
+        (st_p, q, _jframe), wrench = read_joints_and_wrench(
+            reader, path, opts.joint_topic, arm.joint_names, opts.wrench_topic, opts.stamp)
     pos, quat = arm.poses(q)
     return (st_p, pos, quat, arm.base_frame), wrench
 
