@@ -113,7 +113,7 @@ def synthetic_log(duration: float, arm: str | None = None):
             extra[name] = a.home[j] + 0.15 * np.sin(2 * np.pi * (0.05 + 0.02 * j) * t)
     elif arm is not None:
         raise SystemExit(f"--joint-states: expected laboratory or panda, got {arm!r}")
-    return DemonstrationLog(t=t, position=pos, force=frc, source="bench", extra=extra or None)
+    return DemonstrationLog(t=t, position=pos, force=frc, source="bench", extra=extra)
 
 
 def recording_spec(arm: str | None = None):

@@ -74,11 +74,21 @@ class ArmKinematics:
         from impedance_pbd.logs._frames import matrix_to_quat
 
         q = np.asarray(q, dtype=float)
-        if self.name in ("laboratory", "simulation") and q.ndim == 2 and q.shape[1] == 2:
-            pos, rot = _thesis_poses(self.name, self.model, q)
-        else:
-            pos, rot = _pinocchio_poses(self.model, q)
-        return pos, matrix_to_quat(rot)
+        thesis = self.name in ("laboratory", "simulation") and q.ndim == 2 and q.shape[1] == 2
+        n = q.shape[0]
+        pos, quat = np.empty((n, 3)), np.empty((n, 4))
+        # in blocks: the rotation matrices (72 bytes a sample) are held one block at a time
+        for i in range(0, max(n, 1), _BLOCK):
+            qb = q[i:i + _BLOCK]
+            p, rot = (_thesis_poses(self.name, self.model, qb) if thesis
+                      else _pinocchio_poses(self.model, qb))
+            pos[i:i + _BLOCK] = p
+            quat[i:i + _BLOCK] = matrix_to_quat(rot)
+        return pos, quat
+
+
+#: samples of a joint trajectory evaluated at a time by :meth:`ArmKinematics.poses`
+_BLOCK = 65536
 
 
 def _thesis_poses(name: str, rb, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
