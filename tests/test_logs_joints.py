@@ -330,3 +330,47 @@ def test_vectorised_thesis_kinematics_is_the_arms_own(name):
     assert np.all(quat[:, 3] >= 0)
     tr = np.trace(R, axis1=1, axis2=2)
     assert np.any(tr > 0) and np.any(tr <= 0)  # both branches exercised
+
+
+CHAIN_URDF = """<robot name="chain">
+  <link name="base_link"/><link name="a"/><link name="b"/><link name="c"/><link name="tool"/>
+  <joint name="j1" type="revolute"><parent link="base_link"/><child link="a"/>
+    <origin xyz="0 0 0.1" rpy="0.1 0 0"/><axis xyz="1 0 0"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="slide" type="prismatic"><parent link="a"/><child link="b"/>
+    <origin xyz="0.2 0 0" rpy="0 0.3 0"/><axis xyz="0 1 0"/>
+    <limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
+  <joint name="j3" type="revolute"><parent link="b"/><child link="c"/>
+    <origin xyz="0 0.1 0.05" rpy="0 0 0.7"/><axis xyz="{axis}"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="tcp" type="fixed"><parent link="c"/><child link="tool"/>
+    <origin xyz="0.05 0 0.02" rpy="0.2 -0.1 0.4"/></joint>
+</robot>
+"""
+
+
+@pytest.mark.parametrize("which", ["panda", "aligned", "unaligned"])
+def test_urdf_chain_poses_for_all_samples_are_pinocchios(tmp_path, which):
+    """URDF arms' poses for every sample at once (joint placements and axes composed with
+    numpy, a prismatic joint among them) agree with Pinocchio's forwardKinematics +
+    updateFramePlacement per sample; a chain with a joint about an axis that is not a
+    coordinate axis (Pinocchio's RevoluteUnaligned) goes through Pinocchio."""
+    pytest.importorskip("pinocchio")
+    from impedance_pbd.logs._joints import _chain, load_arm
+
+    if which == "panda":
+        arm = load_arm("panda")
+    else:
+        p = tmp_path / "chain.urdf"
+        p.write_text(CHAIN_URDF.replace("{axis}", "0 0 1" if which == "aligned" else "0 0.6 0.8"))
+        arm = load_arm(str(p), "tool")
+    m = arm.model
+    assert (_chain(m) is None) == (which == "unaligned")
+    q = np.random.default_rng(5).uniform(-1.0, 1.0, (400, m.dof))
+    if which == "panda":
+        q = q + m.home
+    pos, quat = arm.poses(q)
+    for k in range(0, 400, 7):
+        p_ref, R_ref = m.end_effector_pose(q[k])
+        assert np.max(np.abs(pos[k] - p_ref)) < 1e-12
+        assert np.max(np.abs(quat_to_matrix(quat[k]) - R_ref)) < 1e-12

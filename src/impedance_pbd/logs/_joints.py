@@ -90,6 +90,69 @@ class ArmKinematics:
 #: samples of a joint trajectory evaluated at a time by :meth:`ArmKinematics.poses`
 _BLOCK = 65536
 
+#: Pinocchio joint models the vectorised chain evaluates: axis and kind (R revolute,
+#: P prismatic)
+_AXES = {"JointModelRX": ((1.0, 0.0, 0.0), "R"), "JointModelRY": ((0.0, 1.0, 0.0), "R"),
+         "JointModelRZ": ((0.0, 0.0, 1.0), "R"), "JointModelPX": ((1.0, 0.0, 0.0), "P"),
+         "JointModelPY": ((0.0, 1.0, 0.0), "P"), "JointModelPZ": ((0.0, 0.0, 1.0), "P")}
+
+
+def _chain(m):
+    """A UrdfArm's end-effector chain as fixed placements and joint axes, or ``None``.
+
+    From the root to the end-effector frame: per joint its placement in its
+    parent ``(R, p)``, its axis, its kind and its index in ``q``, then the
+    frame's placement in its joint.  ``None`` when a joint on the chain is
+    of another kind (a continuous joint's two-number ``q``, a free-flyer);
+    those arms go through Pinocchio sample by sample.
+    """
+    model = m.model
+    frame = model.frames[m.frame_id]
+    joints = []
+    for j in list(model.supports[frame.parentJoint])[1:]:
+        jm = model.joints[j]
+        ax = _AXES.get(jm.shortname())
+        if ax is None or jm.nq != 1:
+            return None
+        M = model.jointPlacements[j]
+        joints.append((np.array(M.rotation), np.array(M.translation), np.array(ax[0]), ax[1],
+                       int(jm.idx_q)))
+    F = frame.placement
+    return joints, (np.array(F.rotation), np.array(F.translation))
+
+
+def _axis_rotation(axis: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Rotations by angles ``a`` (n,) about a coordinate axis, shape (n, 3, 3)."""
+    i = int(np.argmax(axis))
+    j, k = (i + 1) % 3, (i + 2) % 3
+    c, s = np.cos(a), np.sin(a)
+    R = np.zeros((a.size, 3, 3))
+    R[:, i, i] = 1.0
+    R[:, j, j], R[:, j, k], R[:, k, j], R[:, k, k] = c, -s, s, c
+    return R
+
+
+def _chain_poses(chain, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Forward kinematics of a serial chain for every sample at once.
+
+    ``T = prod_j (M_j Rot(axis_j, q_j))`` (or ``M_j Trans(axis_j q_j)`` for a
+    prismatic joint) times the frame's placement, the product Pinocchio's
+    ``forwardKinematics`` and ``updateFramePlacement`` form joint by joint
+    (``tests/test_logs_joints.py`` checks the two agree to 1e-12).
+    """
+    joints, (RF, pF) = chain
+    n = q.shape[0]
+    R = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
+    p = np.zeros((n, 3))
+    for RM, pM, axis, kind, iq in joints:
+        p = p + R @ pM
+        R = R @ RM
+        if kind == "R":
+            R = R @ _axis_rotation(axis, q[:, iq])
+        else:
+            p = p + (R @ axis) * q[:, iq, None]
+    return p + R @ pF, R @ RF
+
 
 def _thesis_poses(name: str, rb, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Tip positions and rotations of a thesis arm for every sample at once.
@@ -149,6 +212,9 @@ def _pinocchio_poses(m, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     if hasattr(m, "end_effector_pose"):  # UrdfArm: one Pinocchio pass gives both
         if q.shape[1:] != (m.dof,):
             raise InputError(f"joint positions: expected shape (n, {m.dof}), got {q.shape}")
+        chain = _chain(m)
+        if chain is not None:
+            return _chain_poses(chain, q)
         pin, model, data, fid = m._pin, m.model, m.data, m.frame_id
         fk, place = pin.forwardKinematics, pin.updateFramePlacement
         qc = np.ascontiguousarray(q)
