@@ -19,8 +19,9 @@ linear fit over the durations measured, stated as an extrapolation;
 ``--joint-states ARM`` records the pose as ``sensor_msgs/JointState`` at
 500 Hz instead (``laboratory``: the thesis arm's two joints, the pose from its
 closed-form kinematics (C.1)-(C.3) for all samples at once; ``panda``: seven
-joints and two finger joints, the pose from Pinocchio sample by sample) and
-reads it with ``--joint-topic --arm``.
+joints and two finger joints, the pose from the URDF chain's joint placements
+composed with numpy for all samples at once) and reads it with
+``--joint-topic --arm``.
 
     python benchmarks/bench_bag.py [--durations 30,60,120] [--bag-dir DIR] [--json PATH]
                                    [--figure PNG] [--tracemalloc] [--joint-states ARM]
