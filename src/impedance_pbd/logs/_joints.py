@@ -23,7 +23,7 @@ import numpy as np
 
 from impedance_pbd.errors import InputError
 
-__all__ = ["ArmKinematics", "load_arm", "THESIS_JOINT_NAMES", "ARM_CHOICES"]
+__all__ = ["ArmKinematics", "load_arm", "arm_name", "THESIS_JOINT_NAMES", "ARM_CHOICES"]
 
 #: Joint names the thesis's planar arms answer to in a JointState message.
 THESIS_JOINT_NAMES = ("joint1", "joint2")
@@ -74,18 +74,160 @@ class ArmKinematics:
         from impedance_pbd.logs._frames import matrix_to_quat
 
         q = np.asarray(q, dtype=float)
+        thesis = self.name in ("laboratory", "simulation") and q.ndim == 2 and q.shape[1] == 2
         n = q.shape[0]
-        pos = np.empty((n, 3))
-        rot = np.empty((n, 3, 3))
-        m = self.model
-        if hasattr(m, "end_effector_pose"):  # UrdfArm: one Pinocchio pass gives both
-            for k in range(n):
-                pos[k], rot[k] = m.end_effector_pose(q[k])
+        pos, quat = np.empty((n, 3)), np.empty((n, 4))
+        # in blocks: the rotation matrices (72 bytes a sample) are held one block at a time
+        for i in range(0, max(n, 1), _BLOCK):
+            qb = q[i:i + _BLOCK]
+            p, rot = (_thesis_poses(self.name, self.model, qb) if thesis
+                      else _pinocchio_poses(self.model, qb))
+            pos[i:i + _BLOCK] = p
+            quat[i:i + _BLOCK] = matrix_to_quat(rot)
+        return pos, quat
+
+
+#: samples of a joint trajectory evaluated at a time by :meth:`ArmKinematics.poses`
+_BLOCK = 65536
+
+#: Pinocchio joint models the vectorised chain evaluates: axis and kind (R revolute,
+#: P prismatic)
+_AXES = {"JointModelRX": ((1.0, 0.0, 0.0), "R"), "JointModelRY": ((0.0, 1.0, 0.0), "R"),
+         "JointModelRZ": ((0.0, 0.0, 1.0), "R"), "JointModelPX": ((1.0, 0.0, 0.0), "P"),
+         "JointModelPY": ((0.0, 1.0, 0.0), "P"), "JointModelPZ": ((0.0, 0.0, 1.0), "P")}
+
+
+def _chain(m):
+    """A UrdfArm's end-effector chain as fixed placements and joint axes, or ``None``.
+
+    From the root to the end-effector frame: per joint its placement in its
+    parent ``(R, p)``, its axis, its kind and its index in ``q``, then the
+    frame's placement in its joint.  ``None`` when a joint on the chain is
+    of another kind (a continuous joint's two-number ``q``, a free-flyer);
+    those arms go through Pinocchio sample by sample.
+    """
+    model = m.model
+    frame = model.frames[m.frame_id]
+    joints = []
+    for j in list(model.supports[frame.parentJoint])[1:]:
+        jm = model.joints[j]
+        ax = _AXES.get(jm.shortname())
+        if ax is None or jm.nq != 1:
+            return None
+        M = model.jointPlacements[j]
+        joints.append((np.array(M.rotation), np.array(M.translation), np.array(ax[0]), ax[1],
+                       int(jm.idx_q)))
+    F = frame.placement
+    return joints, (np.array(F.rotation), np.array(F.translation))
+
+
+def _axis_rotation(axis: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """Rotations by angles ``a`` (n,) about a coordinate axis, shape (n, 3, 3)."""
+    i = int(np.argmax(axis))
+    j, k = (i + 1) % 3, (i + 2) % 3
+    c, s = np.cos(a), np.sin(a)
+    R = np.zeros((a.size, 3, 3))
+    R[:, i, i] = 1.0
+    R[:, j, j], R[:, j, k], R[:, k, j], R[:, k, k] = c, -s, s, c
+    return R
+
+
+def _chain_poses(chain, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Forward kinematics of a serial chain for every sample at once.
+
+    ``T = prod_j (M_j Rot(axis_j, q_j))`` (or ``M_j Trans(axis_j q_j)`` for a
+    prismatic joint) times the frame's placement, the product Pinocchio's
+    ``forwardKinematics`` and ``updateFramePlacement`` form joint by joint
+    (``tests/test_logs_joints.py`` checks the two agree to 1e-12).
+    """
+    joints, (RF, pF) = chain
+    n = q.shape[0]
+    R = np.broadcast_to(np.eye(3), (n, 3, 3)).copy()
+    p = np.zeros((n, 3))
+    for RM, pM, axis, kind, iq in joints:
+        p = p + R @ pM
+        R = R @ RM
+        if kind == "R":
+            R = R @ _axis_rotation(axis, q[:, iq])
         else:
-            for k in range(n):
-                pos[k] = m.forward_kinematics(q[k])
-                rot[k] = m.end_effector_rotation(q[k])
-        return pos, matrix_to_quat(rot)
+            p = p + (R @ axis) * q[:, iq, None]
+    return p + R @ pF, R @ RF
+
+
+def _thesis_poses(name: str, rb, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Tip positions and rotations of a thesis arm for every sample at once.
+
+    The closed forms of :meth:`impedance_pbd.robots.LaboratoryArm.forward_kinematics`
+    (C.1)-(C.3) and ``end_effector_rotation`` (table C.1, docs/theory.md §3.3),
+    and of :class:`impedance_pbd.robots.SimulationArm` (B.2)-(B.5)
+    (docs/theory.md §3.2), evaluated on arrays (``tests/test_logs_joints.py``
+    checks them against those per-sample methods).
+
+    Parameters
+    ----------
+    name : {"laboratory", "simulation"}
+    rb : Robot
+        The arm (its link lengths).
+    q : array, shape (n, 2)
+        Link positions, rad.
+
+    Returns
+    -------
+    position : array, shape (n, 3)
+        m, base frame.
+    rotation : array, shape (n, 3, 3)
+    """
+    q1, q2 = q[:, 0], q[:, 1]
+    c1, s1, c2, s2 = np.cos(q1), np.sin(q1), np.cos(q2), np.sin(q2)
+    n = q.shape[0]
+    pos = np.empty((n, 3))
+    rot = np.zeros((n, 3, 3))
+    if name == "laboratory":
+        a, b, l = rb.a, rb.b, rb.l
+        m = a * s2 + b * c2
+        pos[:, 0] = m * c1 - l * s1  # (C.1)
+        pos[:, 1] = -b * s2 + a * c2  # (C.2)
+        pos[:, 2] = -m * s1 - l * c1  # (C.3)
+        cb, sb = np.cos(rb.beta - q2), np.sin(rb.beta - q2)
+        rot[:, 0, 0], rot[:, 0, 1], rot[:, 0, 2] = c1 * cb, c1 * sb, -s1
+        rot[:, 1, 0], rot[:, 1, 1] = sb, -cb
+        rot[:, 2, 0], rot[:, 2, 1], rot[:, 2, 2] = -s1 * cb, -s1 * sb, -c1
+    else:
+        L, l = rb.L, rb.l
+        pos[:, 0] = L * c1 * c2 - l * s1  # (B.3)
+        pos[:, 1] = L * s1 * c2 + l * c1  # (B.4)
+        pos[:, 2] = -L * s2  # (B.5)
+        rot[:, 0, 0], rot[:, 0, 1], rot[:, 0, 2] = c1 * c2, -c1 * s2, -s1  # (B.2)
+        rot[:, 1, 0], rot[:, 1, 1], rot[:, 1, 2] = s1 * c2, -s1 * s2, c1
+        rot[:, 2, 0], rot[:, 2, 1] = -s2, -c2
+    return pos, rot
+
+
+def _pinocchio_poses(m, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Sample by sample: Pinocchio's forward kinematics and frame placement (a UrdfArm),
+    or the model's own methods (any other arm)."""
+    n = q.shape[0]
+    pos = np.empty((n, 3))
+    rot = np.empty((n, 3, 3))
+    if hasattr(m, "end_effector_pose"):  # UrdfArm: one Pinocchio pass gives both
+        if q.shape[1:] != (m.dof,):
+            raise InputError(f"joint positions: expected shape (n, {m.dof}), got {q.shape}")
+        chain = _chain(m)
+        if chain is not None:
+            return _chain_poses(chain, q)
+        pin, model, data, fid = m._pin, m.model, m.data, m.frame_id
+        fk, place = pin.forwardKinematics, pin.updateFramePlacement
+        qc = np.ascontiguousarray(q)
+        for k in range(n):
+            fk(model, data, qc[k])
+            oMf = place(model, data, fid)
+            pos[k] = oMf.translation
+            rot[k] = oMf.rotation
+    else:
+        for k in range(n):
+            pos[k] = m.forward_kinematics(q[k])
+            rot[k] = m.end_effector_rotation(q[k])
+    return pos, rot
 
 
 def _urdf_arm(path: str, ee_frame: str | None, option: str) -> ArmKinematics:
@@ -172,3 +314,30 @@ def load_arm(spec: str, ee_frame: str | None = None, option: str = "--arm") -> A
         arm = cfg.build()
         return ArmKinematics("panda", arm.joint_names, _root_link(arm), arm.ee_frame, arm)
     return _urdf_arm(str(spec), ee_frame, option)
+
+
+def arm_name(spec: str) -> str:
+    """The name of the arm ``--arm`` gives, without building its model.
+
+    Parameters
+    ----------
+    spec : str
+        ``laboratory``, ``simulation``, ``panda`` or a URDF file.
+
+    Returns
+    -------
+    str
+        The named arm, or the URDF's ``<robot name="...">`` (the name
+        :class:`ArmKinematics` and Pinocchio give it), or the file's stem
+        when the URDF names none (Pinocchio would then call it
+        ``urdf-arm``; the stem says more).
+    """
+    if spec in ARM_CHOICES:
+        return spec
+    import xml.etree.ElementTree as ET
+
+    try:
+        name = ET.parse(spec).getroot().get("name")
+    except (OSError, ET.ParseError):
+        name = None  # (read_source has reported an unreadable URDF before this is asked)
+    return name.strip() if name and name.strip() else os.path.splitext(os.path.basename(spec))[0]

@@ -30,7 +30,7 @@ from impedance_pbd.errors import InputError
 from impedance_pbd.logs._frames import quat_multiply, quat_normalize, quat_to_matrix, slerp
 
 __all__ = ["TopicInfo", "list_topics", "is_bag", "read_pose_stream", "read_wrench_stream",
-           "read_pose_and_wrench", "read_joint_stream",
+           "read_pose_and_wrench", "read_joint_stream", "read_joints_and_wrench",
            "POSE_TYPES", "WRENCH_TYPES", "JOINT_TYPES", "open_bag"]
 
 POSE_TYPES = ("geometry_msgs/msg/PoseStamped", "geometry_msgs/msg/TransformStamped",
@@ -335,6 +335,77 @@ def _count(conns) -> int:
         return 0
 
 
+class _FixedJoints(_Fixed):
+    """:class:`_Fixed` for ``sensor_msgs/msg/JointState`` messages of one fixed layout.
+
+    The first message gives the layout: the header, the joint names and the
+    position, velocity and effort counts.  Every message must have the same
+    size and the same bytes from the ``frame_id`` up to the position array
+    (the frame, every name, the position count); the positions are then the
+    float64 values at one offset, read for a whole block with numpy.  In
+    ROS 2 CDR (little-endian) each sequence count is aligned to 4 bytes and
+    the float64 data to 8, counted from the end of the 4-byte encapsulation
+    header; ROS 1 has no padding.  ``names`` holds the joint names.
+    """
+
+    def __init__(self, is2: bool, capacity: int = 0, keep_recv: bool = True,
+                 block: int = 65536) -> None:
+        super().__init__(is2, 1, capacity, keep_recv, block)
+        self.names: tuple[str, ...] = ()
+        self.capacity = max(int(capacity), 16)
+
+    def _layout(self, raw: bytes) -> bool:
+        b = self.first = bytes(raw)
+        self.size = size = len(b)
+        if size < 16 or (self.is2 and b[:2] != b"\x00\x01"):  # little-endian CDR only
+            return False
+
+        def u32(at: int) -> int:
+            return int.from_bytes(b[at:at + 4], "little")
+
+        def align(at: int, n: int) -> int:
+            return at if not self.is2 else 4 + -(-(at - 4) // n) * n
+
+        try:
+            n = u32(12)
+            frame = b[16:16 + n]
+            at = align(16 + n, 4)
+            names = []
+            count = u32(at)
+            at += 4
+            if count > size:
+                return False
+            for _ in range(count):
+                at = align(at, 4)
+                m = u32(at)
+                text = b[at + 4:at + 4 + m]
+                names.append((text.rstrip(b"\x00") if self.is2 else text).decode("utf-8"))
+                at += 4 + m
+            at = align(at, 4)
+            npos = u32(at)
+            data_at = align(at + 4, 8) if npos else at + 4
+        except UnicodeDecodeError:
+            return False
+        if npos != count or npos == 0 or data_at + 8 * npos > size:
+            return False  # (the message by message path names what is wrong)
+        self.frame = (frame.rstrip(b"\x00") if self.is2 else frame).decode("utf-8", "replace")
+        self.names, self.n_values, self.data_at = tuple(names), npos, data_at
+        self.strlen = data_at - 16  # _flush compares bytes 12 .. data_at across messages
+        self.vals = np.empty((self.capacity, npos))
+        return True
+
+    def finish(self, reader, msgtype: str):
+        first, last = self.first, self.last
+        got = super().finish(reader, msgtype)
+        if got is None or first is None:
+            return got
+        assert last is not None  # kept with the first message
+        for raw in (first, bytes(last)):
+            if tuple(reader.deserialize(raw, msgtype).name) != self.names:
+                return None
+        return got
+
+
 def _bulk(reader, conns, msgtype: str, n_values: int):
     """Decode one topic's fixed-layout stamped messages (see :class:`_Fixed`), or ``None``."""
     acc = _Fixed(reader.is2, n_values, _count(conns))
@@ -394,6 +465,8 @@ def _values(msg, msgtype: str) -> np.ndarray:
     if msgtype == "geometry_msgs/msg/TransformStamped":
         p, o = msg.transform.translation, msg.transform.rotation
         return np.array([p.x, p.y, p.z, o.x, o.y, o.z, o.w])
+    if msgtype == "sensor_msgs/msg/JointState":
+        return np.asarray(msg.position, dtype=float)
     raise AssertionError(msgtype)
 
 
@@ -633,6 +706,82 @@ def read_joint_stream(reader, path, topic: str, joint_names: tuple[str, ...],
     """
     conns, msgtype = _topic(reader, topic, path, JOINT_TYPES, "joint positions")
     want = tuple(joint_names)
+    acc = _FixedJoints(reader.is2, _count(conns), stamp == "bag")
+    for _c, ts, raw in reader.messages(connections=conns):
+        if not acc.add(ts, raw):
+            break
+    got = acc.finish(reader, msgtype) if acc.ok else None
+    if got is not None:  # one layout: every message has the same joints
+        return _joint_result(got, acc.names, path, topic, want, stamp)
+    return _joint_slow(reader, conns, msgtype, path, topic, want, stamp)
+
+
+def _joint_result(got, names: tuple[str, ...], path, topic: str, want: tuple[str, ...],
+                  stamp: str):
+    """The bulk-decoded JointState of one layout: the arm's joints picked by name."""
+    st, rv, vals, frame = got
+    if not any(j in names for j in want):
+        raise InputError(f"{path}: topic {topic!r} has no joint {want[0]!r} of the arm (its "
+                         f"joints: {', '.join(sorted(names)) or 'none'}); expected "
+                         f"{', '.join(want)}")
+    if st.size and not all(j in names for j in want):
+        miss = next(j for j in want if j not in names)
+        raise InputError(f"{path}: topic {topic!r}: message 0 has no joint {miss!r} "
+                         f"of the arm (it has {', '.join(names) or 'no names'})")
+    if st.size < 2:
+        raise InputError(f"{path}: topic {topic!r} holds {st.size} message(s) with the "
+                         f"arm's joints; expected a joint stream")
+    q = vals[:, [names.index(j) for j in want]]
+    return _pick(st, rv, stamp, topic, path), q, frame
+
+
+def read_joints_and_wrench(reader, path, joint_topic: str, joint_names: tuple[str, ...],
+                           wrench_topic: str, stamp: str = "header"):
+    """Both streams in one pass over the bag when both have one fixed layout.
+
+    Parameters
+    ----------
+    reader : rosbags.highlevel.AnyReader
+    path : str or path-like
+    joint_topic : str
+        A ``sensor_msgs/msg/JointState`` topic.
+    joint_names : tuple of str
+        The arm's joints, in the order of its ``q``.
+    wrench_topic : str
+    stamp : {"header", "bag"}
+
+    Returns
+    -------
+    joints : tuple
+        As :func:`read_joint_stream`.
+    wrench : tuple
+        As :func:`read_wrench_stream`.
+    """
+    jc, jtype = _topic(reader, joint_topic, path, JOINT_TYPES, "joint positions")
+    wc, wtype = _topic(reader, wrench_topic, path, WRENCH_TYPES, "a wrench")
+    if joint_topic != wrench_topic:
+        keep = stamp == "bag"
+        joints = _FixedJoints(reader.is2, _count(jc), keep)
+        accs = {joint_topic: joints, wrench_topic: _Fixed(reader.is2, 6, _count(wc), keep)}
+        ok = True
+        for c, ts, raw in reader.messages(connections=jc + wc):
+            if not accs[c.topic].add(ts, raw):
+                ok = False
+                break
+        if ok:
+            jg = accs[joint_topic].finish(reader, jtype)
+            wg = accs[wrench_topic].finish(reader, wtype)
+            if jg is not None and wg is not None:
+                return (_joint_result(jg, joints.names, path, joint_topic,
+                                      tuple(joint_names), stamp),
+                        _wrench_result(wg, path, wrench_topic, stamp))
+    return (read_joint_stream(reader, path, joint_topic, joint_names, stamp),
+            read_wrench_stream(reader, path, wrench_topic, stamp))
+
+
+def _joint_slow(reader, conns, msgtype: str, path, topic: str, want: tuple[str, ...],
+                stamp: str):
+    """JointState message by message (rosbags' deserializer): any mix of layouts."""
     index: dict[tuple[str, ...], np.ndarray | None] = {}
     stamps, recv, rows, frames = [], [], [], set()
     seen: set[str] = set()
