@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from impedance_pbd._geometry import directional_matrix
+from impedance_pbd._geometry import AXIS_NAMES, directional_matrix
 from impedance_pbd.control._layouts import CTRL, CTRL_NPARAM, GAIN, GAIN_NPARAM
 from impedance_pbd.errors import InputError
 
@@ -42,7 +42,7 @@ GRAVITY_MODES = {"none": 0, "plain": 1, "motor": 2}
 #   "link"        Lambda(q_bar(theta)), exact gradient  J_bar = J(q_bar) dq_bar/dtheta (default)
 #   "link-plain"  Lambda(q_bar(theta)), J(q_bar)        (approximate gradient)
 ERROR_MODES = {"motor": 0, "link": 1, "link-plain": 2}
-AXES = ("x", "y", "z")
+AXES = tuple(AXIS_NAMES)  # ("x", "y", "z")
 
 SOLVERS = {"fixed-point": 0, "newton": 1}
 
@@ -216,7 +216,7 @@ class ControllerConfig:
     gravity_iterations: int = 5
     gravity_solver: str = "fixed-point"
     error_at: str = "link"
-    axes: tuple[str, ...] = ("x", "y", "z")
+    axes: tuple[str, ...] = AXES
     free: ImpedanceGains = field(default_factory=ImpedanceGains)
     constrained: ImpedanceGains | None = None
     transition: Transition | None = None

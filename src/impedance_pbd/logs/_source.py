@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.errors import InputError, warn_input
 from impedance_pbd.logs._align import Stream, align_streams
 from impedance_pbd.logs._files import FORCE_UNITS, POSITION_UNITS, TIME_UNITS, read_log
@@ -385,7 +386,7 @@ def _read_hdf5(path, opts: SourceOptions) -> _Raw:
                              f"{','.join(c + '=PATH' for c in comps)})")
         return None
 
-    pos = vec("position", ("x", "y", "z"), True) * POSITION_UNITS[opts.position_unit]
+    pos = vec("position", tuple(AXIS_NAMES), True) * POSITION_UNITS[opts.position_unit]
     frc = vec("force", ("fx", "fy", "fz"), True) * FORCE_UNITS[opts.force_unit]
     q = vec("orientation", ORIENTATION_COLUMNS, False)
     tq = vec("torque", TORQUE_COLUMNS, False)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.contact import Environment
 from impedance_pbd.control import ControllerConfig, ImpedanceGains, Transition
 from impedance_pbd.errors import InputError
@@ -34,7 +35,7 @@ from impedance_pbd.simulation import (
 __all__ = ["replay", "replay_inputs", "upsample_plan", "check_torque_limits",
            "check_plan_reach"]
 
-_NAMES = "xyz"
+_NAMES = AXIS_NAMES
 
 
 def upsample_plan(plan: ReplayPlan, time_step: float, tail: float = 0.0

@@ -14,12 +14,13 @@ from typing import Any
 
 import numpy as np
 
+from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.errors import InputError
 
 __all__ = ["SimResult"]
 
 _JOINT = ("1", "2")
-_AXIS = ("x", "y", "z")
+_AXIS = tuple(AXIS_NAMES)
 
 # name -> suffixes (None = scalar); the order is the column order of the files
 _SIGNALS: dict[str, tuple[str, ...] | None] = {
