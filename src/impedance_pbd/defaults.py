@@ -19,7 +19,8 @@ __all__ = [
     "NOISE_FLOOR_FRACTION", "PREFILTER_HZ", "K_F", "K_P", "HYSTERESIS_HIGH", "HYSTERESIS_LOW",
     "POSITION_FILTER_HZ", "FORCE_FILTER_HZ", "PLAN_RATE_HZ", "MERGE_GAP", "MIN_CONTACT",
     "SETPOINT_RAMP", "SETPOINT_RAMP_OUT", "APPROACH_SPEED", "APPROACH_BAND", "APPROACH_DEPTH",
-    "APPROACH_CATCH_UP", "APPROACH_LOOKBACK", "EXCITATION_SNR", "EXCITATION_MIN",
+    "APPROACH_CATCH_UP", "APPROACH_LOOKBACK", "INERTIAL_LEAD", "INERTIAL_LEAD_HZ",
+    "EXCITATION_SNR", "EXCITATION_MIN",
     "FRICTION_CONE_MU", "CONFIDENCE", "SAMPLE_TIME",
 ]
 
@@ -62,3 +63,7 @@ APPROACH_BAND = 0.002  # m, band above the identified surface
 APPROACH_DEPTH = 0.001  # m, band below it
 APPROACH_CATCH_UP = 0.1  # m/s, largest normal speed of the catch-up after the band
 APPROACH_LOOKBACK = 0.5  # s, the guard starts this long before a span (or at the previous end)
+# inertial lead (beyond the thesis, docs/theory.md §4.5): the constrained setpoint leads by
+# K_x^-1 of the force the arm's inertia needs along the demonstrated path; False = off
+INERTIAL_LEAD = False
+INERTIAL_LEAD_HZ = 4.0  # Hz, low-pass of the path for the lead (below the 8-12 Hz tremor)

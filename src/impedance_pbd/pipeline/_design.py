@@ -29,7 +29,7 @@ from impedance_pbd.signals import butter_lowpass, derivative, downsample
 _LOOKBACK = D.APPROACH_LOOKBACK
 
 __all__ = ["smooth_demonstration", "design_plan", "directional_matrix", "contact_spans",
-           "guarded_approach"]
+           "guarded_approach", "inertial_force"]
 
 
 def _ramp(t: np.ndarray, ramp_in: float, ramp_out: float) -> np.ndarray:
@@ -154,6 +154,76 @@ def guarded_approach(t: np.ndarray, setpoint: np.ndarray, velocity: np.ndarray,
     return sp, vel
 
 
+def inertial_force(robot: Any, t: np.ndarray, position: np.ndarray, axes: tuple[int, ...],
+                   inertia_scaling: np.ndarray, cutoff_hz: float = D.INERTIAL_LEAD_HZ
+                   ) -> np.ndarray:
+    """The force the Cartesian law must add along its axes to move the arm as demonstrated.
+
+    Beyond the thesis (docs/theory.md §4.5, "The inertial lead").  On the
+    demonstrated path ``x(t)`` (its controlled coordinates; the third follows
+    from the kinematics) the link dynamics (4.1) need the joint torques
+    ``M(q) q_dd + C(q, q_d) q_d`` besides gravity, and the motor side with torque
+    feedback (4.9) needs ``B_theta J_c^-1 x_dd_c`` that the replay's feed-forward
+    ``B_theta theta_dd_ref`` of (4.24) lacks (the plan has no acceleration).
+    The law (4.24) produces torques ``J_c^T F`` only, so it must supply
+
+        ``F_in = J_c^-T [M(q) q_dd + C(q, q_d) q_d + B_theta J_c^-1 x_dd_c]``;
+
+    along a contact normal the surface blocks the motion and takes this force out
+    of the contact force instead: the replayed force dips where the tip
+    accelerates along the surface (docs/theory.md §4.5).
+
+    Parameters
+    ----------
+    robot : Robot
+        A 2-joint arm (``mass_matrix``, ``velocity_product``, ``jacobian``).
+    t : array, shape (n,)
+        Uniform sample times, s.
+    position : array, shape (n, 3)
+        Demonstrated (smoothed) tip path, m.
+    axes : tuple of int
+        The two controlled axes.
+    inertia_scaling : array, shape (2,)
+        B_theta of the replay, kg m^2.
+    cutoff_hz : float
+        The path is low-passed first (2nd-order zero-phase Butterworth at this
+        cut-off, Hz) so that the lead follows the intended motion, not the hand's
+        8-12 Hz tremor, whose acceleration (``a (2 pi f)^2``: 0.8 m/s^2 for 0.2 mm
+        at 10 Hz) is as large as the wipe's; 0 = no filter.
+
+    Returns
+    -------
+    ndarray, shape (n, 3)
+        ``F_in`` on the controlled axes (0 on the other), N.
+    """
+    from impedance_pbd._geometry import AXIS_NAMES
+    from impedance_pbd.pipeline._build import on_workspace
+    from impedance_pbd.simulation import track_cartesian
+
+    c = list(axes)
+    if len(c) != 2:
+        raise InputError(f"[design] inertial_lead: needs a 2-joint arm with two controlled "
+                         f"axes, got axes {c}")
+    x = np.asarray(position, dtype=float)
+    dt = float(t[1] - t[0])
+    if cutoff_hz > 0.0:
+        x = butter_lowpass(x, cutoff_hz, 1.0 / dt, order=2, zero_phase=True)
+    xd = derivative(x, dt)
+    xdd = derivative(xd, dt)
+    q0 = robot.inverse_kinematics(on_workspace(robot, x[0], axes, "demonstrated position"),
+                                  branch=1, tol=1e-6)
+    lr = track_cartesian(robot, x, xd, xdd, tuple(AXIS_NAMES[i] for i in axes), q0)
+    b = np.asarray(inertia_scaling, dtype=float)
+    out = np.zeros_like(x)
+    for k in range(x.shape[0]):
+        q, qd = lr.q[k], lr.qd[k]
+        Jc = robot.jacobian(q)[c]
+        tau = (robot.mass_matrix(q) @ lr.qdd[k] + robot.velocity_product(q, qd)
+               + b * np.linalg.solve(Jc, xdd[k, c]))
+        out[k, c] = np.linalg.solve(Jc.T, tau)
+    return out
+
+
 def contact_spans(segments, merge_gap: float) -> list[list]:
     """Group contact segments whose gaps are shorter than ``merge_gap`` (s)."""
     spans: list[list] = []
@@ -249,6 +319,8 @@ def design_plan(
     approach_band: float = D.APPROACH_BAND,
     approach_depth: float = D.APPROACH_DEPTH,
     approach_catch_up: float = D.APPROACH_CATCH_UP,
+    inertial_lead: bool = D.INERTIAL_LEAD,
+    inertial_lead_hz: float = D.INERTIAL_LEAD_HZ,
 ) -> ReplayPlan:
     """Build the replay plan.
 
@@ -292,6 +364,15 @@ def design_plan(
         Guarded approach (:func:`guarded_approach`, docs/theory.md §4.6), beyond
         the thesis, from ``defaults.APPROACH_LOOKBACK`` before each constrained
         span: m/s, m, m, m/s; ``approach_speed = 0`` (the default) turns it off.
+    inertial_lead : bool
+        Beyond the thesis, off by default: lead each constrained setpoint by
+        ``K_x^-1 F_in`` along the controlled axes (faded like the (F.4) offset),
+        ``F_in`` the force the law needs to move the arm along the demonstrated path
+        projected onto the identified plane (:func:`inertial_force`, the built-in arm
+        ``robot`` with the constrained ``B_theta``; docs/theory.md §4.5, "The inertial
+        lead").
+    inertial_lead_hz : float
+        Cut-off of the path's low-pass for the lead, Hz (:func:`inertial_force`).
 
     Returns
     -------
@@ -315,6 +396,16 @@ def design_plan(
     D = np.repeat(free_gains.damping[None], n, axis=0)
     records: list[dict[str, Any]] = []
     velocity = derivative(pos, log.sample_time)
+    arm = None
+    if inertial_lead:
+        from impedance_pbd.robots import get_robot
+
+        if robot not in ("simulation", "laboratory") or len(controlled_axes) != 2:
+            raise InputError(f"[design] inertial_lead: supported on the built-in 2-joint arms "
+                             f"with two controlled axes, got robot {robot!r}, axes "
+                             f"{list(controlled_axes)}")
+        arm = get_robot(robot)  # M and C depend on the link parameters, fixed by the name
+    c = list(controlled_axes)
     previous_end = -np.inf
     for span in contact_spans(contacts, merge_gap):
         best = _span_segment(span, frc, min_contact, f_high)
@@ -329,6 +420,15 @@ def design_plan(
 
             setpoint[sl] += w[:, None] * friction_setpoint_offset(
                 best, pos[sl], frc[sl], nrm, log.sample_time, k_p, log.source)
+        if arm is not None:
+            # along the path on the identified plane: in contact the surface blocks the
+            # normal motion (the demonstration's own touch-down bounces are not replayed)
+            p_s = np.asarray(best.surface_point, dtype=float)
+            on_plane = pos[sl] - np.outer((pos[sl] - p_s) @ nrm, nrm)
+            f_in = inertial_force(arm, t[sl], on_plane, tuple(controlled_axes),
+                                  constrained_inertia_scaling, inertial_lead_hz)
+            Kc = directional_matrix(nrm, k_f, k_p)[np.ix_(c, c)]
+            setpoint[sl, c] += w[:, None] * np.linalg.solve(Kc, f_in[:, c].T).T
         if approach_speed > 0.0:
             g0 = max(previous_end, span[0].start_time - _LOOKBACK)
             gs = slice(int(np.searchsorted(t, g0, side="right")), sl.stop)

@@ -35,7 +35,10 @@ the file, table and key):
                       merge_gap (s; impact bounces closer than this are one
                       contact), min_contact (s; shorter touches stay free),
                       approach_speed (m/s; guarded approach, 0 = off),
-                      approach_band, approach_depth (m), approach_catch_up (m/s)
+                      approach_band, approach_depth (m), approach_catch_up (m/s),
+                      inertial_lead (bool; the setpoint leads by the arm's inertial
+                      force along the demonstrated path, false = off), inertial_lead_hz
+                      (Hz; low-pass of that path)
 ``[replay]``          free gains table (stiffness, damping per controlled
                       axis, inertia_scaling), damping_normal, damping_tangent
                       (N s/m) and inertia_scaling of constrained motion,
@@ -235,12 +238,21 @@ class DesignSpec:
         "float", minimum=0.0, unit="m"))
     approach_catch_up: float = field(default=D.APPROACH_CATCH_UP, metadata=spec(
         "float", minimum=0.0, exclusive_minimum=True, unit="m/s"))
+    # inertial lead of the constrained setpoint (pipeline._design.inertial_force); false = off
+    inertial_lead: bool = field(default=D.INERTIAL_LEAD, metadata=spec("bool"))
+    inertial_lead_hz: float = field(default=D.INERTIAL_LEAD_HZ, metadata=spec(
+        "float", minimum=0.0, unit="Hz"))
 
     def approach(self) -> dict:
-        """The guarded-approach keyword arguments of ``design_plan``."""
+        """The setpoint-shaping keyword arguments of ``design_plan`` beyond the thesis.
+
+        The guarded approach (``approach_*``, docs/theory.md §4.6) and the inertial
+        lead (``inertial_lead*``, docs/theory.md §4.5).
+        """
         return {"approach_speed": self.approach_speed, "approach_band": self.approach_band,
                 "approach_depth": self.approach_depth,
-                "approach_catch_up": self.approach_catch_up}
+                "approach_catch_up": self.approach_catch_up,
+                "inertial_lead": self.inertial_lead, "inertial_lead_hz": self.inertial_lead_hz}
 
 
 @dataclass(frozen=True)
