@@ -4,23 +4,28 @@ Each demonstration changes both seeds of the task file (the hand path's and the 
 noise's).  The touch-down rebound is fixed by the guarded approach of the task files
 (``[design] approach_speed = 0.005`` m/s, ``pipeline._design.guarded_approach``): without it
 13 of the 80 replays lost contact (11 of them within 12 ms of touch-down), with it none
-loses contact at touch-down.  Two replays on the lowered surface of ``wipe-simulation``
-(seeds 2 and 6) still lose contact once, 1.6-2.2 s after touch-down, in the middle of the
-wipe, where the replayed force dips about 2.5 N below the demonstrated one on every surface
-while the wipe decelerates and the lowered surface is pressed about 4 N less, as (6.8)
-predicts (README, "Programming by demonstration"): the goal, 0 losses in 80 of 80, stays a
-strict expected failure until that is fixed too.
+loses contact at touch-down.  With the guard alone two replays on the lowered surface of
+``wipe-simulation`` (seeds 2 and 6) still lost contact once, 1.6-2.2 s after touch-down,
+where the wipe accelerates along the surface: the arm's inertia needs joint torques
+``M(q) q_dd + C q_d`` that the Cartesian law (4.24) supplies only through ``J_c^T F``, and
+along the normal the surface takes that force (up to 2.2 N) out of the contact force.  The
+inertial lead of the task files (``[design] inertial_lead = true``,
+``pipeline._design.inertial_force``) moves the setpoint by ``K_x^-1`` of that force: all 80
+replays keep contact, the smallest mid-wipe force is 2.1 N (was 0.28 N) (README,
+"Programming by demonstration").
 """
 
 from __future__ import annotations
 
+import math
 import re
 
 import numpy as np
 import pytest
 
 from impedance_pbd.pipeline import builtin_task_text, parse_task, run_task
-from impedance_pbd.pipeline._design import guarded_approach
+from impedance_pbd.pipeline._design import guarded_approach, inertial_force
+from impedance_pbd.robots import SimulationArm
 
 TOUCH_DOWN = 0.3  # s after contact is first established that count as the landing
 
@@ -69,9 +74,6 @@ def test_no_touch_down_rebound_in_80_replays(rows):
     assert rebounds == [], f"{len(rebounds)} of 80 replays rebound at touch-down: {rebounds}"
 
 
-@pytest.mark.xfail(strict=True, reason="2 of 80 replays (wipe-simulation, lowered surface, "
-                                       "seeds 2 and 6) lose contact mid-wipe, 1.6-2.2 s after "
-                                       "touch-down (README, Programming by demonstration)")
 def test_no_contact_loss_in_80_replays(rows):
     lost = [r for r in rows if r[3]]
     assert lost == [], f"{len(lost)} of 80 replays lost contact: {lost}"
@@ -108,3 +110,69 @@ def test_guarded_approach_closed_form():
     assert np.allclose(vin[1:][band], 0.005) and np.allclose(vin[1:][above | behind], v)
     # tangential components untouched
     assert np.array_equal(gs[:, [0, 2]], sp[:, [0, 2]])
+
+
+def _pinocchio_simulation_arm(arm: SimulationArm):
+    """Appendix B's arm built in Pinocchio from the DH table B.1 and table B.2 (no gravity)."""
+    pin = pytest.importorskip("pinocchio")
+
+    def dh(d, a, alpha):  # Trans_z(d) Trans_x(a) Rot_x(alpha)
+        ca, sa = math.cos(alpha), math.sin(alpha)
+        return pin.SE3(np.array([[1.0, 0, 0], [0, ca, -sa], [0, sa, ca]]), np.array([a, 0, d]))
+
+    model = pin.Model()
+    f1, f2 = dh(0.0, 0.0, -math.pi / 2), dh(arm.l, arm.L, 0.0)
+    j1 = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "joint1")
+    model.appendBodyToJoint(j1, f1.act(pin.Inertia(arm.m1, np.array([0, 0, arm.l1cz]),
+                                                   arm.inertia_tensor_1)), pin.SE3.Identity())
+    j2 = model.addJoint(j1, pin.JointModelRZ(), f1, "joint2")
+    model.appendBodyToJoint(j2, f2.act(pin.Inertia(arm.m2, np.array([-arm.l2cx, -arm.l2cy, 0]),
+                                                   arm.inertia_tensor_2)), pin.SE3.Identity())
+    tip = model.addFrame(pin.Frame("tip", j2, 0, f2, pin.FrameType.OP_FRAME))
+    model.gravity = pin.Motion.Zero()
+    return pin, model, tip
+
+
+def test_inertial_force_equals_pinocchio_inverse_dynamics():
+    # a joint path in closed form (0.7 Hz), its tip path by Pinocchio's kinematics; the lead
+    # force from the tip path alone must be J_c^-T (tau + B J_c^-1 xdd_c), tau Pinocchio's
+    # inverse dynamics (RNEA) without gravity and xdd its classical tip acceleration
+    arm = SimulationArm()
+    pin, model, tip = _pinocchio_simulation_arm(arm)
+    data = model.createData()
+    dt, w = 1e-3, 2 * math.pi * 0.7
+    t = np.arange(0.0, 2.0, dt)
+    amp, q0 = np.array([0.05, -0.08]), np.array([0.6, -0.9])
+    s, c = np.sin(w * t)[:, None], np.cos(w * t)[:, None]
+    q, qd, qdd = q0 + amp * s, amp * w * c, -amp * w * w * s
+    b = np.array(arm.rotor_inertia)
+    x = np.empty((t.size, 3))
+    expect = np.zeros((t.size, 3))
+    for k in range(t.size):
+        pin.forwardKinematics(model, data, q[k], qd[k], qdd[k])
+        pin.updateFramePlacements(model, data)
+        x[k] = data.oMf[tip].translation
+        xdd = pin.getFrameClassicalAcceleration(model, data, tip,
+                                                pin.ReferenceFrame.LOCAL_WORLD_ALIGNED).linear
+        jc = pin.computeFrameJacobian(model, data, q[k], tip,
+                                      pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:2]
+        tau = pin.rnea(model, data, q[k], qd[k], qdd[k])
+        expect[k, :2] = np.linalg.solve(jc.T, tau + b * np.linalg.solve(jc, xdd[:2]))
+    at = np.arange(0, t.size, 10)
+    got = inertial_force(arm, t, x, (0, 1), b, cutoff_hz=0.0, at=at)
+    scale = np.abs(expect).max()  # 4.6 N
+    # central differences of the tip path: O((w dt)^2) off; one-sided at the two ends
+    inner = at[1:-1]
+    np.testing.assert_allclose(got[inner], expect[inner], rtol=0, atol=2e-5 * scale)
+    assert np.all(got[:, 2] == 0.0)
+    # the low-pass (2nd order, forward and backward, 4 Hz) passes the motion and takes a
+    # 10 Hz tremor of 0.2 mm (0.8 m/s^2) down by |H|^2 = 1 / (1 + (10/4)^4)
+    mid = slice(400, -400)  # clear of the filter's start-up at the (moving) ends
+    clean = inertial_force(arm, t, x, (0, 1), b, 4.0, at)
+    np.testing.assert_allclose(clean[mid], expect[mid], rtol=0, atol=6e-3 * scale)
+    shaky = x.copy()
+    shaky[:, 0] += 2e-4 * np.sin(2 * math.pi * 10.0 * t)
+    raw = np.abs(inertial_force(arm, t, shaky, (0, 1), b, 0.0, at) - got)[mid].max()
+    kept = np.abs(inertial_force(arm, t, shaky, (0, 1), b, 4.0, at) - clean)[mid].max()
+    assert raw > 0.5 * scale  # the tremor's own inertial force is as large as the motion's
+    assert kept / raw == pytest.approx(1.0 / (1.0 + 2.5**4), rel=0.03)

@@ -155,8 +155,8 @@ def guarded_approach(t: np.ndarray, setpoint: np.ndarray, velocity: np.ndarray,
 
 
 def inertial_force(robot: Any, t: np.ndarray, position: np.ndarray, axes: tuple[int, ...],
-                   inertia_scaling: np.ndarray, cutoff_hz: float = D.INERTIAL_LEAD_HZ
-                   ) -> np.ndarray:
+                   inertia_scaling: np.ndarray, cutoff_hz: float = D.INERTIAL_LEAD_HZ,
+                   at: np.ndarray | None = None) -> np.ndarray:
     """The force the Cartesian law must add along its axes to move the arm as demonstrated.
 
     Beyond the thesis (docs/theory.md §4.5, "The inertial lead").  On the
@@ -190,6 +190,10 @@ def inertial_force(robot: Any, t: np.ndarray, position: np.ndarray, axes: tuple[
         cut-off, Hz) so that the lead follows the intended motion, not the hand's
         8-12 Hz tremor, whose acceleration (``a (2 pi f)^2``: 0.8 m/s^2 for 0.2 mm
         at 10 Hz) is as large as the wipe's; 0 = no filter.
+    at : array of int, optional
+        Indices of the samples where the dynamics are evaluated (default all); the
+        force is interpolated linearly in time between them (the plan keeps every
+        ``factor``-th sample only).
 
     Returns
     -------
@@ -214,13 +218,17 @@ def inertial_force(robot: Any, t: np.ndarray, position: np.ndarray, axes: tuple[
                                   branch=1, tol=1e-6)
     lr = track_cartesian(robot, x, xd, xdd, tuple(AXIS_NAMES[i] for i in axes), q0)
     b = np.asarray(inertia_scaling, dtype=float)
-    out = np.zeros_like(x)
-    for k in range(x.shape[0]):
+    idx = np.arange(x.shape[0]) if at is None else np.asarray(at, dtype=int)
+    f = np.empty((idx.size, 2))
+    for i, k in enumerate(idx):
         q, qd = lr.q[k], lr.qd[k]
         Jc = robot.jacobian(q)[c]
         tau = (robot.mass_matrix(q) @ lr.qdd[k] + robot.velocity_product(q, qd)
                + b * np.linalg.solve(Jc, xdd[k, c]))
-        out[k, c] = np.linalg.solve(Jc.T, tau)
+        f[i] = np.linalg.solve(Jc.T, tau)
+    out = np.zeros_like(x)
+    for j in range(2):
+        out[:, c[j]] = f[:, j] if at is None else np.interp(t, t[idx], f[:, j])
     return out
 
 
@@ -425,8 +433,11 @@ def design_plan(
             # normal motion (the demonstration's own touch-down bounces are not replayed)
             p_s = np.asarray(best.surface_point, dtype=float)
             on_plane = pos[sl] - np.outer((pos[sl] - p_s) @ nrm, nrm)
+            # the dynamics at the samples the plan keeps (every factor-th) and the span's ends
+            kept = np.arange(sl.start, sl.stop)
+            kept = np.union1d(kept[kept % factor == 0], [sl.start, sl.stop - 1]) - sl.start
             f_in = inertial_force(arm, t[sl], on_plane, tuple(controlled_axes),
-                                  constrained_inertia_scaling, inertial_lead_hz)
+                                  constrained_inertia_scaling, inertial_lead_hz, kept)
             Kc = directional_matrix(nrm, k_f, k_p)[np.ix_(c, c)]
             setpoint[sl, c] += w[:, None] * np.linalg.solve(Kc, f_in[:, c].T).T
         if approach_speed > 0.0:
