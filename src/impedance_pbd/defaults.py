@@ -63,7 +63,7 @@ APPROACH_BAND = 0.002  # m, band above the identified surface
 APPROACH_DEPTH = 0.001  # m, band below it
 APPROACH_CATCH_UP = 0.1  # m/s, largest normal speed of the catch-up after the band
 APPROACH_LOOKBACK = 0.5  # s, the guard starts this long before a span (or at the previous end)
-# inertial lead (beyond the thesis, docs/theory.md §4.5): the constrained setpoint leads by
+# inertial lead (beyond the thesis, docs/theory.md §4.6): the constrained setpoint leads by
 # K_x^-1 of the force the arm's inertia needs along the demonstrated path; False = off
 INERTIAL_LEAD = False
 INERTIAL_LEAD_HZ = 4.0  # Hz, low-pass of the path for the lead (below the 8-12 Hz tremor)

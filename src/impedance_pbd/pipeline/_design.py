@@ -159,7 +159,7 @@ def inertial_force(robot: Any, t: np.ndarray, position: np.ndarray, axes: tuple[
                    at: np.ndarray | None = None) -> np.ndarray:
     """The force the Cartesian law must add along its axes to move the arm as demonstrated.
 
-    Beyond the thesis (docs/theory.md §4.5, "The inertial lead").  On the
+    Beyond the thesis (docs/theory.md §4.6, "The inertial lead").  On the
     demonstrated path ``x(t)`` (its controlled coordinates; the third follows
     from the kinematics) the link dynamics (4.1) need the joint torques
     ``M(q) q_dd + C(q, q_d) q_d`` besides gravity, and the motor side with torque
@@ -171,7 +171,7 @@ def inertial_force(robot: Any, t: np.ndarray, position: np.ndarray, axes: tuple[
 
     along a contact normal the surface blocks the motion and takes this force out
     of the contact force instead: the replayed force dips where the tip
-    accelerates along the surface (docs/theory.md §4.5).
+    accelerates along the surface (docs/theory.md §4.6).
 
     Parameters
     ----------
@@ -377,7 +377,7 @@ def design_plan(
         ``K_x^-1 F_in`` along the controlled axes (faded like the (F.4) offset),
         ``F_in`` the force the law needs to move the arm along the demonstrated path
         projected onto the identified plane (:func:`inertial_force`, the built-in arm
-        ``robot`` with the constrained ``B_theta``; docs/theory.md §4.5, "The inertial
+        ``robot`` with the constrained ``B_theta``; docs/theory.md §4.6, "The inertial
         lead").
     inertial_lead_hz : float
         Cut-off of the path's low-pass for the lead, Hz (:func:`inertial_force`).

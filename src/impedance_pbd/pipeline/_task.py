@@ -247,7 +247,7 @@ class DesignSpec:
         """The setpoint-shaping keyword arguments of ``design_plan`` beyond the thesis.
 
         The guarded approach (``approach_*``, docs/theory.md §4.6) and the inertial
-        lead (``inertial_lead*``, docs/theory.md §4.5).
+        lead (``inertial_lead*``, docs/theory.md §4.6).
         """
         return {"approach_speed": self.approach_speed, "approach_band": self.approach_band,
                 "approach_depth": self.approach_depth,
