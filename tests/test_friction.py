@@ -184,10 +184,15 @@ def test_friction_compensation_reduces_the_tangential_error():
 
 
 def test_plan_without_compensation_is_the_default_plan():
+    from dataclasses import replace
+
     from impedance_pbd.pipeline import plan_from_log
     from impedance_pbd.pipeline._friction import identify_with_friction, plan_with_friction
 
     task, log, _ = _compensation()
+    # the friction lead alone (the task's inertial lead, docs/theory.md §4.6, adds the force
+    # the arm's inertia needs, which the static balance below does not hold)
+    task = replace(task, design=replace(task.design, inertial_lead=False))
     _, default = plan_from_log(task, log)
     ident = identify_with_friction(task, log)
     plain = plan_with_friction(task, log, ident, False)
