@@ -14,6 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
+from typing import Any
 
 from impedance_pbd.config._validate import parse_table
 from impedance_pbd.errors import InputError
@@ -71,7 +72,7 @@ class Dialect:
             raise InputError(f"unknown {self.builtin_label} {name!r}; built-in: {names}")
         return (self._dir() / f"{name}.toml").read_text(encoding="utf-8")
 
-    def parse(self, text: str, where: str = "<string>"):
+    def parse(self, text: str, where: str = "<string>") -> Any:
         """Parse and validate TOML ``text``; ``where`` names the source in errors."""
         try:
             data = tomllib.loads(text)
@@ -86,7 +87,7 @@ class Dialect:
         obj = parse_table(self.root, data, where)
         return obj if self.finish is None else self.finish(data, obj, where)
 
-    def load(self, source: str | Path):
+    def load(self, source: str | Path) -> Any:
         """A built-in file by name, or a file by path."""
         s = str(source)
         if not s.endswith(".toml") and s in self.builtin_names():

@@ -29,7 +29,7 @@ and the key, what was expected and what came.  Kinds:
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import MISSING, fields
 from types import MappingProxyType
 from typing import Any
@@ -81,7 +81,7 @@ def spec(kind: str, *, minimum: float | None = None, maximum: float | None = Non
             "unit": unit, "doc": doc}
 
 
-def domain_default(cls: type, name: str):
+def domain_default(cls: type, name: str) -> Any:
     """The default of field ``name`` of the domain dataclass ``cls``, as a TOML value.
 
     A spec table takes its defaults from the class it builds, so each default is
@@ -106,7 +106,7 @@ def domain_default(cls: type, name: str):
     return tup(v)
 
 
-def argument_default(func, name: str):
+def argument_default(func: Callable[..., Any], name: str) -> Any:
     """The default of argument ``name`` of the domain function ``func`` (as :func:`domain_default`).
 
     Parameters

@@ -280,7 +280,7 @@ def controlled_axes(sc: Scenario) -> tuple[str, ...]:
     return tuple(sc.controller.axes) if sc.controller.law == "cartesian" else tuple(AXIS_NAMES)
 
 
-def summarize_simulation(result: SimResult, axes=tuple(AXIS_NAMES)) -> dict:
+def summarize_simulation(result: SimResult, axes: tuple[str, ...] = tuple(AXIS_NAMES)) -> dict:
     """Key figures of a simulation: ``summary.json`` of ``impedance-pbd simulate``.
 
     (The task pipeline's ``summary.json`` is :func:`impedance_pbd.pipeline.summarize`.)

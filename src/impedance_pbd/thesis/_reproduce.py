@@ -66,7 +66,7 @@ class Reproduction:
 MATCH_TOLERANCE = 0.01
 
 
-def verdict(obtained, thesis, ok: bool | None) -> str | None:
+def verdict(obtained: Any, thesis: Any, ok: bool | None) -> str | None:
     """``"matches"``, ``"in range"``, ``"meets criterion"``, ``"fails"`` or None.
 
     ``matches``: a scalar within :data:`MATCH_TOLERANCE` (relative) of the thesis's
@@ -96,8 +96,8 @@ def verdict(obtained, thesis, ok: bool | None) -> str | None:
     return None if ok is None else "meets criterion"
 
 
-def quantity(obtained, unit: str, thesis=None, criterion: str = "", ok: bool | None = None,
-             note: str = "") -> dict[str, Any]:
+def quantity(obtained: Any, unit: str, thesis: Any = None, criterion: str = "",
+             ok: bool | None = None, note: str = "") -> dict[str, Any]:
     """One reported quantity (JSON-able), with its :func:`verdict`.
 
     Parameters
