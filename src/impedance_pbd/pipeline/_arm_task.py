@@ -386,6 +386,81 @@ def _torque_warnings(arm, tau_m: np.ndarray, where: str) -> list[str]:
     return out
 
 
+def _identified_surface(task: ArmTaskScenario, log: Any, table: Any):
+    """Identify the demonstration on xyz; its longest contact segment and its errors.
+
+    Returns ``(identification, segment, normal, normal_error_deg, surface_error_m)``:
+    the unit normal oriented like the table's, its angle to the table's normal and
+    the distance of the identified surface point from the table's plane.
+    """
+    from impedance_pbd.perception import EstimatorParams, identify, parse_axes
+
+    d = task.design
+    ident = identify(log, EstimatorParams(axes=parse_axes("xyz")), k_f=d.k_f, k_p=d.k_p)
+    segs = [s for s in ident.segments if s.in_contact and s.normal is not None]
+    if not segs:
+        raise InputError(f"{task.name}: no contact segment with a normal was identified")
+    seg = max(segs, key=lambda s: s.end_index - s.start_index)
+    normal = np.asarray(seg.normal, dtype=float)
+    normal = normal / np.linalg.norm(normal)
+    if normal @ table.plane.normal < 0:
+        normal = -normal
+    normal_err = float(np.degrees(np.arccos(min(1.0, abs(normal @ table.plane.normal)))))
+    surf_err = abs(float((np.asarray(seg.surface_point) - table.plane.point)
+                         @ table.plane.normal))
+    return ident, seg, normal, normal_err, surf_err
+
+
+def _static_torque_warnings(arm: Any, q: np.ndarray, force: np.ndarray, dt: float) -> list[str]:
+    """The plan's static check: ``|g(q) + J^T f|`` at the demonstrated configurations
+    (every 10 ms) against each joint's torque limit, one warning per joint over it."""
+    step = max(1, int(round(0.01 / dt)))
+    need = np.array([np.abs(arm.gravity(qk) + arm.jacobian(qk).T @ f)
+                     for qk, f in zip(q[::step], force[::step], strict=True)])
+    return [f"plan: joint {arm.joint_names[i]} needs {need[:, i].max():.4g} N m statically, "
+            f"above its limit {arm.joints.torque_limit[i]:.4g} N m"
+            for i in np.flatnonzero(need.max(axis=0) > arm.joints.torque_limit)]
+
+
+def _acceptance(task: ArmTaskScenario, replays: dict[str, dict[str, Any]], f_demo: float,
+                surf_err: float, normal_err: float) -> dict[str, Any]:
+    """Issue 11's acceptance figures of the 3-D task from its replays' evaluations.
+
+    Surface (m) and normal (deg) errors of the identification; the nominal mean
+    normal force against the demonstrated ``f_demo`` (N); the lowered surface's
+    force drop against (6.8), ``k_E k_f / (k_E + k_f)`` times the offset; the
+    largest tangential (mm) and orientation (deg) errors; contact losses.
+    """
+    from impedance_pbd.control import apparent_stiffness
+
+    d = task.design
+    nominal = replays["nominal"]
+    acceptance: dict[str, Any] = {
+        "surface_error_mm": 1e3 * surf_err, "surface_within_1mm": surf_err < 1e-3,
+        "normal_error_deg": normal_err, "normal_within_1deg": normal_err < 1.0,
+        "nominal_force_error_percent": 100 * (nominal["mean_normal_force_N"] - f_demo) / f_demo,
+        "tangential_error_max_mm": max(v["tangential_error_max_mm"] for v in replays.values()),
+        "orientation_error_max_deg": max(v["orientation_error_max_deg"]
+                                         for v in replays.values()),
+        "contact_losses": sum(v["contact_losses"] for v in replays.values()),
+    }
+    acceptance["nominal_force_within_10_percent"] = abs(
+        acceptance["nominal_force_error_percent"]) < 10.0
+    lowered = [p for p in task.perturbation if p.offset < 0 and p.tilt == 0
+               and p.stiffness_scale == 1]
+    if lowered:
+        p = lowered[0]
+        drop = nominal["mean_normal_force_N"] - replays[p.name]["mean_normal_force_N"]
+        pred = float(apparent_stiffness(task.environment.stiffness, d.k_f) * -p.offset)
+        acceptance.update({"lowered_surface": p.name, "force_drop_N": drop,
+                           "force_drop_predicted_N": pred,
+                           "force_drop_error_percent": 100 * (drop - pred) / pred,
+                           "force_drop_within_15_percent": abs(drop - pred) < 0.15 * pred})
+    acceptance["tangential_error_below_5mm"] = acceptance["tangential_error_max_mm"] < 5.0
+    acceptance["orientation_error_below_2deg"] = acceptance["orientation_error_max_deg"] < 2.0
+    return acceptance
+
+
 def run_arm_task(task: ArmTaskScenario, progress=None) -> ArmTaskResult:
     """Run the 3-D task: demonstrate, identify on xyz, design, replay, evaluate.
 
@@ -401,8 +476,7 @@ def run_arm_task(task: ArmTaskScenario, progress=None) -> ArmTaskResult:
         ``summary`` holds the figures of summary.json (SI units; mm and deg where
         the key says so).
     """
-    from impedance_pbd.control import CartesianGainsN, apparent_stiffness, quaternion_error
-    from impedance_pbd.perception import EstimatorParams, identify, parse_axes
+    from impedance_pbd.control import CartesianGainsN, quaternion_error
     from impedance_pbd.perception._design import replay_setpoint, stiffness_design
     from impedance_pbd.simulation import NLinkReferences, NLinkSetup, simulate_nlink
 
@@ -423,18 +497,7 @@ def run_arm_task(task: ArmTaskScenario, progress=None) -> ArmTaskResult:
     t1 = time.perf_counter()
     say("identification on x, y, z")
     d = task.design
-    ident = identify(log, EstimatorParams(axes=parse_axes("xyz")), k_f=d.k_f, k_p=d.k_p)
-    segs = [s for s in ident.segments if s.in_contact and s.normal is not None]
-    if not segs:
-        raise InputError(f"{task.name}: no contact segment with a normal was identified")
-    seg = max(segs, key=lambda s: s.end_index - s.start_index)
-    normal = np.asarray(seg.normal, dtype=float)
-    normal = normal / np.linalg.norm(normal)
-    if normal @ table.plane.normal < 0:
-        normal = -normal
-    normal_err = float(np.degrees(np.arccos(min(1.0, abs(normal @ table.plane.normal)))))
-    surf_err = abs(float((np.asarray(seg.surface_point) - table.plane.point)
-                         @ table.plane.normal))
+    ident, seg, normal, normal_err, surf_err = _identified_surface(task, log, table)
     timings["identification"] = time.perf_counter() - t1
 
     # design (F.3)-(F.4): offset faded in and out at the segment's ends
@@ -460,14 +523,7 @@ def run_arm_task(task: ArmTaskScenario, progress=None) -> ArmTaskResult:
     plan = {"t": t, "x_ref": x_ref, "xd_ref": xd_ref, "stiffness": Kx, "damping": Dx,
             "rotation": R_ref, "normal": normal, "window": (seg.start_time + d.settle,
                                                             seg.end_time - d.settle)}
-    # static check of the plan: g(q) + J^T f at the demonstrated configurations
-    step = max(1, int(round(0.01 / dt)))
-    need = np.array([np.abs(arm.gravity(q) + arm.jacobian(q).T @ f)
-                     for q, f in zip(sim.q[::step], log.force[::step], strict=True)])
-    over = np.flatnonzero(need.max(axis=0) > arm.joints.torque_limit)
-    for i in over:
-        warnings.append(f"plan: joint {arm.joint_names[i]} needs {need[:, i].max():.4g} N m "
-                        f"statically, above its limit {arm.joints.torque_limit[i]:.4g} N m")
+    warnings += _static_torque_warnings(arm, sim.q, log.force, dt)
 
     a0, a1 = plan["window"]
     win = (t >= a0) & (t <= a1)
@@ -507,30 +563,7 @@ def run_arm_task(task: ArmTaskScenario, progress=None) -> ArmTaskResult:
             warnings.append(f"replay {name}: contact lost {losses} time(s)")
         timings[f"replay {name}"] = time.perf_counter() - t2
 
-    nominal = replays["nominal"]
-    acceptance: dict[str, Any] = {
-        "surface_error_mm": 1e3 * surf_err, "surface_within_1mm": surf_err < 1e-3,
-        "normal_error_deg": normal_err, "normal_within_1deg": normal_err < 1.0,
-        "nominal_force_error_percent": 100 * (nominal["mean_normal_force_N"] - f_demo) / f_demo,
-        "tangential_error_max_mm": max(v["tangential_error_max_mm"] for v in replays.values()),
-        "orientation_error_max_deg": max(v["orientation_error_max_deg"]
-                                         for v in replays.values()),
-        "contact_losses": sum(v["contact_losses"] for v in replays.values()),
-    }
-    acceptance["nominal_force_within_10_percent"] = abs(
-        acceptance["nominal_force_error_percent"]) < 10.0
-    lowered = [p for p in task.perturbation if p.offset < 0 and p.tilt == 0
-               and p.stiffness_scale == 1]
-    if lowered:
-        p = lowered[0]
-        drop = nominal["mean_normal_force_N"] - replays[p.name]["mean_normal_force_N"]
-        pred = float(apparent_stiffness(task.environment.stiffness, d.k_f) * -p.offset)
-        acceptance.update({"lowered_surface": p.name, "force_drop_N": drop,
-                           "force_drop_predicted_N": pred,
-                           "force_drop_error_percent": 100 * (drop - pred) / pred,
-                           "force_drop_within_15_percent": abs(drop - pred) < 0.15 * pred})
-    acceptance["tangential_error_below_5mm"] = acceptance["tangential_error_max_mm"] < 5.0
-    acceptance["orientation_error_below_2deg"] = acceptance["orientation_error_max_deg"] < 2.0
+    acceptance = _acceptance(task, replays, f_demo, surf_err, normal_err)
     summary = {
         "task": task.name, "robot": arm.name, "joints": arm.dof, "ee_frame": arm.ee_frame,
         "identification": {"normal": normal.tolist(),
