@@ -43,6 +43,12 @@ __all__ = ["ArmTaskScenario", "parse_arm_task", "is_arm_task", "run_arm_task",
 ROBOTS = ("panda", "urdf")
 
 
+#: Rotational stiffness and damping holding the tool's orientation, and the null-space
+#: damping, of both the virtual hand ([hand]) and the replay ([design]) of the 3-D task.
+ORIENTATION_STIFFNESS = 150.0  # N m/rad
+ORIENTATION_DAMPING = 8.0  # N m s/rad
+NULLSPACE_DAMPING = 0.5  # N m s/rad
+
 @dataclass(frozen=True)
 class ArmTaskInfo:
     """``[task]`` of a 3-D arm task."""
@@ -79,12 +85,12 @@ class ArmDemoSpec:
                                                             unit="N s/m"))
     wipe_length: float = field(default=0.06, metadata=spec("float", minimum=0.0, unit="m"))
     circle_radius: float = field(default=0.04, metadata=spec("float", minimum=0.0, unit="m"))
-    orientation_stiffness: float = field(default=150.0, metadata=spec(
+    orientation_stiffness: float = field(default=ORIENTATION_STIFFNESS, metadata=spec(
         "float", minimum=0.0, unit="N m/rad"))
-    orientation_damping: float = field(default=8.0, metadata=spec("float", minimum=0.0,
-                                                                  unit="N m s/rad"))
-    nullspace_damping: float = field(default=0.5, metadata=spec("float", minimum=0.0,
-                                                                unit="N m s/rad"))
+    orientation_damping: float = field(default=ORIENTATION_DAMPING, metadata=spec(
+        "float", minimum=0.0, unit="N m s/rad"))
+    nullspace_damping: float = field(default=NULLSPACE_DAMPING, metadata=spec(
+        "float", minimum=0.0, unit="N m s/rad"))
 
 
 @dataclass(frozen=True)
@@ -114,12 +120,12 @@ class ArmDesignSpec:
         "apparent Cartesian mass along each direction"))
     setpoint_ramp: float = field(default=0.2, metadata=spec("float", minimum=0.0, unit="s"))
     settle: float = field(default=0.5, metadata=spec("float", minimum=0.0, unit="s"))
-    orientation_stiffness: float = field(default=150.0, metadata=spec(
+    orientation_stiffness: float = field(default=ORIENTATION_STIFFNESS, metadata=spec(
         "float", minimum=0.0, unit="N m/rad"))
-    orientation_damping: float = field(default=8.0, metadata=spec("float", minimum=0.0,
-                                                                  unit="N m s/rad"))
-    nullspace_damping: float = field(default=0.5, metadata=spec("float", minimum=0.0,
-                                                                unit="N m s/rad"))
+    orientation_damping: float = field(default=ORIENTATION_DAMPING, metadata=spec(
+        "float", minimum=0.0, unit="N m s/rad"))
+    nullspace_damping: float = field(default=NULLSPACE_DAMPING, metadata=spec(
+        "float", minimum=0.0, unit="N m s/rad"))
 
 
 @dataclass(frozen=True)
