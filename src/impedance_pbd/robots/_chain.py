@@ -411,11 +411,33 @@ def chain_gravity_jacobian(ch, n, z, w, G):
 
 
 @_jit
-def chain_aba(ch, n, o, z, I6, qd, tau, qdd, IA, pA, cb, U, du, wk):
+def _s6_mv(P, i, x0, x1, x2, x3, x4, x5):
+    """``P[i] x`` (6 scalars) for the symmetric 6 x 6 ``P[i]`` packed as its upper
+    triangle row by row (21 numbers)."""
+    y0 = (P[i, 0] * x0 + P[i, 1] * x1 + P[i, 2] * x2
+          + P[i, 3] * x3 + P[i, 4] * x4 + P[i, 5] * x5)
+    y1 = (P[i, 1] * x0 + P[i, 6] * x1 + P[i, 7] * x2
+          + P[i, 8] * x3 + P[i, 9] * x4 + P[i, 10] * x5)
+    y2 = (P[i, 2] * x0 + P[i, 7] * x1 + P[i, 11] * x2
+          + P[i, 12] * x3 + P[i, 13] * x4 + P[i, 14] * x5)
+    y3 = (P[i, 3] * x0 + P[i, 8] * x1 + P[i, 12] * x2
+          + P[i, 15] * x3 + P[i, 16] * x4 + P[i, 17] * x5)
+    y4 = (P[i, 4] * x0 + P[i, 9] * x1 + P[i, 13] * x2
+          + P[i, 16] * x3 + P[i, 18] * x4 + P[i, 19] * x5)
+    y5 = (P[i, 5] * x0 + P[i, 10] * x1 + P[i, 14] * x2
+          + P[i, 17] * x3 + P[i, 19] * x4 + P[i, 20] * x5)
+    return y0, y1, y2, y3, y4, y5
+
+
+@_jit
+def chain_aba(ch, n, o, z, I6, qd, tau, qdd, IA, pA, cb, U, du):
     """Forward dynamics ``qdd = M^{-1} (tau - C qd - g)`` (n,) by the articulated-body
     algorithm in base coordinates (no frame transforms), in place, after the kinematics.
 
-    Work space: ``IA`` (n, 6, 6), ``pA``, ``cb``, ``U`` (n, 6), ``du`` (n, 2), ``wk`` (2, 6).
+    Featherstone (2008) §7.3 with every spatial quantity at the base origin: the
+    articulated inertias are symmetric, kept packed (:func:`_s6_mv`), and each 6-vector
+    is six scalars (no small-array products).  Work space: ``IA`` (n, 21), ``pA``,
+    ``cb``, ``U`` (n, 6), ``du`` (n, 2).
     """
     b = CHAIN_STRIDE * n
     v0 = v1 = v2 = w0 = w1 = w2 = 0.0
@@ -427,12 +449,14 @@ def chain_aba(ch, n, o, z, I6, qd, tau, qdd, IA, pA, cb, U, du, wk):
         v0, v1, v2 = v0 + s0 * d, v1 + s1 * d, v2 + s2 * d
         w0, w1, w2 = w0 + zx * d, w1 + zy * d, w2 + zz * d
         sv0, sv1, sv2, sw0, sw1, sw2 = s0 * d, s1 * d, s2 * d, zx * d, zy * d, zz * d
+        # velocity-product acceleration c_i = v_i x (S_i qd_i)
         cb[i, 0] = w1 * sv2 - w2 * sv1 + v1 * sw2 - v2 * sw1
         cb[i, 1] = w2 * sv0 - w0 * sv2 + v2 * sw0 - v0 * sw2
         cb[i, 2] = w0 * sv1 - w1 * sv0 + v0 * sw1 - v1 * sw0
         cb[i, 3] = w1 * sw2 - w2 * sw1
         cb[i, 4] = w2 * sw0 - w0 * sw2
         cb[i, 5] = w0 * sw1 - w1 * sw0
+        # bias force p_i = v_i x* I_i v_i
         h0, h1, h2, l0, l1, l2 = _inertia_times(I6, i, v0, v1, v2, w0, w1, w2)
         pA[i, 0] = w1 * h2 - w2 * h1
         pA[i, 1] = w2 * h0 - w0 * h2
@@ -440,58 +464,72 @@ def chain_aba(ch, n, o, z, I6, qd, tau, qdd, IA, pA, cb, U, du, wk):
         pA[i, 3] = w1 * l2 - w2 * l1 + v1 * h2 - v2 * h1
         pA[i, 4] = w2 * l0 - w0 * l2 + v2 * h0 - v0 * h2
         pA[i, 5] = w0 * l1 - w1 * l0 + v0 * h1 - v1 * h0
+        # rigid-body inertia [[m 1, -[h]x], [[h]x, I_O]], packed
         m, hx, hy, hz = I6[i, 0], I6[i, 1], I6[i, 2], I6[i, 3]
-        for r in range(3):
-            for c in range(3):
-                IA[i, r, c] = m if r == c else 0.0
-                IA[i, 3 + r, 3 + c] = I6[i, 4 + 3 * r + c]
-        IA[i, 0, 3], IA[i, 0, 4], IA[i, 0, 5] = 0.0, hz, -hy
-        IA[i, 1, 3], IA[i, 1, 4], IA[i, 1, 5] = -hz, 0.0, hx
-        IA[i, 2, 3], IA[i, 2, 4], IA[i, 2, 5] = hy, -hx, 0.0
-        for r in range(3):
-            for c in range(3):
-                IA[i, 3 + r, c] = IA[i, c, 3 + r]
-    sv, a = wk[0], wk[1]
+        IA[i, 0], IA[i, 1], IA[i, 2], IA[i, 3], IA[i, 4], IA[i, 5] = m, 0.0, 0.0, 0.0, hz, -hy
+        IA[i, 6], IA[i, 7], IA[i, 8], IA[i, 9], IA[i, 10] = m, 0.0, -hz, 0.0, hx
+        IA[i, 11], IA[i, 12], IA[i, 13], IA[i, 14] = m, hy, -hx, 0.0
+        IA[i, 15], IA[i, 16], IA[i, 17] = I6[i, 4], I6[i, 5], I6[i, 6]
+        IA[i, 18], IA[i, 19], IA[i, 20] = I6[i, 8], I6[i, 9], I6[i, 12]
     for i in range(n - 1, -1, -1):
         zx, zy, zz = z[i, 0], z[i, 1], z[i, 2]
         ox, oy, oz = o[i, 0], o[i, 1], o[i, 2]
-        sv[0], sv[1], sv[2] = oy * zz - oz * zy, oz * zx - ox * zz, ox * zy - oy * zx
-        sv[3], sv[4], sv[5] = zx, zy, zz
-        d = 0.0
-        u = tau[i]
-        for r in range(6):
-            s = 0.0
-            for c in range(6):
-                s += IA[i, r, c] * sv[c]
-            U[i, r] = s
-            d += sv[r] * s
-            u -= sv[r] * pA[i, r]
-        dinv = 1.0 / d
-        du[i, 0], du[i, 1] = dinv, u
+        s0, s1, s2 = oy * zz - oz * zy, oz * zx - ox * zz, ox * zy - oy * zx
+        u0, u1, u2, u3, u4, u5 = _s6_mv(IA, i, s0, s1, s2, zx, zy, zz)  # U = IA S
+        U[i, 0], U[i, 1], U[i, 2], U[i, 3], U[i, 4], U[i, 5] = u0, u1, u2, u3, u4, u5
+        dinv = 1.0 / (s0 * u0 + s1 * u1 + s2 * u2 + zx * u3 + zy * u4 + zz * u5)
+        uu = tau[i] - (s0 * pA[i, 0] + s1 * pA[i, 1] + s2 * pA[i, 2] + zx * pA[i, 3]
+                       + zy * pA[i, 4] + zz * pA[i, 5])
+        du[i, 0], du[i, 1] = dinv, uu
         if i > 0:
-            ud = u * dinv
-            for r in range(6):
-                s = pA[i, r] + U[i, r] * ud
-                for c in range(6):
-                    ia = IA[i, r, c] - U[i, r] * U[i, c] * dinv
-                    IA[i - 1, r, c] += ia
-                    s += ia * cb[i, c]
-                pA[i - 1, r] += s
-    a[0], a[1], a[2] = -ch[b + 12], -ch[b + 13], -ch[b + 14]
-    a[3] = a[4] = a[5] = 0.0
+            e0, e1, e2, e3, e4, e5 = u0 * dinv, u1 * dinv, u2 * dinv, u3 * dinv, u4 * dinv, \
+                u5 * dinv
+            c0, c1, c2, c3, c4, c5 = cb[i, 0], cb[i, 1], cb[i, 2], cb[i, 3], cb[i, 4], cb[i, 5]
+            # p_{i-1} += p_i + IA^a_i c_i + U_i u_i / d_i, IA^a_i = IA_i - U_i U_i^T / d_i
+            y0, y1, y2, y3, y4, y5 = _s6_mv(IA, i, c0, c1, c2, c3, c4, c5)
+            r = uu - (u0 * c0 + u1 * c1 + u2 * c2 + u3 * c3 + u4 * c4 + u5 * c5)
+            pA[i - 1, 0] += pA[i, 0] + y0 + e0 * r
+            pA[i - 1, 1] += pA[i, 1] + y1 + e1 * r
+            pA[i - 1, 2] += pA[i, 2] + y2 + e2 * r
+            pA[i - 1, 3] += pA[i, 3] + y3 + e3 * r
+            pA[i - 1, 4] += pA[i, 4] + y4 + e4 * r
+            pA[i - 1, 5] += pA[i, 5] + y5 + e5 * r
+            # IA_{i-1} += IA^a_i (upper triangle)
+            IA[i - 1, 0] += IA[i, 0] - u0 * e0
+            IA[i - 1, 1] += IA[i, 1] - u0 * e1
+            IA[i - 1, 2] += IA[i, 2] - u0 * e2
+            IA[i - 1, 3] += IA[i, 3] - u0 * e3
+            IA[i - 1, 4] += IA[i, 4] - u0 * e4
+            IA[i - 1, 5] += IA[i, 5] - u0 * e5
+            IA[i - 1, 6] += IA[i, 6] - u1 * e1
+            IA[i - 1, 7] += IA[i, 7] - u1 * e2
+            IA[i - 1, 8] += IA[i, 8] - u1 * e3
+            IA[i - 1, 9] += IA[i, 9] - u1 * e4
+            IA[i - 1, 10] += IA[i, 10] - u1 * e5
+            IA[i - 1, 11] += IA[i, 11] - u2 * e2
+            IA[i - 1, 12] += IA[i, 12] - u2 * e3
+            IA[i - 1, 13] += IA[i, 13] - u2 * e4
+            IA[i - 1, 14] += IA[i, 14] - u2 * e5
+            IA[i - 1, 15] += IA[i, 15] - u3 * e3
+            IA[i - 1, 16] += IA[i, 16] - u3 * e4
+            IA[i - 1, 17] += IA[i, 17] - u3 * e5
+            IA[i - 1, 18] += IA[i, 18] - u4 * e4
+            IA[i - 1, 19] += IA[i, 19] - u4 * e5
+            IA[i - 1, 20] += IA[i, 20] - u5 * e5
+    a0, a1, a2 = -ch[b + 12], -ch[b + 13], -ch[b + 14]
+    a3 = a4 = a5 = 0.0
     for i in range(n):
+        a0, a1, a2 = a0 + cb[i, 0], a1 + cb[i, 1], a2 + cb[i, 2]
+        a3, a4, a5 = a3 + cb[i, 3], a4 + cb[i, 4], a5 + cb[i, 5]
+        acc = (du[i, 1] - (U[i, 0] * a0 + U[i, 1] * a1 + U[i, 2] * a2 + U[i, 3] * a3
+                           + U[i, 4] * a4 + U[i, 5] * a5)) * du[i, 0]
+        qdd[i] = acc
         zx, zy, zz = z[i, 0], z[i, 1], z[i, 2]
         ox, oy, oz = o[i, 0], o[i, 1], o[i, 2]
-        sv[0], sv[1], sv[2] = oy * zz - oz * zy, oz * zx - ox * zz, ox * zy - oy * zx
-        sv[3], sv[4], sv[5] = zx, zy, zz
-        s = 0.0
-        for r in range(6):
-            a[r] += cb[i, r]
-            s += U[i, r] * a[r]
-        acc = (du[i, 1] - s) * du[i, 0]
-        qdd[i] = acc
-        for r in range(6):
-            a[r] += sv[r] * acc
+        a0 += (oy * zz - oz * zy) * acc
+        a1 += (oz * zx - ox * zz) * acc
+        a2 += (ox * zy - oy * zx) * acc
+        a3, a4, a5 = a3 + zx * acc, a4 + zy * acc, a5 + zz * acc
 
 
 @_jit
@@ -605,9 +643,8 @@ class ChainDynamics:
         _, o, z, _, _, I6 = self._kin(q)
         out = np.empty(n)
         chain_aba(self.chain, n, o, z, I6, np.asarray(qd, dtype=np.float64),
-                  np.asarray(tau, dtype=np.float64), out, np.empty((n, 6, 6)),
-                  np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 2)),
-                  np.empty((2, 6)))
+                  np.asarray(tau, dtype=np.float64), out, np.empty((n, 21)),
+                  np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 2)))
         return out
 
     def forward_dynamics(self, q, qd, tau) -> np.ndarray:

@@ -301,12 +301,11 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
     gq, w, G, J = np.empty(n), np.empty((n, 3)), np.empty((n, n)), np.empty((6, n))
     A, Bm, u, qn = np.empty((n, n)), np.empty((n, 6)), np.empty(n), np.empty(n)
     qb = np.full(2 * n, np.nan)  # q_bar and theta of the previous control call
-    IA, pA, cA, UA, du = (np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6)),
+    IA, pA, cA, UA, du = (np.empty((n, 21)), np.empty((n, 6)), np.empty((n, 6)),
                           np.empty((n, 6)), np.empty((n, 2)))
     # wv: the task velocity (6) then sin/cos of theta and of q_bar's iterates (4 n)
     wv, P, Y, S = np.empty(6 + 4 * n), np.empty((n, n)), np.empty((6, 7)), np.empty((6, 6))
     s0, c0, sq, cq = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    wk = np.empty((2, 6))
     xd, fc, fh = np.empty(3), np.empty(3), np.empty(3)
     ks = np.empty((6, ny))
     y = y0.copy()
@@ -376,7 +375,7 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
             f0, f1, f2 = fc[0] + fh[0], fc[1] + fh[1], fc[2] + fh[2]
             for i in range(n):
                 h[i] = tau[i] + (J[0, i] * f0 + J[1, i] * f1 + J[2, i] * f2)
-            chain_aba(ch, n, o, z, I6, qd, h, qdd, IA, pA, cA, UA, du, wk)
+            chain_aba(ch, n, o, z, I6, qd, h, qdd, IA, pA, cA, UA, du)
             for i in range(n):
                 ks[st, i] = qd[i]
                 ks[st, n + i] = qdd[i]
