@@ -80,6 +80,65 @@ def _solve_lu(n, A, B, m):
 
 
 @_jit
+def _lu_factor(n, A, piv):
+    """``P A = L U`` in place (unit ``L`` below the diagonal, ``U`` on and above), partial
+    pivoting; ``piv`` (n,) int64 receives the rows of ``A`` in pivot order."""
+    for i in range(n):
+        piv[i] = i
+    for c in range(n):
+        p = c
+        big = abs(A[c, c])
+        for r in range(c + 1, n):
+            if abs(A[r, c]) > big:
+                big = abs(A[r, c])
+                p = r
+        if p != c:
+            for k in range(n):
+                A[c, k], A[p, k] = A[p, k], A[c, k]
+            piv[c], piv[p] = piv[p], piv[c]
+        for r in range(c + 1, n):
+            f = A[r, c] / A[c, c]
+            A[r, c] = f
+            for k in range(c + 1, n):
+                A[r, k] -= f * A[c, k]
+
+
+@_jit
+def _lu_solve(n, A, piv, b, x):
+    """``x = A^{-1} b`` (n,) from :func:`_lu_factor`'s ``A``, ``piv``."""
+    for i in range(n):
+        s = b[piv[i]]
+        for k in range(i):
+            s -= A[i, k] * x[k]
+        x[i] = s
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= A[i, k] * x[k]
+        x[i] = s / A[i, i]
+
+
+@_jit
+def _lu_solve_t(n, A, piv, B, m, y):
+    """``B = A^{-T} B`` in place (B (n, m)) from :func:`_lu_factor`'s ``A``, ``piv``;
+    ``y`` (n,) is work space.  ``A^T = U^T L^T P``: forward with ``U^T``, backward with
+    ``L^T``, then the rows back through ``piv``."""
+    for k in range(m):
+        for i in range(n):
+            s = B[i, k]
+            for j in range(i):
+                s -= A[j, i] * y[j]
+            y[i] = s / A[i, i]
+        for i in range(n - 1, -1, -1):
+            s = y[i]
+            for j in range(i + 1, n):
+                s -= A[j, i] * y[j]
+            y[i] = s
+        for i in range(n):
+            B[piv[i], k] = y[i]
+
+
+@_jit
 def _project(n, m, Bm, S, v, out, Y):
     """``out = v - Jt^T (Jt Jt^T)^{-1} Jt v`` with ``Jt^T = Bm[:, :m]`` and ``S[:m, :m] =
     Jt Jt^T`` (copied into ``Y`` for the elimination)."""
@@ -100,45 +159,49 @@ def _project(n, m, Bm, S, v, out, Y):
 
 @_jit
 def _quat_error(R, Rr):
-    """Unit quaternion (eta, eps) of ``Rr^T R`` with eta >= 0 (Shepperd), as
-    :func:`impedance_pbd.control.quaternion_error`."""
-    Re = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            Re[i, j] = Rr[0, i] * R[0, j] + Rr[1, i] * R[1, j] + Rr[2, i] * R[2, j]
-    tr = Re[0, 0] + Re[1, 1] + Re[2, 2]
+    """Unit quaternion ``(eta, eps0, eps1, eps2)`` of ``Rr^T R`` with eta >= 0 (Shepperd),
+    as :func:`impedance_pbd.control.quaternion_error`."""
+    e00 = Rr[0, 0] * R[0, 0] + Rr[1, 0] * R[1, 0] + Rr[2, 0] * R[2, 0]
+    e01 = Rr[0, 0] * R[0, 1] + Rr[1, 0] * R[1, 1] + Rr[2, 0] * R[2, 1]
+    e02 = Rr[0, 0] * R[0, 2] + Rr[1, 0] * R[1, 2] + Rr[2, 0] * R[2, 2]
+    e10 = Rr[0, 1] * R[0, 0] + Rr[1, 1] * R[1, 0] + Rr[2, 1] * R[2, 0]
+    e11 = Rr[0, 1] * R[0, 1] + Rr[1, 1] * R[1, 1] + Rr[2, 1] * R[2, 1]
+    e12 = Rr[0, 1] * R[0, 2] + Rr[1, 1] * R[1, 2] + Rr[2, 1] * R[2, 2]
+    e20 = Rr[0, 2] * R[0, 0] + Rr[1, 2] * R[1, 0] + Rr[2, 2] * R[2, 0]
+    e21 = Rr[0, 2] * R[0, 1] + Rr[1, 2] * R[1, 1] + Rr[2, 2] * R[2, 1]
+    e22 = Rr[0, 2] * R[0, 2] + Rr[1, 2] * R[1, 2] + Rr[2, 2] * R[2, 2]
+    tr = e00 + e11 + e22
     best, i = tr, 0
-    for a in range(3):
-        if Re[a, a] > best:
-            best, i = Re[a, a], a + 1
-    eps = np.zeros(3)
+    if e00 > best:
+        best, i = e00, 1
+    if e11 > best:
+        best, i = e11, 2
+    if e22 > best:
+        best, i = e22, 3
     if i == 0:
         eta = 0.5 * np.sqrt(max(1.0 + tr, 0.0))
         s = 0.25 / eta
-        eps[0] = s * (Re[2, 1] - Re[1, 2])
-        eps[1] = s * (Re[0, 2] - Re[2, 0])
-        eps[2] = s * (Re[1, 0] - Re[0, 1])
+        x, y, zq = s * (e21 - e12), s * (e02 - e20), s * (e10 - e01)
+    elif i == 1:
+        x = 0.5 * np.sqrt(max(1.0 + 2.0 * e00 - tr, 0.0))
+        s = 0.25 / x
+        eta, y, zq = s * (e21 - e12), s * (e10 + e01), s * (e20 + e02)
+    elif i == 2:
+        y = 0.5 * np.sqrt(max(1.0 + 2.0 * e11 - tr, 0.0))
+        s = 0.25 / y
+        eta, zq, x = s * (e02 - e20), s * (e21 + e12), s * (e01 + e10)
     else:
-        a = i - 1
-        b, c = (a + 1) % 3, (a + 2) % 3
-        ea = 0.5 * np.sqrt(max(1.0 + 2.0 * Re[a, a] - tr, 0.0))
-        s = 0.25 / ea
-        eta = s * (Re[c, b] - Re[b, c])
-        eps[a] = ea
-        eps[b] = s * (Re[b, a] + Re[a, b])
-        eps[c] = s * (Re[c, a] + Re[a, c])
+        zq = 0.5 * np.sqrt(max(1.0 + 2.0 * e22 - tr, 0.0))
+        s = 0.25 / zq
+        eta, x, y = s * (e10 - e01), s * (e02 + e20), s * (e12 + e21)
     if eta < 0.0:
-        eta = -eta
-        for a in range(3):
-            eps[a] = -eps[a]
-    return eta, eps
-
-
+        return -eta, -x, -y, -zq
+    return eta, x, y, zq
 
 
 @_jit
 def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr_all, xdr_all, Ks, Ds, Rr,
-             tau_m, R, o, z, xe, Re, I6, gq, w, G, J, A, Bm, u, qb, qn, wv, P, Y, S):
+             tau_m, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, u, qb, qn, wv, P, Y, S):
     """Motor torque of the law at step ``k`` + fraction ``c`` (cartesian_input_n and
     motor_torque_n, clipped to the torque limit), into ``tau_m``."""
     N = xr_all.shape[0]
@@ -157,37 +220,65 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr_all, xdr_all, Ks, Ds
     st, ct, sq, cq = wv[6:6 + n], wv[6 + n:6 + 2 * n], wv[6 + 2 * n:6 + 3 * n], wv[6 + 3 * n:]
     for i in range(n):
         st[i], ct[i] = np.sin(th[i]), np.cos(th[i])
-    n_it = 100 if fl[3] < 0 else fl[3]
-    for _ in range(n_it):
+    if fl[3] < 0:
+        # to convergence: a chord-Newton step q -= A_prev^{-1} (q - theta + K^{-1} g(q))
+        # with the previous call's A = I + K^{-1} dg/dq (LU in Af, piv; plain fixed point
+        # before the first); stop when the step is below 1e-14 rad (the reference's test)
+        # with the kinematics of the last evaluation (q_bar to 1e-14)
+        done = False
+        for _ in range(100):
+            shifted_sin_cos(n, st, ct, th, qb, sq, cq)
+            chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
+            _body_masses(ch, n, R, o, I6)
+            chain_gravity(ch, n, o, z, I6, gq, w)
+            for i in range(n):
+                u[i] = qb[i] - th[i] + gq[i] / K[i]
+            if piv[0] >= 0:
+                _lu_solve(n, Af, piv, u, qn)
+            else:
+                for i in range(n):
+                    qn[i] = u[i]
+            big = 0.0
+            for i in range(n):
+                big = max(big, abs(qn[i]))
+            if big < 1e-14:
+                done = True
+                break
+            for i in range(n):
+                qb[i] -= qn[i]
+        if not done:
+            shifted_sin_cos(n, st, ct, th, qb, sq, cq)
+            chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
+            _body_masses(ch, n, R, o, I6)
+            chain_gravity(ch, n, o, z, I6, gq, w)
+    else:
+        # a fixed number of plain fixed-point iterations (gravity_iterations), as the
+        # reference
+        for _ in range(fl[3]):
+            shifted_sin_cos(n, st, ct, th, qb, sq, cq)
+            chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
+            _body_masses(ch, n, R, o, I6)
+            chain_gravity(ch, n, o, z, I6, gq, w)
+            for i in range(n):
+                qb[i] = th[i] - gq[i] / K[i]
         shifted_sin_cos(n, st, ct, th, qb, sq, cq)
         chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
         _body_masses(ch, n, R, o, I6)
         chain_gravity(ch, n, o, z, I6, gq, w)
-        dmax, dmin = -np.inf, np.inf
-        for i in range(n):
-            qn[i] = th[i] - gq[i] / K[i]
-            d = qn[i] - qb[i]
-            dmax = max(dmax, d)
-            dmin = min(dmin, d)
-            qb[i] = qn[i]
-        if fl[3] < 0 and max(dmax, -dmin) < 1e-14:
-            break
-    shifted_sin_cos(n, st, ct, th, qb, sq, cq)
-    chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
-    _body_masses(ch, n, R, o, I6)
-    chain_gravity(ch, n, o, z, I6, gq, w)
     for i in range(n):
         u[i] = gq[i]
     if fl[0] == 1:
         chain_gravity_jacobian(ch, n, z, w, G)
         chain_jacobian(n, o, z, xe, J)
-        # J_bar = J A^{-1}, A = I + K^{-1} G: solve A^T J_bar^T = J^T
+        # J_bar = J A^{-1}, A = I + K^{-1} G: J_bar^T = A^{-T} J^T; A's LU is kept for
+        # the next call's chord steps
         for i in range(n):
             for j in range(n):
-                A[j, i] = G[i, j] / K[i] + (1.0 if i == j else 0.0)
+                Af[i, j] = G[i, j] / K[i] + (1.0 if i == j else 0.0)
             for r in range(6):
                 Bm[i, r] = J[r, i]
-        _solve_lu(n, A, Bm, 6)  # Bm = J_bar^T (n, 6)
+        _lu_factor(n, Af, piv)
+        _lu_solve_t(n, Af, piv, Bm, 6, qn)  # Bm = J_bar^T (n, 6)
         for r in range(6):
             s = 0.0
             for i in range(n):
@@ -216,14 +307,14 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr_all, xdr_all, Ks, Ds
                 s += -kx * S[0, b] - dx * S[1, b]
             F[a] = s
         if fl[4] == 1:
-            eta, eps = _quat_error(Re, Rr)
+            eta, ex, ey, ez = _quat_error(Re, Rr)
             ke = S[3]
             for a in range(3):
-                ke[a] = g33[2, a, 0] * eps[0] + g33[2, a, 1] * eps[1] + g33[2, a, 2] * eps[2]
+                ke[a] = g33[2, a, 0] * ex + g33[2, a, 1] * ey + g33[2, a, 2] * ez
             # t = 2 (eta I - [eps]) K_o eps
-            t0 = 2.0 * (eta * ke[0] - (eps[1] * ke[2] - eps[2] * ke[1]))
-            t1 = 2.0 * (eta * ke[1] - (eps[2] * ke[0] - eps[0] * ke[2]))
-            t2 = 2.0 * (eta * ke[2] - (eps[0] * ke[1] - eps[1] * ke[0]))
+            t0 = 2.0 * (eta * ke[0] - (ey * ke[2] - ez * ke[1]))
+            t1 = 2.0 * (eta * ke[1] - (ez * ke[0] - ex * ke[2]))
+            t2 = 2.0 * (eta * ke[2] - (ex * ke[1] - ey * ke[0]))
             for a in range(3):
                 F[3 + a] = (-(Re[a, 0] * t0 + Re[a, 1] * t1 + Re[a, 2] * t2)
                             - (g33[3, a, 0] * wv[3] + g33[3, a, 1] * wv[4]
@@ -299,7 +390,8 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
     xe, Re, I6 = np.empty(3), np.empty((3, 3)), np.empty((n, 13))
     h = np.empty(n)
     gq, w, G, J = np.empty(n), np.empty((n, 3)), np.empty((n, n)), np.empty((6, n))
-    A, Bm, u, qn = np.empty((n, n)), np.empty((n, 6)), np.empty(n), np.empty(n)
+    Af, Bm, u, qn = np.empty((n, n)), np.empty((n, 6)), np.empty(n), np.empty(n)
+    piv = np.full(n, -1, dtype=np.int64)  # A's LU pivots; -1: no factor yet
     qb = np.full(2 * n, np.nan)  # q_bar and theta of the previous control call
     IA, pA, cA, UA, du = (np.empty((n, 21)), np.empty((n, 6)), np.empty((n, 6)),
                           np.empty((n, 6)), np.empty((n, 2)))
@@ -320,8 +412,8 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
             for i in range(n):
                 tau[i] = K[i] * (y[2 * n + i] - y[i]) + D[i] * (y[3 * n + i] - y[n + i])
             _control(ch, n, fl, jp, g33, gn, k, 0.0, y[2 * n:3 * n], y[3 * n:], tau, xr, xdr,
-                     Ks, Ds, Rr, held, R, o, z, xe, Re, I6, gq, w, G, J, A, Bm, u, qb, qn, wv,
-                     P, Y, S)
+                     Ks, Ds, Rr, held, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, u, qb, qn,
+                     wv, P, Y, S)
         for st in range(6):
             if st == 0:
                 for j in range(ny):
@@ -342,7 +434,7 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
                     tau_m[i] = held[i]
             else:
                 _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr, xdr, Ks, Ds, Rr,
-                         tau_m, R, o, z, xe, Re, I6, gq, w, G, J, A, Bm, u, qb, qn, wv, P, Y,
+                         tau_m, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, u, qb, qn, wv, P, Y,
                          S)
             shifted_sin_cos(n, s0, c0, y, q, sq, cq)
             chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
