@@ -51,8 +51,10 @@ __all__ = ["CHAIN_STRIDE", "chain_from_arm", "chain_fk", "chain_rnea", "chain_cr
 CHAIN_STRIDE = 28
 
 #: numba options of every kernel: cached, numpy's division semantics (no Python zero
-#: checks); IEEE arithmetic (fast-math measured no faster here).
-JIT_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "fastmath": False}
+#: checks); IEEE arithmetic except that a multiply-add may fuse into one FMA (the LLVM
+#: ``contract`` flag: rounding at 1e-16, no reassociation, NaN/inf kept; ~20 % faster
+#: chain kernels, measured).
+JIT_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "fastmath": {"contract"}}
 _jit = njit(**JIT_OPTIONS)
 
 _AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
