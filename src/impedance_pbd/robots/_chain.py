@@ -13,7 +13,8 @@ The algorithms work with spatial vectors expressed in the base frame at the
 base origin (Featherstone, *Rigid Body Dynamics Algorithms*, 2008, ch. 2-6),
 ``[linear; angular]`` as Pinocchio orders them:
 
-* forward kinematics: joint frames ``R_i = R_{i-1} R_pl,i exp(a_i q_i)``,
+* forward kinematics: joint frames ``R_i = R_{i-1} R_pl,i exp(a_i q_i)`` (Rodrigues'
+  formula with ``R_pl [a]x`` and ``R_pl [a]x^2`` packed),
   origins ``o_i``, world axes ``z_i``; joint i's motion subspace
   ``S_i = [o_i x z_i; z_i]``;
 * RNEA (inverse dynamics): ``v_i = v_{i-1} + S_i qd_i``,
@@ -47,8 +48,9 @@ __all__ = ["CHAIN_STRIDE", "chain_from_arm", "chain_fk", "chain_rnea", "chain_cr
            "chain_forward_dynamics", "ChainDynamics"]
 
 #: Numbers per joint in the packed chain: axis 3, placement rotation 9 (row-major),
-#: placement translation 3, mass 1, centre of mass 3, inertia about it 9.
-CHAIN_STRIDE = 28
+#: placement translation 3, mass 1, centre of mass 3, inertia about it 9; then, derived
+#: for the forward kinematics, ``R_pl [a]x`` 9, ``R_pl [a]x^2`` 9 and ``R_pl a`` 3.
+CHAIN_STRIDE = 49
 
 #: numba options of every kernel: cached, numpy's division semantics (no Python zero
 #: checks); IEEE arithmetic except that a multiply-add may fuse into one FMA (the LLVM
@@ -75,7 +77,9 @@ def chain_from_arm(arm) -> np.ndarray:
     ndarray, shape (CHAIN_STRIDE * n + 15,)
         Per joint: axis (3,), placement rotation (3, 3) row-major and translation
         (3,) m in the parent joint's frame, mass kg, centre of mass (3,) m and
-        rotational inertia about it (3, 3) kg m^2 in the joint's frame; then the
+        rotational inertia about it (3, 3) kg m^2 in the joint's frame, and the
+        rotation's products with the axis (``R_pl [a]x``, ``R_pl [a]x^2`` (3, 3)
+        row-major, ``R_pl a`` (3,)) for Rodrigues' formula; then the
         end-effector frame's placement rotation (9) and translation (3) in the
         last joint's frame, and the gravity vector (3,) m/s^2 in the base frame.
 
@@ -110,6 +114,12 @@ def chain_from_arm(arm) -> np.ndarray:
         out[o + 15] = inertia.mass
         out[o + 16:o + 19] = np.asarray(inertia.lever)
         out[o + 19:o + 28] = np.asarray(inertia.inertia).ravel()
+        P = np.asarray(pl.rotation, dtype=np.float64)
+        ax = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]],
+                       [-axis[1], axis[0], 0.0]])
+        out[o + 28:o + 37] = (P @ ax).ravel()
+        out[o + 37:o + 46] = (P @ ax @ ax).ravel()
+        out[o + 46:o + 49] = P @ axis
     frame = model.frames[arm.frame_id]
     if int(frame.parentJoint) != n:
         raise InputError(f"arm {arm.name!r}: the end-effector frame must hang on the last joint")
@@ -164,40 +174,34 @@ def chain_fk_sc(ch, n, sn, cs, R, o, z, xe, Re):
     p0, p1, p2 = 0.0, 0.0, 0.0
     for i in range(n):
         b = CHAIN_STRIDE * i
-        ax, ay, az = ch[b], ch[b + 1], ch[b + 2]
         t0, t1, t2 = ch[b + 12], ch[b + 13], ch[b + 14]
         # origin: p + R_prev t
         p0, p1, p2 = (p0 + r00 * t0 + r01 * t1 + r02 * t2, p1 + r10 * t0 + r11 * t1 + r12 * t2,
                       p2 + r20 * t0 + r21 * t1 + r22 * t2)
-        # Rj = R_prev R_pl
-        a00 = r00 * ch[b + 3] + r01 * ch[b + 6] + r02 * ch[b + 9]
-        a01 = r00 * ch[b + 4] + r01 * ch[b + 7] + r02 * ch[b + 10]
-        a02 = r00 * ch[b + 5] + r01 * ch[b + 8] + r02 * ch[b + 11]
-        a10 = r10 * ch[b + 3] + r11 * ch[b + 6] + r12 * ch[b + 9]
-        a11 = r10 * ch[b + 4] + r11 * ch[b + 7] + r12 * ch[b + 10]
-        a12 = r10 * ch[b + 5] + r11 * ch[b + 8] + r12 * ch[b + 11]
-        a20 = r20 * ch[b + 3] + r21 * ch[b + 6] + r22 * ch[b + 9]
-        a21 = r20 * ch[b + 4] + r21 * ch[b + 7] + r22 * ch[b + 10]
-        a22 = r20 * ch[b + 5] + r21 * ch[b + 8] + r22 * ch[b + 11]
-        # world axis (unchanged by the joint's own motion)
-        z[i, 0] = a00 * ax + a01 * ay + a02 * az
-        z[i, 1] = a10 * ax + a11 * ay + a12 * az
-        z[i, 2] = a20 * ax + a21 * ay + a22 * az
-        # E = exp([a] q) = c I + s [a] + (1 - c) a a^T (Rodrigues)
-        s, c = sn[i], cs[i]
-        v = 1.0 - c
-        e00, e01, e02 = c + v * ax * ax, v * ax * ay - s * az, v * ax * az + s * ay
-        e10, e11, e12 = v * ay * ax + s * az, c + v * ay * ay, v * ay * az - s * ax
-        e20, e21, e22 = v * az * ax - s * ay, v * az * ay + s * ax, c + v * az * az
-        r00 = a00 * e00 + a01 * e10 + a02 * e20
-        r01 = a00 * e01 + a01 * e11 + a02 * e21
-        r02 = a00 * e02 + a01 * e12 + a02 * e22
-        r10 = a10 * e00 + a11 * e10 + a12 * e20
-        r11 = a10 * e01 + a11 * e11 + a12 * e21
-        r12 = a10 * e02 + a11 * e12 + a12 * e22
-        r20 = a20 * e00 + a21 * e10 + a22 * e20
-        r21 = a20 * e01 + a21 * e11 + a22 * e21
-        r22 = a20 * e02 + a21 * e12 + a22 * e22
+        # world axis R_prev (R_pl a) (unchanged by the joint's own motion)
+        ax, ay, az = ch[b + 46], ch[b + 47], ch[b + 48]
+        z[i, 0] = r00 * ax + r01 * ay + r02 * az
+        z[i, 1] = r10 * ax + r11 * ay + r12 * az
+        z[i, 2] = r20 * ax + r21 * ay + r22 * az
+        # L = R_pl exp([a]x q) = R_pl + s R_pl [a]x + (1 - c) R_pl [a]x^2 (Rodrigues)
+        s, v = sn[i], 1.0 - cs[i]
+        l00 = ch[b + 3] + s * ch[b + 28] + v * ch[b + 37]
+        l01 = ch[b + 4] + s * ch[b + 29] + v * ch[b + 38]
+        l02 = ch[b + 5] + s * ch[b + 30] + v * ch[b + 39]
+        l10 = ch[b + 6] + s * ch[b + 31] + v * ch[b + 40]
+        l11 = ch[b + 7] + s * ch[b + 32] + v * ch[b + 41]
+        l12 = ch[b + 8] + s * ch[b + 33] + v * ch[b + 42]
+        l20 = ch[b + 9] + s * ch[b + 34] + v * ch[b + 43]
+        l21 = ch[b + 10] + s * ch[b + 35] + v * ch[b + 44]
+        l22 = ch[b + 11] + s * ch[b + 36] + v * ch[b + 45]
+        # R = R_prev L
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
+            r00 * l00 + r01 * l10 + r02 * l20, r00 * l01 + r01 * l11 + r02 * l21,
+            r00 * l02 + r01 * l12 + r02 * l22,
+            r10 * l00 + r11 * l10 + r12 * l20, r10 * l01 + r11 * l11 + r12 * l21,
+            r10 * l02 + r11 * l12 + r12 * l22,
+            r20 * l00 + r21 * l10 + r22 * l20, r20 * l01 + r21 * l11 + r22 * l21,
+            r20 * l02 + r21 * l12 + r22 * l22)
         R[i, 0, 0], R[i, 0, 1], R[i, 0, 2] = r00, r01, r02
         R[i, 1, 0], R[i, 1, 1], R[i, 1, 2] = r10, r11, r12
         R[i, 2, 0], R[i, 2, 1], R[i, 2, 2] = r20, r21, r22
@@ -229,19 +233,32 @@ def _body_inertias(ch, n, R, o, I6):
         c2 = o[i, 2] + R[i, 2, 0] * cl0 + R[i, 2, 1] * cl1 + R[i, 2, 2] * cl2
         I6[i, 0] = m
         I6[i, 1], I6[i, 2], I6[i, 3] = m * c0, m * c1, m * c2
-        cc = c0 * c0 + c1 * c1 + c2 * c2
-        cv = (c0, c1, c2)
-        for r in range(3):
-            # (R Ic)[r, :]
-            t0 = R[i, r, 0] * ch[b + 19] + R[i, r, 1] * ch[b + 22] + R[i, r, 2] * ch[b + 25]
-            t1 = R[i, r, 0] * ch[b + 20] + R[i, r, 1] * ch[b + 23] + R[i, r, 2] * ch[b + 26]
-            t2 = R[i, r, 0] * ch[b + 21] + R[i, r, 1] * ch[b + 24] + R[i, r, 2] * ch[b + 27]
-            for col in range(3):
-                val = t0 * R[i, col, 0] + t1 * R[i, col, 1] + t2 * R[i, col, 2]
-                val -= m * cv[r] * cv[col]
-                if r == col:
-                    val += m * cc
-                I6[i, 4 + 3 * r + col] = val
+        r00, r01, r02 = R[i, 0, 0], R[i, 0, 1], R[i, 0, 2]
+        r10, r11, r12 = R[i, 1, 0], R[i, 1, 1], R[i, 1, 2]
+        r20, r21, r22 = R[i, 2, 0], R[i, 2, 1], R[i, 2, 2]
+        j00, j01, j02 = ch[b + 19], ch[b + 20], ch[b + 21]
+        j11, j12, j22 = ch[b + 23], ch[b + 24], ch[b + 27]  # I_c symmetric
+        # T = R I_c
+        t00 = r00 * j00 + r01 * j01 + r02 * j02
+        t01 = r00 * j01 + r01 * j11 + r02 * j12
+        t02 = r00 * j02 + r01 * j12 + r02 * j22
+        t10 = r10 * j00 + r11 * j01 + r12 * j02
+        t11 = r10 * j01 + r11 * j11 + r12 * j12
+        t12 = r10 * j02 + r11 * j12 + r12 * j22
+        t20 = r20 * j00 + r21 * j01 + r22 * j02
+        t21 = r20 * j01 + r21 * j11 + r22 * j12
+        t22 = r20 * j02 + r21 * j12 + r22 * j22
+        # I_O = T R^T + m (|c|^2 1 - c c^T), symmetric
+        mc0, mc1, mc2 = m * c0, m * c1, m * c2
+        a00 = t00 * r00 + t01 * r01 + t02 * r02 + mc1 * c1 + mc2 * c2
+        a01 = t00 * r10 + t01 * r11 + t02 * r12 - mc0 * c1
+        a02 = t00 * r20 + t01 * r21 + t02 * r22 - mc0 * c2
+        a11 = t10 * r10 + t11 * r11 + t12 * r12 + mc0 * c0 + mc2 * c2
+        a12 = t10 * r20 + t11 * r21 + t12 * r22 - mc1 * c2
+        a22 = t20 * r20 + t21 * r21 + t22 * r22 + mc0 * c0 + mc1 * c1
+        I6[i, 4], I6[i, 5], I6[i, 6] = a00, a01, a02
+        I6[i, 7], I6[i, 8], I6[i, 9] = a01, a11, a12
+        I6[i, 10], I6[i, 11], I6[i, 12] = a02, a12, a22
 
 
 @_jit
