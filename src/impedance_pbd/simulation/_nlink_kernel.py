@@ -50,36 +50,6 @@ FLAG_INDEX = {name: i for i, name in enumerate((
 
 
 @_jit
-def _solve_lu(n, A, B, m):
-    """Solve ``A X = B`` in place (A (n, n) overwritten, B (n, m) becomes X), partial pivoting."""
-    for c in range(n):
-        p = c
-        big = abs(A[c, c])
-        for r in range(c + 1, n):
-            if abs(A[r, c]) > big:
-                big = abs(A[r, c])
-                p = r
-        if p != c:
-            for k in range(n):
-                A[c, k], A[p, k] = A[p, k], A[c, k]
-            for k in range(m):
-                B[c, k], B[p, k] = B[p, k], B[c, k]
-        for r in range(c + 1, n):
-            f = A[r, c] / A[c, c]
-            if f != 0.0:
-                for k in range(c + 1, n):
-                    A[r, k] -= f * A[c, k]
-                for k in range(m):
-                    B[r, k] -= f * B[c, k]
-    for c in range(n - 1, -1, -1):
-        for k in range(m):
-            s = B[c, k]
-            for j in range(c + 1, n):
-                s -= A[c, j] * B[j, k]
-            B[c, k] = s / A[c, c]
-
-
-@_jit
 def _lu_factor(n, A, piv):
     """``P A = L U`` in place (unit ``L`` below the diagonal, ``U`` on and above), partial
     pivoting; ``piv`` (n,) int64 receives the rows of ``A`` in pivot order."""
@@ -120,40 +90,62 @@ def _lu_solve(n, A, piv, b, x):
 
 @_jit
 def _lu_solve_t(n, A, piv, B, m, y):
-    """``B = A^{-T} B`` in place (B (n, m)) from :func:`_lu_factor`'s ``A``, ``piv``;
-    ``y`` (n,) is work space.  ``A^T = U^T L^T P``: forward with ``U^T``, backward with
-    ``L^T``, then the rows back through ``piv``."""
-    for k in range(m):
-        for i in range(n):
-            s = B[i, k]
-            for j in range(i):
-                s -= A[j, i] * y[j]
-            y[i] = s / A[i, i]
-        for i in range(n - 1, -1, -1):
-            s = y[i]
-            for j in range(i + 1, n):
-                s -= A[j, i] * y[j]
-            y[i] = s
-        for i in range(n):
-            B[piv[i], k] = y[i]
+    """``B = A^{-T} B`` in place (B (n, m), m <= 6) from :func:`_lu_factor`'s ``A``,
+    ``piv``; ``y`` (n, 6) is work space.  ``A^T = U^T L^T P``: forward with ``U^T``,
+    backward with ``L^T``, then the rows back through ``piv`` (all columns at once)."""
+    for i in range(n):
+        for k in range(m):
+            y[i, k] = B[i, k]
+        for j in range(i):
+            f = A[j, i]
+            for k in range(m):
+                y[i, k] -= f * y[j, k]
+        d = A[i, i]
+        for k in range(m):
+            y[i, k] /= d
+    for i in range(n - 1, -1, -1):
+        for j in range(i + 1, n):
+            f = A[j, i]
+            for k in range(m):
+                y[i, k] -= f * y[j, k]
+    for i in range(n):
+        for k in range(m):
+            B[piv[i], k] = y[i, k]
 
 
 @_jit
-def _project(n, m, Bm, S, v, out, Y):
-    """``out = v - Jt^T (Jt Jt^T)^{-1} Jt v`` with ``Jt^T = Bm[:, :m]`` and ``S[:m, :m] =
-    Jt Jt^T`` (copied into ``Y`` for the elimination)."""
+def _gram_cholesky(n, m, Bm, L):
+    """Lower Cholesky factor ``L[:m, :m]`` of ``Jt Jt^T`` with ``Jt^T = Bm[:, :m]`` (n, m)."""
     for a in range(m):
-        for b in range(m):
-            Y[a, b] = S[a, b]
+        for b in range(a + 1):
+            s = 0.0
+            for i in range(n):
+                s += Bm[i, a] * Bm[i, b]
+            for k in range(b):
+                s -= L[a, k] * L[b, k]
+            L[a, b] = np.sqrt(s) if a == b else s / L[b, b]
+
+
+@_jit
+def _project_chol(n, m, Bm, L, v, out, y):
+    """``out = v - Jt^T (Jt Jt^T)^{-1} Jt v`` (n,) from :func:`_gram_cholesky`'s ``L``;
+    ``y`` (m,) is work space."""
+    for a in range(m):
         s = 0.0
         for i in range(n):
             s += Bm[i, a] * v[i]
-        Y[a, 6] = s
-    _solve_lu(m, Y[:, :m], Y[:, 6:], 1)
+        for k in range(a):
+            s -= L[a, k] * y[k]
+        y[a] = s / L[a, a]
+    for a in range(m - 1, -1, -1):
+        s = y[a]
+        for k in range(a + 1, m):
+            s -= L[k, a] * y[k]
+        y[a] = s / L[a, a]
     for i in range(n):
         s = 0.0
         for a in range(m):
-            s += Bm[i, a] * Y[a, 6]
+            s += Bm[i, a] * y[a]
         out[i] = v[i] - s
 
 
@@ -201,7 +193,8 @@ def _quat_error(R, Rr):
 
 @_jit
 def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr_all, xdr_all, Ks, Ds, Rr,
-             tau_m, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, u, qb, qn, wv, P, Y, S):
+             tau_m, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, W6, u, qb, qn, wv, P, Y,
+             S):
     """Motor torque of the law at step ``k`` + fraction ``c`` (cartesian_input_n and
     motor_torque_n, clipped to the torque limit), into ``tau_m``."""
     N = xr_all.shape[0]
@@ -278,7 +271,7 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr_all, xdr_all, Ks, Ds
             for r in range(6):
                 Bm[i, r] = J[r, i]
         _lu_factor(n, Af, piv)
-        _lu_solve_t(n, Af, piv, Bm, 6, qn)  # Bm = J_bar^T (n, 6)
+        _lu_solve_t(n, Af, piv, Bm, 6, W6)  # Bm = J_bar^T (n, 6)
         for r in range(6):
             s = 0.0
             for i in range(n):
@@ -327,18 +320,13 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr_all, xdr_all, Ks, Ds
         if fl[5] == 1:
             # P v = v - Jt^T (Jt Jt^T)^{-1} Jt v with Jt = J_bar[:m] (never formed)
             m = 6 if fl[4] == 1 else 3
-            for a in range(m):
-                for b in range(m):
-                    s = 0.0
-                    for i in range(n):
-                        s += Bm[i, a] * Bm[i, b]
-                    S[a, b] = s
-            _project(n, m, Bm, S, thd, qn, Y)
+            _gram_cholesky(n, m, Bm, Y)
+            _project_chol(n, m, Bm, Y, thd, qn, S[4])
             for i in range(n):
                 qn[i] = -gn[1, i] * qn[i]
                 if fl[6] == 1:
                     qn[i] -= gn[0, i] * (th[i] - gn[2, i])
-            _project(n, m, Bm, S, qn, P[0], Y)
+            _project_chol(n, m, Bm, Y, qn, P[0], S[4])
             for i in range(n):
                 u[i] += P[0, i]
     for i in range(n):
@@ -392,6 +380,7 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
     gq, w, G, J = np.empty(n), np.empty((n, 3)), np.empty((n, n)), np.empty((6, n))
     Af, Bm, u, qn = np.empty((n, n)), np.empty((n, 6)), np.empty(n), np.empty(n)
     piv = np.full(n, -1, dtype=np.int64)  # A's LU pivots; -1: no factor yet
+    W6 = np.empty((n, 6))
     qb = np.full(2 * n, np.nan)  # q_bar and theta of the previous control call
     IA, pA, cA, UA, du = (np.empty((n, 21)), np.empty((n, 6)), np.empty((n, 6)),
                           np.empty((n, 6)), np.empty((n, 2)))
@@ -412,8 +401,8 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
             for i in range(n):
                 tau[i] = K[i] * (y[2 * n + i] - y[i]) + D[i] * (y[3 * n + i] - y[n + i])
             _control(ch, n, fl, jp, g33, gn, k, 0.0, y[2 * n:3 * n], y[3 * n:], tau, xr, xdr,
-                     Ks, Ds, Rr, held, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, u, qb, qn,
-                     wv, P, Y, S)
+                     Ks, Ds, Rr, held, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, W6, u, qb,
+                     qn, wv, P, Y, S)
         for st in range(6):
             if st == 0:
                 for j in range(ny):
@@ -434,8 +423,8 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
                     tau_m[i] = held[i]
             else:
                 _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr, xdr, Ks, Ds, Rr,
-                         tau_m, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, u, qb, qn, wv, P, Y,
-                         S)
+                         tau_m, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, W6, u, qb, qn, wv,
+                         P, Y, S)
             shifted_sin_cos(n, s0, c0, y, q, sq, cq)
             chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
             _body_inertias(ch, n, R, o, I6)
