@@ -427,7 +427,7 @@ def _compiled_inputs(setup: NLinkSetup, refs: NLinkReferences):
     jp = np.array([j.stiffness * one, j.damping * one, j.rotor_inertia * one,
                    j.rotor_inertia / gains.scaling_for(arm), j.torque_limit * one,
                    j.viscous_friction * one, j.coulomb_friction * one,
-                   j.smoothing_velocity * one], dtype=np.float64)
+                   j.smoothing_velocity * one, one / j.stiffness], dtype=np.float64)
     hand = setup.hand
     g33 = np.array([gains.stiffness, gains.damping, gains.rotational_stiffness,
                     gains.rotational_damping,

@@ -192,13 +192,13 @@ def _quat_error(R, Rr):
 
 
 @_jit
-def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr_all, xdr_all, Ks, Ds, Rr,
-             tau_m, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, W6, u, qb, qn, wv, P, Y,
-             S):
+def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, qr, sr, cr, tau, xr_all, xdr_all, Ks,
+             Ds, Rr, tau_m, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, W6, u, qb, qn, wv,
+             P, Y, S):
     """Motor torque of the law at step ``k`` + fraction ``c`` (cartesian_input_n and
     motor_torque_n, clipped to the torque limit), into ``tau_m``."""
     N = xr_all.shape[0]
-    K = jp[0]
+    K, Kinv = jp[0], jp[8]
     # q_bar(theta): fixed point q = theta - K^{-1} g(q) (5.10)-(5.11); the convergent
     # iteration starts from the previous call's q_bar (qb holds it; same fixed point)
     # (qb[n:] the theta of that call: the guess q_bar + theta - theta_prev)
@@ -210,9 +210,9 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr_all, xdr_all, Ks, Ds
             qb[i] += th[i] - qb[n + i]
     for i in range(n):
         qb[n + i] = th[i]
-    st, ct, sq, cq = wv[6:6 + n], wv[6 + n:6 + 2 * n], wv[6 + 2 * n:6 + 3 * n], wv[6 + 3 * n:]
-    for i in range(n):
-        st[i], ct[i] = np.sin(th[i]), np.cos(th[i])
+    # sines and cosines of the iterates by angle addition from those of the step's link
+    # angles ``qr`` (``sr``, ``cr``), which q_bar is near (K^{-1} tau away)
+    sq, cq = wv[6:6 + n], wv[6 + n:6 + 2 * n]
     if fl[3] < 0:
         # to convergence: a chord-Newton step q -= A_prev^{-1} (q - theta + K^{-1} g(q))
         # with the previous call's A = I + K^{-1} dg/dq (LU in Af, piv; plain fixed point
@@ -220,12 +220,12 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr_all, xdr_all, Ks, Ds
         # with the kinematics of the last evaluation (q_bar to 1e-14)
         done = False
         for _ in range(100):
-            shifted_sin_cos(n, st, ct, th, qb, sq, cq)
+            shifted_sin_cos(n, sr, cr, qr, qb, sq, cq)
             chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
             _body_masses(ch, n, R, o, I6)
             chain_gravity(ch, n, o, z, I6, gq, w)
             for i in range(n):
-                u[i] = qb[i] - th[i] + gq[i] / K[i]
+                u[i] = qb[i] - th[i] + gq[i] * Kinv[i]
             if piv[0] >= 0:
                 _lu_solve(n, Af, piv, u, qn)
             else:
@@ -240,7 +240,7 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr_all, xdr_all, Ks, Ds
             for i in range(n):
                 qb[i] -= qn[i]
         if not done:
-            shifted_sin_cos(n, st, ct, th, qb, sq, cq)
+            shifted_sin_cos(n, sr, cr, qr, qb, sq, cq)
             chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
             _body_masses(ch, n, R, o, I6)
             chain_gravity(ch, n, o, z, I6, gq, w)
@@ -248,13 +248,13 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr_all, xdr_all, Ks, Ds
         # a fixed number of plain fixed-point iterations (gravity_iterations), as the
         # reference
         for _ in range(fl[3]):
-            shifted_sin_cos(n, st, ct, th, qb, sq, cq)
+            shifted_sin_cos(n, sr, cr, qr, qb, sq, cq)
             chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
             _body_masses(ch, n, R, o, I6)
             chain_gravity(ch, n, o, z, I6, gq, w)
             for i in range(n):
                 qb[i] = th[i] - gq[i] / K[i]
-        shifted_sin_cos(n, st, ct, th, qb, sq, cq)
+        shifted_sin_cos(n, sr, cr, qr, qb, sq, cq)
         chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
         _body_masses(ch, n, R, o, I6)
         chain_gravity(ch, n, o, z, I6, gq, w)
@@ -267,7 +267,7 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr_all, xdr_all, Ks, Ds
         # the next call's chord steps
         for i in range(n):
             for j in range(n):
-                Af[i, j] = G[i, j] / K[i] + (1.0 if i == j else 0.0)
+                Af[i, j] = G[i, j] * Kinv[i] + (1.0 if i == j else 0.0)
             for r in range(6):
                 Bm[i, r] = J[r, i]
         _lu_factor(n, Af, piv)
@@ -384,8 +384,8 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
     qb = np.full(2 * n, np.nan)  # q_bar and theta of the previous control call
     IA, pA, cA, UA, du = (np.empty((n, 21)), np.empty((n, 6)), np.empty((n, 6)),
                           np.empty((n, 6)), np.empty((n, 2)))
-    # wv: the task velocity (6) then sin/cos of theta and of q_bar's iterates (4 n)
-    wv, P, Y, S = np.empty(6 + 4 * n), np.empty((n, n)), np.empty((6, 7)), np.empty((6, 6))
+    # wv: the task velocity (6) then sin/cos of q_bar's iterates (2 n)
+    wv, P, Y, S = np.empty(6 + 2 * n), np.empty((n, n)), np.empty((6, 7)), np.empty((6, 6))
     s0, c0, sq, cq = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     xd, fc, fh = np.empty(3), np.empty(3), np.empty(3)
     ks = np.empty((6, ny))
@@ -400,9 +400,9 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
         if fl[1] == 1 and k % ratio == 0:
             for i in range(n):
                 tau[i] = K[i] * (y[2 * n + i] - y[i]) + D[i] * (y[3 * n + i] - y[n + i])
-            _control(ch, n, fl, jp, g33, gn, k, 0.0, y[2 * n:3 * n], y[3 * n:], tau, xr, xdr,
-                     Ks, Ds, Rr, held, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, W6, u, qb,
-                     qn, wv, P, Y, S)
+            _control(ch, n, fl, jp, g33, gn, k, 0.0, y[2 * n:3 * n], y[3 * n:], y[:n], s0, c0,
+                     tau, xr, xdr, Ks, Ds, Rr, held, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv,
+                     Bm, W6, u, qb, qn, wv, P, Y, S)
         for st in range(6):
             if st == 0:
                 for j in range(ny):
@@ -422,9 +422,9 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
                 for i in range(n):
                     tau_m[i] = held[i]
             else:
-                _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr, xdr, Ks, Ds, Rr,
-                         tau_m, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, W6, u, qb, qn, wv,
-                         P, Y, S)
+                _control(ch, n, fl, jp, g33, gn, k, c, th, thd, y[:n], s0, c0, tau, xr, xdr, Ks,
+                         Ds, Rr, tau_m, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, W6, u, qb,
+                         qn, wv, P, Y, S)
             shifted_sin_cos(n, s0, c0, y, q, sq, cq)
             chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
             _body_inertias(ch, n, R, o, I6)
