@@ -192,13 +192,12 @@ def _quat_error(R, Rr):
 
 
 @_jit
-def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, qr, sr, cr, tau, xr_all, xdr_all, Ks,
+def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, qr, sr, cr, sq, cq, tau, xr_all, xdr_all, Ks,
              Ds, Rr, tau_m, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, W6, u, qb, qn, wv,
              P, Y, S):
     """Motor torque of the law at step ``k`` + fraction ``c`` (cartesian_input_n and
     motor_torque_n, clipped to the torque limit), into ``tau_m``."""
     N = xr_all.shape[0]
-    K, Kinv = jp[0], jp[8]
     # q_bar(theta): fixed point q = theta - K^{-1} g(q) (5.10)-(5.11); the convergent
     # iteration starts from the previous call's q_bar (qb holds it; same fixed point)
     # (qb[n:] the theta of that call: the guess q_bar + theta - theta_prev)
@@ -210,9 +209,9 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, qr, sr, cr, tau, xr_all, xdr
             qb[i] += th[i] - qb[n + i]
     for i in range(n):
         qb[n + i] = th[i]
-    # sines and cosines of the iterates by angle addition from those of the step's link
-    # angles ``qr`` (``sr``, ``cr``), which q_bar is near (K^{-1} tau away)
-    sq, cq = wv[6:6 + n], wv[6 + n:6 + 2 * n]
+    # sines and cosines (sq, cq) of the iterates by angle addition from those of the
+    # step's link angles ``qr`` (``sr``, ``cr``), which q_bar is near (K^{-1} tau away);
+    # no array views in the loop (each would cost reference counting)
     if fl[3] < 0:
         # to convergence: a chord-Newton step q -= A_prev^{-1} (q - theta + K^{-1} g(q))
         # with the previous call's A = I + K^{-1} dg/dq (LU in Af, piv; plain fixed point
@@ -225,7 +224,7 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, qr, sr, cr, tau, xr_all, xdr
             _body_masses(ch, n, R, o, I6)
             chain_gravity(ch, n, o, z, I6, gq, w)
             for i in range(n):
-                u[i] = qb[i] - th[i] + gq[i] * Kinv[i]
+                u[i] = qb[i] - th[i] + gq[i] * jp[8, i]
             if piv[0] >= 0:
                 _lu_solve(n, Af, piv, u, qn)
             else:
@@ -253,7 +252,7 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, qr, sr, cr, tau, xr_all, xdr
             _body_masses(ch, n, R, o, I6)
             chain_gravity(ch, n, o, z, I6, gq, w)
             for i in range(n):
-                qb[i] = th[i] - gq[i] / K[i]
+                qb[i] = th[i] - gq[i] / jp[0, i]
         shifted_sin_cos(n, sr, cr, qr, qb, sq, cq)
         chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
         _body_masses(ch, n, R, o, I6)
@@ -267,7 +266,7 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, qr, sr, cr, tau, xr_all, xdr
         # the next call's chord steps
         for i in range(n):
             for j in range(n):
-                Af[i, j] = G[i, j] * Kinv[i] + (1.0 if i == j else 0.0)
+                Af[i, j] = G[i, j] * jp[8, i] + (1.0 if i == j else 0.0)
             for r in range(6):
                 Bm[i, r] = J[r, i]
         _lu_factor(n, Af, piv)
@@ -278,8 +277,8 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, qr, sr, cr, tau, xr_all, xdr
                 s += Bm[i, r] * thd[i]
             wv[r] = s
         kk = min(k + 1, N - 1)
-        F = S[2]  # the wrench [F; m] (6,)
-        F[3] = F[4] = F[5] = 0.0
+        # S[2]: the wrench [F; m] (6,)
+        S[2, 3] = S[2, 4] = S[2, 5] = 0.0
         for a in range(3):
             S[0, a] = xe[a] - (xr_all[k, a] + c * (xr_all[kk, a] - xr_all[k, a]))
             xd_a = 0.0
@@ -298,37 +297,37 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, qr, sr, cr, tau, xr_all, xdr
                 else:
                     dx = g33[1, a, b]
                 s += -kx * S[0, b] - dx * S[1, b]
-            F[a] = s
+            S[2, a] = s
         if fl[4] == 1:
             eta, ex, ey, ez = _quat_error(Re, Rr)
-            ke = S[3]
             for a in range(3):
-                ke[a] = g33[2, a, 0] * ex + g33[2, a, 1] * ey + g33[2, a, 2] * ez
+                S[3, a] = g33[2, a, 0] * ex + g33[2, a, 1] * ey + g33[2, a, 2] * ez
             # t = 2 (eta I - [eps]) K_o eps
-            t0 = 2.0 * (eta * ke[0] - (ey * ke[2] - ez * ke[1]))
-            t1 = 2.0 * (eta * ke[1] - (ez * ke[0] - ex * ke[2]))
-            t2 = 2.0 * (eta * ke[2] - (ex * ke[1] - ey * ke[0]))
+            k0, k1, k2 = S[3, 0], S[3, 1], S[3, 2]
+            t0 = 2.0 * (eta * k0 - (ey * k2 - ez * k1))
+            t1 = 2.0 * (eta * k1 - (ez * k0 - ex * k2))
+            t2 = 2.0 * (eta * k2 - (ex * k1 - ey * k0))
             for a in range(3):
-                F[3 + a] = (-(Re[a, 0] * t0 + Re[a, 1] * t1 + Re[a, 2] * t2)
+                S[2, 3 + a] = (-(Re[a, 0] * t0 + Re[a, 1] * t1 + Re[a, 2] * t2)
                             - (g33[3, a, 0] * wv[3] + g33[3, a, 1] * wv[4]
                                + g33[3, a, 2] * wv[5]))
         for i in range(n):
             s = 0.0
             for r in range(6):
-                s += Bm[i, r] * F[r]
+                s += Bm[i, r] * S[2, r]
             u[i] += s
         if fl[5] == 1:
             # P v = v - Jt^T (Jt Jt^T)^{-1} Jt v with Jt = J_bar[:m] (never formed)
             m = 6 if fl[4] == 1 else 3
             _gram_cholesky(n, m, Bm, Y)
-            _project_chol(n, m, Bm, Y, thd, qn, S[4])
+            _project_chol(n, m, Bm, Y, thd, qn, wv)  # wv[:m] work (task velocity used)
             for i in range(n):
                 qn[i] = -gn[1, i] * qn[i]
                 if fl[6] == 1:
                     qn[i] -= gn[0, i] * (th[i] - gn[2, i])
-            _project_chol(n, m, Bm, Y, qn, P[0], S[4])
+            _project_chol(n, m, Bm, Y, qn, P, wv)
             for i in range(n):
-                u[i] += P[0, i]
+                u[i] += P[i]
     for i in range(n):
         r = jp[3, i]
         v = r * u[i] + (1.0 - r) * tau[i]
@@ -384,9 +383,10 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
     qb = np.full(2 * n, np.nan)  # q_bar and theta of the previous control call
     IA, pA, cA, UA, du = (np.empty((n, 21)), np.empty((n, 6)), np.empty((n, 6)),
                           np.empty((n, 6)), np.empty((n, 2)))
-    # wv: the task velocity (6) then sin/cos of q_bar's iterates (2 n)
-    wv, P, Y, S = np.empty(6 + 2 * n), np.empty((n, n)), np.empty((6, 7)), np.empty((6, 6))
+    wv, P, Y, S = np.empty(6), np.empty(n), np.empty((6, 7)), np.empty((6, 6))
     s0, c0, sq, cq = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    # the state's parts as arrays of their own (views would cost reference counting)
+    q0, q, qd, th, thd = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     xd, fc, fh = np.empty(3), np.empty(3), np.empty(3)
     ks = np.empty((6, ny))
     y = y0.copy()
@@ -396,13 +396,15 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
     ratio = fl[2]
     for k in range(N):
         for i in range(n):
+            q0[i] = y[i]
             s0[i], c0[i] = np.sin(y[i]), np.cos(y[i])
         if fl[1] == 1 and k % ratio == 0:
             for i in range(n):
+                th[i], thd[i] = y[2 * n + i], y[3 * n + i]
                 tau[i] = K[i] * (y[2 * n + i] - y[i]) + D[i] * (y[3 * n + i] - y[n + i])
-            _control(ch, n, fl, jp, g33, gn, k, 0.0, y[2 * n:3 * n], y[3 * n:], y[:n], s0, c0,
-                     tau, xr, xdr, Ks, Ds, Rr, held, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv,
-                     Bm, W6, u, qb, qn, wv, P, Y, S)
+            _control(ch, n, fl, jp, g33, gn, k, 0.0, th, thd, q0, s0, c0, sq, cq, tau, xr, xdr,
+                     Ks, Ds, Rr, held, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, W6, u, qb,
+                     qn, wv, P, Y, S)
         for st in range(6):
             if st == 0:
                 for j in range(ny):
@@ -414,18 +416,17 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
                         s += ca[st, m] * ks[m, j]
                     yi[j] = y[j] + dt * s
             c = cb[1, st]
-            q, qd = yi[:n], yi[n:2 * n]
-            th, thd = yi[2 * n:3 * n], yi[3 * n:]
             for i in range(n):
+                q[i], qd[i], th[i], thd[i] = yi[i], yi[n + i], yi[2 * n + i], yi[3 * n + i]
                 tau[i] = K[i] * (th[i] - q[i]) + D[i] * (thd[i] - qd[i])
             if fl[1] == 1:
                 for i in range(n):
                     tau_m[i] = held[i]
             else:
-                _control(ch, n, fl, jp, g33, gn, k, c, th, thd, y[:n], s0, c0, tau, xr, xdr, Ks,
-                         Ds, Rr, tau_m, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, W6, u, qb,
-                         qn, wv, P, Y, S)
-            shifted_sin_cos(n, s0, c0, y, q, sq, cq)
+                _control(ch, n, fl, jp, g33, gn, k, c, th, thd, q0, s0, c0, sq, cq, tau, xr, xdr,
+                         Ks, Ds, Rr, tau_m, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, W6, u,
+                         qb, qn, wv, P, Y, S)
+            shifted_sin_cos(n, s0, c0, q0, q, sq, cq)
             chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
             _body_inertias(ch, n, R, o, I6)
             chain_jacobian(n, o, z, xe, J)
