@@ -371,7 +371,6 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
     ``out_n`` (6, N, n): q, qd, theta, thetad, tau, tau_m; ``out_3`` (4, N, 3): x, xd,
     f_env, f_hand; ``rot`` (N, 3, 3); ``f_n`` (N,).
     """
-    N = xr.shape[0]
     ny = 4 * n
     R, o, z = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3))
     xe, Re, I6 = np.empty(3), np.empty((3, 3)), np.empty((n, 13))
@@ -392,7 +391,22 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
     y = y0.copy()
     yi = np.empty(ny)
     tau, tau_m, held, qdd = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    K, D, B = jp[0], jp[1], jp[2]
+    return _steps(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, dt, ca, cb, out_n,
+                  out_3, rot, f_n, y, R, o, z, xe, Re, I6, h, gq, w, G, J, Af, piv, Bm, W6, u,
+                  qb, qn, IA, pA, cA, UA, du, wv, P, Y, S, s0, c0, sq, cq, q0, q, qd, th, thd,
+                  xd, fc, fh, ks, yi, tau, tau_m, held, qdd)
+
+
+# The step loop holds no reference counts (``_nrt=False``: it allocates nothing and
+# creates no array views; run_nlink_kernel owns the work arrays).
+@njit(_nrt=False, **JIT_OPTIONS)  # type: ignore[call-overload]  # numba's private flag
+def _steps(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, dt, ca, cb, out_n, out_3,
+           rot, f_n, y, R, o, z, xe, Re, I6, h, gq, w, G, J, Af, piv, Bm, W6, u, qb, qn, IA,
+           pA, cA, UA, du, wv, P, Y, S, s0, c0, sq, cq, q0, q, qd, th, thd, xd, fc, fh, ks,
+           yi, tau, tau_m, held, qdd):  # pragma: no cover - compiled
+    """The step loop of :func:`run_nlink_kernel` (its work arrays as arguments)."""
+    N = xr.shape[0]
+    ny = 4 * n
     ratio = fl[2]
     for k in range(N):
         for i in range(n):
@@ -401,7 +415,7 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
         if fl[1] == 1 and k % ratio == 0:
             for i in range(n):
                 th[i], thd[i] = y[2 * n + i], y[3 * n + i]
-                tau[i] = K[i] * (y[2 * n + i] - y[i]) + D[i] * (y[3 * n + i] - y[n + i])
+                tau[i] = jp[0, i] * (y[2 * n + i] - y[i]) + jp[1, i] * (y[3 * n + i] - y[n + i])
             _control(ch, n, fl, jp, g33, gn, k, 0.0, th, thd, q0, s0, c0, sq, cq, tau, xr, xdr,
                      Ks, Ds, Rr, held, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, W6, u, qb,
                      qn, wv, P, Y, S)
@@ -418,7 +432,7 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
             c = cb[1, st]
             for i in range(n):
                 q[i], qd[i], th[i], thd[i] = yi[i], yi[n + i], yi[2 * n + i], yi[3 * n + i]
-                tau[i] = K[i] * (th[i] - q[i]) + D[i] * (thd[i] - qd[i])
+                tau[i] = jp[0, i] * (th[i] - q[i]) + jp[1, i] * (thd[i] - qd[i])
             if fl[1] == 1:
                 for i in range(n):
                     tau_m[i] = held[i]
@@ -465,7 +479,7 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
                 fr = 0.0
                 if fl[15] == 1:
                     fr = jp[5, i] * thd[i] + jp[6, i] * np.tanh(thd[i] / jp[7, i])
-                ks[st, 3 * n + i] = (tau_m[i] - fr - tau[i]) / B[i]
+                ks[st, 3 * n + i] = (tau_m[i] - fr - tau[i]) / jp[2, i]
             if st == 0:
                 for i in range(n):
                     out_n[0, k, i] = q[i]
