@@ -6,7 +6,7 @@ checks the two trajectories agree to 1e-9):
 
 * plant (4.1)-(4.5) per joint: ``tau = K (theta - q) + D (thetad - qd)``,
   ``qdd = M^{-1} (tau + J^T f - C qd - g)`` by the compiled chain
-  (:mod:`impedance_pbd.robots._chain`: RNEA, CRBA, Cholesky),
+  (:mod:`impedance_pbd.robots._chain`: the articulated-body algorithm),
   ``thetadd = (tau_m - tau_f(thetad) - tau) / B``;
 * contact: a plane with Kelvin-Voigt or Hunt-Crossley normal force and
   regularised Coulomb friction; the virtual hand's spring-damper;
@@ -18,7 +18,15 @@ checks the two trajectories agree to 1e-9):
   :data:`impedance_pbd.simulation.DORMAND_PRINCE`.
 
 One numba specialisation (every argument a float64/int64 array of fixed rank,
-optional inputs as flags plus dummy arrays), cached on disk.
+optional inputs as flags plus dummy arrays), cached on disk.  numba's cache checks
+only this file's time stamp, not that of :mod:`impedance_pbd.robots._chain`, whose
+kernels are compiled into this one: after editing the chain alone, delete this
+module's ``__pycache__/_nlink_kernel*`` entries (or touch this file).
+
+Speed (docs/theory.md §3.4, §4.8): the step loop allocates nothing and creates no
+array views, so it runs without reference counting; q_bar(theta) by chord-Newton
+steps with the previous call's LU of ``I + K^{-1} dg/dq``; the null-space projector
+from one Cholesky factor of ``Jt Jt^T`` per call.
 """
 
 from __future__ import annotations
