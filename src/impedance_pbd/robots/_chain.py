@@ -483,13 +483,15 @@ def chain_aba(ch, n, o, z, I6, qd, tau, qdd, IA, pA, cb, U, du):
         pA[i, 3] = w1 * l2 - w2 * l1 + v1 * h2 - v2 * h1
         pA[i, 4] = w2 * l0 - w0 * l2 + v2 * h0 - v0 * h2
         pA[i, 5] = w0 * l1 - w1 * l0 + v0 * h1 - v1 * h0
-        # rigid-body inertia [[m 1, -[h]x], [[h]x, I_O]], packed
-        m, hx, hy, hz = I6[i, 0], I6[i, 1], I6[i, 2], I6[i, 3]
-        IA[i, 0], IA[i, 1], IA[i, 2], IA[i, 3], IA[i, 4], IA[i, 5] = m, 0.0, 0.0, 0.0, hz, -hy
-        IA[i, 6], IA[i, 7], IA[i, 8], IA[i, 9], IA[i, 10] = m, 0.0, -hz, 0.0, hx
-        IA[i, 11], IA[i, 12], IA[i, 13], IA[i, 14] = m, hy, -hx, 0.0
-        IA[i, 15], IA[i, 16], IA[i, 17] = I6[i, 4], I6[i, 5], I6[i, 6]
-        IA[i, 18], IA[i, 19], IA[i, 20] = I6[i, 8], I6[i, 9], I6[i, 12]
+    # the last body's articulated inertia is its rigid-body inertia
+    # [[m 1, -[h]x], [[h]x, I_O]], packed; the others' are written by their child
+    i = n - 1
+    m, hx, hy, hz = I6[i, 0], I6[i, 1], I6[i, 2], I6[i, 3]
+    IA[i, 0], IA[i, 1], IA[i, 2], IA[i, 3], IA[i, 4], IA[i, 5] = m, 0.0, 0.0, 0.0, hz, -hy
+    IA[i, 6], IA[i, 7], IA[i, 8], IA[i, 9], IA[i, 10] = m, 0.0, -hz, 0.0, hx
+    IA[i, 11], IA[i, 12], IA[i, 13], IA[i, 14] = m, hy, -hx, 0.0
+    IA[i, 15], IA[i, 16], IA[i, 17] = I6[i, 4], I6[i, 5], I6[i, 6]
+    IA[i, 18], IA[i, 19], IA[i, 20] = I6[i, 8], I6[i, 9], I6[i, 12]
     for i in range(n - 1, -1, -1):
         zx, zy, zz = z[i, 0], z[i, 1], z[i, 2]
         ox, oy, oz = o[i, 0], o[i, 1], o[i, 2]
@@ -513,28 +515,30 @@ def chain_aba(ch, n, o, z, I6, qd, tau, qdd, IA, pA, cb, U, du):
             pA[i - 1, 3] += pA[i, 3] + y3 + e3 * r
             pA[i - 1, 4] += pA[i, 4] + y4 + e4 * r
             pA[i - 1, 5] += pA[i, 5] + y5 + e5 * r
-            # IA_{i-1} += IA^a_i (upper triangle)
-            IA[i - 1, 0] += IA[i, 0] - u0 * e0
-            IA[i - 1, 1] += IA[i, 1] - u0 * e1
-            IA[i - 1, 2] += IA[i, 2] - u0 * e2
-            IA[i - 1, 3] += IA[i, 3] - u0 * e3
-            IA[i - 1, 4] += IA[i, 4] - u0 * e4
-            IA[i - 1, 5] += IA[i, 5] - u0 * e5
-            IA[i - 1, 6] += IA[i, 6] - u1 * e1
-            IA[i - 1, 7] += IA[i, 7] - u1 * e2
-            IA[i - 1, 8] += IA[i, 8] - u1 * e3
-            IA[i - 1, 9] += IA[i, 9] - u1 * e4
-            IA[i - 1, 10] += IA[i, 10] - u1 * e5
-            IA[i - 1, 11] += IA[i, 11] - u2 * e2
-            IA[i - 1, 12] += IA[i, 12] - u2 * e3
-            IA[i - 1, 13] += IA[i, 13] - u2 * e4
-            IA[i - 1, 14] += IA[i, 14] - u2 * e5
-            IA[i - 1, 15] += IA[i, 15] - u3 * e3
-            IA[i - 1, 16] += IA[i, 16] - u3 * e4
-            IA[i - 1, 17] += IA[i, 17] - u3 * e5
-            IA[i - 1, 18] += IA[i, 18] - u4 * e4
-            IA[i - 1, 19] += IA[i, 19] - u4 * e5
-            IA[i - 1, 20] += IA[i, 20] - u5 * e5
+            # IA_{i-1} = rigid inertia of body i-1 + IA^a_i (upper triangle)
+            j = i - 1
+            m, hx, hy, hz = I6[j, 0], I6[j, 1], I6[j, 2], I6[j, 3]
+            IA[j, 0] = m + IA[i, 0] - u0 * e0
+            IA[j, 1] = IA[i, 1] - u0 * e1
+            IA[j, 2] = IA[i, 2] - u0 * e2
+            IA[j, 3] = IA[i, 3] - u0 * e3
+            IA[j, 4] = hz + IA[i, 4] - u0 * e4
+            IA[j, 5] = IA[i, 5] - u0 * e5 - hy
+            IA[j, 6] = m + IA[i, 6] - u1 * e1
+            IA[j, 7] = IA[i, 7] - u1 * e2
+            IA[j, 8] = IA[i, 8] - u1 * e3 - hz
+            IA[j, 9] = IA[i, 9] - u1 * e4
+            IA[j, 10] = hx + IA[i, 10] - u1 * e5
+            IA[j, 11] = m + IA[i, 11] - u2 * e2
+            IA[j, 12] = hy + IA[i, 12] - u2 * e3
+            IA[j, 13] = IA[i, 13] - u2 * e4 - hx
+            IA[j, 14] = IA[i, 14] - u2 * e5
+            IA[j, 15] = I6[j, 4] + IA[i, 15] - u3 * e3
+            IA[j, 16] = I6[j, 5] + IA[i, 16] - u3 * e4
+            IA[j, 17] = I6[j, 6] + IA[i, 17] - u3 * e5
+            IA[j, 18] = I6[j, 8] + IA[i, 18] - u4 * e4
+            IA[j, 19] = I6[j, 9] + IA[i, 19] - u4 * e5
+            IA[j, 20] = I6[j, 12] + IA[i, 20] - u5 * e5
     a0, a1, a2 = -ch[b + 12], -ch[b + 13], -ch[b + 14]
     a3 = a4 = a5 = 0.0
     for i in range(n):
