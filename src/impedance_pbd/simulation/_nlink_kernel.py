@@ -431,12 +431,15 @@ def _steps(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, dt, ca, cb, 
             if st == 0:
                 for j in range(ny):
                     yi[j] = y[j]
-            else:
+            else:  # y + dt sum_m a_sm k_m, the sum over contiguous rows (vectorised)
                 for j in range(ny):
-                    s = 0.0
-                    for m in range(st):
-                        s += ca[st, m] * ks[m, j]
-                    yi[j] = y[j] + dt * s
+                    yi[j] = 0.0
+                for m in range(st):
+                    a_sm = ca[st, m]
+                    for j in range(ny):
+                        yi[j] += a_sm * ks[m, j]
+                for j in range(ny):
+                    yi[j] = y[j] + dt * yi[j]
             c = cb[1, st]
             for i in range(n):
                 q[i], qd[i], th[i], thd[i] = yi[i], yi[n + i], yi[2 * n + i], yi[3 * n + i]
@@ -508,10 +511,13 @@ def _steps(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, dt, ca, cb, 
                     return -1
         ok = True
         for j in range(ny):
-            s = 0.0
-            for m in range(6):
-                s += cb[0, m] * ks[m, j]
-            y[j] = y[j] + dt * s
+            yi[j] = 0.0
+        for m in range(6):
+            b_m = cb[0, m]
+            for j in range(ny):
+                yi[j] += b_m * ks[m, j]
+        for j in range(ny):
+            y[j] = y[j] + dt * yi[j]
             if not np.isfinite(y[j]):
                 ok = False
         if not ok:
