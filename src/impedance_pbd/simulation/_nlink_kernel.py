@@ -417,9 +417,17 @@ def _steps(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, dt, ca, cb, 
     ny = 4 * n
     ratio = fl[2]
     for k in range(N):
+        # sin/cos of the step's link angles: directly every 64 steps, else by angle addition
+        # from the previous step's (error < 2e-15 per step, so < 1.3e-13 between resets)
+        if k % 64 == 0:
+            for i in range(n):
+                s0[i], c0[i] = np.sin(y[i]), np.cos(y[i])
+        else:
+            shifted_sin_cos(n, s0, c0, q0, y, sq, cq)
+            for i in range(n):
+                s0[i], c0[i] = sq[i], cq[i]
         for i in range(n):
             q0[i] = y[i]
-            s0[i], c0[i] = np.sin(y[i]), np.cos(y[i])
         if fl[1] == 1 and k % ratio == 0:
             for i in range(n):
                 th[i], thd[i] = y[2 * n + i], y[3 * n + i]
