@@ -13,7 +13,8 @@ The algorithms work with spatial vectors expressed in the base frame at the
 base origin (Featherstone, *Rigid Body Dynamics Algorithms*, 2008, ch. 2-6),
 ``[linear; angular]`` as Pinocchio orders them:
 
-* forward kinematics: joint frames ``R_i = R_{i-1} R_pl,i exp(a_i q_i)``,
+* forward kinematics: joint frames ``R_i = R_{i-1} R_pl,i exp(a_i q_i)`` (Rodrigues'
+  formula with ``R_pl [a]x`` and ``R_pl [a]x^2`` packed),
   origins ``o_i``, world axes ``z_i``; joint i's motion subspace
   ``S_i = [o_i x z_i; z_i]``;
 * RNEA (inverse dynamics): ``v_i = v_{i-1} + S_i qd_i``,
@@ -47,12 +48,15 @@ __all__ = ["CHAIN_STRIDE", "chain_from_arm", "chain_fk", "chain_rnea", "chain_cr
            "chain_forward_dynamics", "ChainDynamics"]
 
 #: Numbers per joint in the packed chain: axis 3, placement rotation 9 (row-major),
-#: placement translation 3, mass 1, centre of mass 3, inertia about it 9.
-CHAIN_STRIDE = 28
+#: placement translation 3, mass 1, centre of mass 3, inertia about it 9; then, derived
+#: for the forward kinematics, ``R_pl [a]x`` 9, ``R_pl [a]x^2`` 9 and ``R_pl a`` 3.
+CHAIN_STRIDE = 49
 
 #: numba options of every kernel: cached, numpy's division semantics (no Python zero
-#: checks); IEEE arithmetic (fast-math measured no faster here).
-JIT_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "fastmath": False}
+#: checks); IEEE arithmetic except that a multiply-add may fuse into one FMA (the LLVM
+#: ``contract`` flag: rounding at 1e-16, no reassociation, NaN/inf kept; ~20 % faster
+#: chain kernels, measured).
+JIT_OPTIONS: dict[str, Any] = {"cache": True, "error_model": "numpy", "fastmath": {"contract"}}
 _jit = njit(**JIT_OPTIONS)
 
 _AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
@@ -73,7 +77,9 @@ def chain_from_arm(arm) -> np.ndarray:
     ndarray, shape (CHAIN_STRIDE * n + 15,)
         Per joint: axis (3,), placement rotation (3, 3) row-major and translation
         (3,) m in the parent joint's frame, mass kg, centre of mass (3,) m and
-        rotational inertia about it (3, 3) kg m^2 in the joint's frame; then the
+        rotational inertia about it (3, 3) kg m^2 in the joint's frame, and the
+        rotation's products with the axis (``R_pl [a]x``, ``R_pl [a]x^2`` (3, 3)
+        row-major, ``R_pl a`` (3,)) for Rodrigues' formula; then the
         end-effector frame's placement rotation (9) and translation (3) in the
         last joint's frame, and the gravity vector (3,) m/s^2 in the base frame.
 
@@ -108,6 +114,12 @@ def chain_from_arm(arm) -> np.ndarray:
         out[o + 15] = inertia.mass
         out[o + 16:o + 19] = np.asarray(inertia.lever)
         out[o + 19:o + 28] = np.asarray(inertia.inertia).ravel()
+        P = np.asarray(pl.rotation, dtype=np.float64)
+        ax = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]],
+                       [-axis[1], axis[0], 0.0]])
+        out[o + 28:o + 37] = (P @ ax).ravel()
+        out[o + 37:o + 46] = (P @ ax @ ax).ravel()
+        out[o + 46:o + 49] = P @ axis
     frame = model.frames[arm.frame_id]
     if int(frame.parentJoint) != n:
         raise InputError(f"arm {arm.name!r}: the end-effector frame must hang on the last joint")
@@ -162,40 +174,34 @@ def chain_fk_sc(ch, n, sn, cs, R, o, z, xe, Re):
     p0, p1, p2 = 0.0, 0.0, 0.0
     for i in range(n):
         b = CHAIN_STRIDE * i
-        ax, ay, az = ch[b], ch[b + 1], ch[b + 2]
         t0, t1, t2 = ch[b + 12], ch[b + 13], ch[b + 14]
         # origin: p + R_prev t
         p0, p1, p2 = (p0 + r00 * t0 + r01 * t1 + r02 * t2, p1 + r10 * t0 + r11 * t1 + r12 * t2,
                       p2 + r20 * t0 + r21 * t1 + r22 * t2)
-        # Rj = R_prev R_pl
-        a00 = r00 * ch[b + 3] + r01 * ch[b + 6] + r02 * ch[b + 9]
-        a01 = r00 * ch[b + 4] + r01 * ch[b + 7] + r02 * ch[b + 10]
-        a02 = r00 * ch[b + 5] + r01 * ch[b + 8] + r02 * ch[b + 11]
-        a10 = r10 * ch[b + 3] + r11 * ch[b + 6] + r12 * ch[b + 9]
-        a11 = r10 * ch[b + 4] + r11 * ch[b + 7] + r12 * ch[b + 10]
-        a12 = r10 * ch[b + 5] + r11 * ch[b + 8] + r12 * ch[b + 11]
-        a20 = r20 * ch[b + 3] + r21 * ch[b + 6] + r22 * ch[b + 9]
-        a21 = r20 * ch[b + 4] + r21 * ch[b + 7] + r22 * ch[b + 10]
-        a22 = r20 * ch[b + 5] + r21 * ch[b + 8] + r22 * ch[b + 11]
-        # world axis (unchanged by the joint's own motion)
-        z[i, 0] = a00 * ax + a01 * ay + a02 * az
-        z[i, 1] = a10 * ax + a11 * ay + a12 * az
-        z[i, 2] = a20 * ax + a21 * ay + a22 * az
-        # E = exp([a] q) = c I + s [a] + (1 - c) a a^T (Rodrigues)
-        s, c = sn[i], cs[i]
-        v = 1.0 - c
-        e00, e01, e02 = c + v * ax * ax, v * ax * ay - s * az, v * ax * az + s * ay
-        e10, e11, e12 = v * ay * ax + s * az, c + v * ay * ay, v * ay * az - s * ax
-        e20, e21, e22 = v * az * ax - s * ay, v * az * ay + s * ax, c + v * az * az
-        r00 = a00 * e00 + a01 * e10 + a02 * e20
-        r01 = a00 * e01 + a01 * e11 + a02 * e21
-        r02 = a00 * e02 + a01 * e12 + a02 * e22
-        r10 = a10 * e00 + a11 * e10 + a12 * e20
-        r11 = a10 * e01 + a11 * e11 + a12 * e21
-        r12 = a10 * e02 + a11 * e12 + a12 * e22
-        r20 = a20 * e00 + a21 * e10 + a22 * e20
-        r21 = a20 * e01 + a21 * e11 + a22 * e21
-        r22 = a20 * e02 + a21 * e12 + a22 * e22
+        # world axis R_prev (R_pl a) (unchanged by the joint's own motion)
+        ax, ay, az = ch[b + 46], ch[b + 47], ch[b + 48]
+        z[i, 0] = r00 * ax + r01 * ay + r02 * az
+        z[i, 1] = r10 * ax + r11 * ay + r12 * az
+        z[i, 2] = r20 * ax + r21 * ay + r22 * az
+        # L = R_pl exp([a]x q) = R_pl + s R_pl [a]x + (1 - c) R_pl [a]x^2 (Rodrigues)
+        s, v = sn[i], 1.0 - cs[i]
+        l00 = ch[b + 3] + s * ch[b + 28] + v * ch[b + 37]
+        l01 = ch[b + 4] + s * ch[b + 29] + v * ch[b + 38]
+        l02 = ch[b + 5] + s * ch[b + 30] + v * ch[b + 39]
+        l10 = ch[b + 6] + s * ch[b + 31] + v * ch[b + 40]
+        l11 = ch[b + 7] + s * ch[b + 32] + v * ch[b + 41]
+        l12 = ch[b + 8] + s * ch[b + 33] + v * ch[b + 42]
+        l20 = ch[b + 9] + s * ch[b + 34] + v * ch[b + 43]
+        l21 = ch[b + 10] + s * ch[b + 35] + v * ch[b + 44]
+        l22 = ch[b + 11] + s * ch[b + 36] + v * ch[b + 45]
+        # R = R_prev L
+        r00, r01, r02, r10, r11, r12, r20, r21, r22 = (
+            r00 * l00 + r01 * l10 + r02 * l20, r00 * l01 + r01 * l11 + r02 * l21,
+            r00 * l02 + r01 * l12 + r02 * l22,
+            r10 * l00 + r11 * l10 + r12 * l20, r10 * l01 + r11 * l11 + r12 * l21,
+            r10 * l02 + r11 * l12 + r12 * l22,
+            r20 * l00 + r21 * l10 + r22 * l20, r20 * l01 + r21 * l11 + r22 * l21,
+            r20 * l02 + r21 * l12 + r22 * l22)
         R[i, 0, 0], R[i, 0, 1], R[i, 0, 2] = r00, r01, r02
         R[i, 1, 0], R[i, 1, 1], R[i, 1, 2] = r10, r11, r12
         R[i, 2, 0], R[i, 2, 1], R[i, 2, 2] = r20, r21, r22
@@ -227,19 +233,32 @@ def _body_inertias(ch, n, R, o, I6):
         c2 = o[i, 2] + R[i, 2, 0] * cl0 + R[i, 2, 1] * cl1 + R[i, 2, 2] * cl2
         I6[i, 0] = m
         I6[i, 1], I6[i, 2], I6[i, 3] = m * c0, m * c1, m * c2
-        cc = c0 * c0 + c1 * c1 + c2 * c2
-        cv = (c0, c1, c2)
-        for r in range(3):
-            # (R Ic)[r, :]
-            t0 = R[i, r, 0] * ch[b + 19] + R[i, r, 1] * ch[b + 22] + R[i, r, 2] * ch[b + 25]
-            t1 = R[i, r, 0] * ch[b + 20] + R[i, r, 1] * ch[b + 23] + R[i, r, 2] * ch[b + 26]
-            t2 = R[i, r, 0] * ch[b + 21] + R[i, r, 1] * ch[b + 24] + R[i, r, 2] * ch[b + 27]
-            for col in range(3):
-                val = t0 * R[i, col, 0] + t1 * R[i, col, 1] + t2 * R[i, col, 2]
-                val -= m * cv[r] * cv[col]
-                if r == col:
-                    val += m * cc
-                I6[i, 4 + 3 * r + col] = val
+        r00, r01, r02 = R[i, 0, 0], R[i, 0, 1], R[i, 0, 2]
+        r10, r11, r12 = R[i, 1, 0], R[i, 1, 1], R[i, 1, 2]
+        r20, r21, r22 = R[i, 2, 0], R[i, 2, 1], R[i, 2, 2]
+        j00, j01, j02 = ch[b + 19], ch[b + 20], ch[b + 21]
+        j11, j12, j22 = ch[b + 23], ch[b + 24], ch[b + 27]  # I_c symmetric
+        # T = R I_c
+        t00 = r00 * j00 + r01 * j01 + r02 * j02
+        t01 = r00 * j01 + r01 * j11 + r02 * j12
+        t02 = r00 * j02 + r01 * j12 + r02 * j22
+        t10 = r10 * j00 + r11 * j01 + r12 * j02
+        t11 = r10 * j01 + r11 * j11 + r12 * j12
+        t12 = r10 * j02 + r11 * j12 + r12 * j22
+        t20 = r20 * j00 + r21 * j01 + r22 * j02
+        t21 = r20 * j01 + r21 * j11 + r22 * j12
+        t22 = r20 * j02 + r21 * j12 + r22 * j22
+        # I_O = T R^T + m (|c|^2 1 - c c^T), symmetric
+        mc0, mc1, mc2 = m * c0, m * c1, m * c2
+        a00 = t00 * r00 + t01 * r01 + t02 * r02 + mc1 * c1 + mc2 * c2
+        a01 = t00 * r10 + t01 * r11 + t02 * r12 - mc0 * c1
+        a02 = t00 * r20 + t01 * r21 + t02 * r22 - mc0 * c2
+        a11 = t10 * r10 + t11 * r11 + t12 * r12 + mc0 * c0 + mc2 * c2
+        a12 = t10 * r20 + t11 * r21 + t12 * r22 - mc1 * c2
+        a22 = t20 * r20 + t21 * r21 + t22 * r22 + mc0 * c0 + mc1 * c1
+        I6[i, 4], I6[i, 5], I6[i, 6] = a00, a01, a02
+        I6[i, 7], I6[i, 8], I6[i, 9] = a01, a11, a12
+        I6[i, 10], I6[i, 11], I6[i, 12] = a02, a12, a22
 
 
 @_jit
@@ -411,11 +430,33 @@ def chain_gravity_jacobian(ch, n, z, w, G):
 
 
 @_jit
-def chain_aba(ch, n, o, z, I6, qd, tau, qdd, IA, pA, cb, U, du, wk):
+def _s6_mv(P, i, x0, x1, x2, x3, x4, x5):
+    """``P[i] x`` (6 scalars) for the symmetric 6 x 6 ``P[i]`` packed as its upper
+    triangle row by row (21 numbers)."""
+    y0 = (P[i, 0] * x0 + P[i, 1] * x1 + P[i, 2] * x2
+          + P[i, 3] * x3 + P[i, 4] * x4 + P[i, 5] * x5)
+    y1 = (P[i, 1] * x0 + P[i, 6] * x1 + P[i, 7] * x2
+          + P[i, 8] * x3 + P[i, 9] * x4 + P[i, 10] * x5)
+    y2 = (P[i, 2] * x0 + P[i, 7] * x1 + P[i, 11] * x2
+          + P[i, 12] * x3 + P[i, 13] * x4 + P[i, 14] * x5)
+    y3 = (P[i, 3] * x0 + P[i, 8] * x1 + P[i, 12] * x2
+          + P[i, 15] * x3 + P[i, 16] * x4 + P[i, 17] * x5)
+    y4 = (P[i, 4] * x0 + P[i, 9] * x1 + P[i, 13] * x2
+          + P[i, 16] * x3 + P[i, 18] * x4 + P[i, 19] * x5)
+    y5 = (P[i, 5] * x0 + P[i, 10] * x1 + P[i, 14] * x2
+          + P[i, 17] * x3 + P[i, 19] * x4 + P[i, 20] * x5)
+    return y0, y1, y2, y3, y4, y5
+
+
+@_jit
+def chain_aba(ch, n, o, z, I6, qd, tau, qdd, IA, pA, cb, U, du):
     """Forward dynamics ``qdd = M^{-1} (tau - C qd - g)`` (n,) by the articulated-body
     algorithm in base coordinates (no frame transforms), in place, after the kinematics.
 
-    Work space: ``IA`` (n, 6, 6), ``pA``, ``cb``, ``U`` (n, 6), ``du`` (n, 2), ``wk`` (2, 6).
+    Featherstone (2008) §7.3 with every spatial quantity at the base origin: the
+    articulated inertias are symmetric, kept packed (:func:`_s6_mv`), and each 6-vector
+    is six scalars (no small-array products).  Work space: ``IA`` (n, 21), ``pA``,
+    ``cb``, ``U`` (n, 6), ``du`` (n, 2).
     """
     b = CHAIN_STRIDE * n
     v0 = v1 = v2 = w0 = w1 = w2 = 0.0
@@ -427,12 +468,14 @@ def chain_aba(ch, n, o, z, I6, qd, tau, qdd, IA, pA, cb, U, du, wk):
         v0, v1, v2 = v0 + s0 * d, v1 + s1 * d, v2 + s2 * d
         w0, w1, w2 = w0 + zx * d, w1 + zy * d, w2 + zz * d
         sv0, sv1, sv2, sw0, sw1, sw2 = s0 * d, s1 * d, s2 * d, zx * d, zy * d, zz * d
+        # velocity-product acceleration c_i = v_i x (S_i qd_i)
         cb[i, 0] = w1 * sv2 - w2 * sv1 + v1 * sw2 - v2 * sw1
         cb[i, 1] = w2 * sv0 - w0 * sv2 + v2 * sw0 - v0 * sw2
         cb[i, 2] = w0 * sv1 - w1 * sv0 + v0 * sw1 - v1 * sw0
         cb[i, 3] = w1 * sw2 - w2 * sw1
         cb[i, 4] = w2 * sw0 - w0 * sw2
         cb[i, 5] = w0 * sw1 - w1 * sw0
+        # bias force p_i = v_i x* I_i v_i
         h0, h1, h2, l0, l1, l2 = _inertia_times(I6, i, v0, v1, v2, w0, w1, w2)
         pA[i, 0] = w1 * h2 - w2 * h1
         pA[i, 1] = w2 * h0 - w0 * h2
@@ -440,58 +483,76 @@ def chain_aba(ch, n, o, z, I6, qd, tau, qdd, IA, pA, cb, U, du, wk):
         pA[i, 3] = w1 * l2 - w2 * l1 + v1 * h2 - v2 * h1
         pA[i, 4] = w2 * l0 - w0 * l2 + v2 * h0 - v0 * h2
         pA[i, 5] = w0 * l1 - w1 * l0 + v0 * h1 - v1 * h0
-        m, hx, hy, hz = I6[i, 0], I6[i, 1], I6[i, 2], I6[i, 3]
-        for r in range(3):
-            for c in range(3):
-                IA[i, r, c] = m if r == c else 0.0
-                IA[i, 3 + r, 3 + c] = I6[i, 4 + 3 * r + c]
-        IA[i, 0, 3], IA[i, 0, 4], IA[i, 0, 5] = 0.0, hz, -hy
-        IA[i, 1, 3], IA[i, 1, 4], IA[i, 1, 5] = -hz, 0.0, hx
-        IA[i, 2, 3], IA[i, 2, 4], IA[i, 2, 5] = hy, -hx, 0.0
-        for r in range(3):
-            for c in range(3):
-                IA[i, 3 + r, c] = IA[i, c, 3 + r]
-    sv, a = wk[0], wk[1]
+    # the last body's articulated inertia is its rigid-body inertia
+    # [[m 1, -[h]x], [[h]x, I_O]], packed; the others' are written by their child
+    i = n - 1
+    m, hx, hy, hz = I6[i, 0], I6[i, 1], I6[i, 2], I6[i, 3]
+    IA[i, 0], IA[i, 1], IA[i, 2], IA[i, 3], IA[i, 4], IA[i, 5] = m, 0.0, 0.0, 0.0, hz, -hy
+    IA[i, 6], IA[i, 7], IA[i, 8], IA[i, 9], IA[i, 10] = m, 0.0, -hz, 0.0, hx
+    IA[i, 11], IA[i, 12], IA[i, 13], IA[i, 14] = m, hy, -hx, 0.0
+    IA[i, 15], IA[i, 16], IA[i, 17] = I6[i, 4], I6[i, 5], I6[i, 6]
+    IA[i, 18], IA[i, 19], IA[i, 20] = I6[i, 8], I6[i, 9], I6[i, 12]
     for i in range(n - 1, -1, -1):
         zx, zy, zz = z[i, 0], z[i, 1], z[i, 2]
         ox, oy, oz = o[i, 0], o[i, 1], o[i, 2]
-        sv[0], sv[1], sv[2] = oy * zz - oz * zy, oz * zx - ox * zz, ox * zy - oy * zx
-        sv[3], sv[4], sv[5] = zx, zy, zz
-        d = 0.0
-        u = tau[i]
-        for r in range(6):
-            s = 0.0
-            for c in range(6):
-                s += IA[i, r, c] * sv[c]
-            U[i, r] = s
-            d += sv[r] * s
-            u -= sv[r] * pA[i, r]
-        dinv = 1.0 / d
-        du[i, 0], du[i, 1] = dinv, u
+        s0, s1, s2 = oy * zz - oz * zy, oz * zx - ox * zz, ox * zy - oy * zx
+        u0, u1, u2, u3, u4, u5 = _s6_mv(IA, i, s0, s1, s2, zx, zy, zz)  # U = IA S
+        U[i, 0], U[i, 1], U[i, 2], U[i, 3], U[i, 4], U[i, 5] = u0, u1, u2, u3, u4, u5
+        dinv = 1.0 / (s0 * u0 + s1 * u1 + s2 * u2 + zx * u3 + zy * u4 + zz * u5)
+        uu = tau[i] - (s0 * pA[i, 0] + s1 * pA[i, 1] + s2 * pA[i, 2] + zx * pA[i, 3]
+                       + zy * pA[i, 4] + zz * pA[i, 5])
+        du[i, 0], du[i, 1] = dinv, uu
         if i > 0:
-            ud = u * dinv
-            for r in range(6):
-                s = pA[i, r] + U[i, r] * ud
-                for c in range(6):
-                    ia = IA[i, r, c] - U[i, r] * U[i, c] * dinv
-                    IA[i - 1, r, c] += ia
-                    s += ia * cb[i, c]
-                pA[i - 1, r] += s
-    a[0], a[1], a[2] = -ch[b + 12], -ch[b + 13], -ch[b + 14]
-    a[3] = a[4] = a[5] = 0.0
+            e0, e1, e2, e3, e4, e5 = u0 * dinv, u1 * dinv, u2 * dinv, u3 * dinv, u4 * dinv, \
+                u5 * dinv
+            c0, c1, c2, c3, c4, c5 = cb[i, 0], cb[i, 1], cb[i, 2], cb[i, 3], cb[i, 4], cb[i, 5]
+            # p_{i-1} += p_i + IA^a_i c_i + U_i u_i / d_i, IA^a_i = IA_i - U_i U_i^T / d_i
+            y0, y1, y2, y3, y4, y5 = _s6_mv(IA, i, c0, c1, c2, c3, c4, c5)
+            r = uu - (u0 * c0 + u1 * c1 + u2 * c2 + u3 * c3 + u4 * c4 + u5 * c5)
+            pA[i - 1, 0] += pA[i, 0] + y0 + e0 * r
+            pA[i - 1, 1] += pA[i, 1] + y1 + e1 * r
+            pA[i - 1, 2] += pA[i, 2] + y2 + e2 * r
+            pA[i - 1, 3] += pA[i, 3] + y3 + e3 * r
+            pA[i - 1, 4] += pA[i, 4] + y4 + e4 * r
+            pA[i - 1, 5] += pA[i, 5] + y5 + e5 * r
+            # IA_{i-1} = rigid inertia of body i-1 + IA^a_i (upper triangle)
+            j = i - 1
+            m, hx, hy, hz = I6[j, 0], I6[j, 1], I6[j, 2], I6[j, 3]
+            IA[j, 0] = m + IA[i, 0] - u0 * e0
+            IA[j, 1] = IA[i, 1] - u0 * e1
+            IA[j, 2] = IA[i, 2] - u0 * e2
+            IA[j, 3] = IA[i, 3] - u0 * e3
+            IA[j, 4] = hz + IA[i, 4] - u0 * e4
+            IA[j, 5] = IA[i, 5] - u0 * e5 - hy
+            IA[j, 6] = m + IA[i, 6] - u1 * e1
+            IA[j, 7] = IA[i, 7] - u1 * e2
+            IA[j, 8] = IA[i, 8] - u1 * e3 - hz
+            IA[j, 9] = IA[i, 9] - u1 * e4
+            IA[j, 10] = hx + IA[i, 10] - u1 * e5
+            IA[j, 11] = m + IA[i, 11] - u2 * e2
+            IA[j, 12] = hy + IA[i, 12] - u2 * e3
+            IA[j, 13] = IA[i, 13] - u2 * e4 - hx
+            IA[j, 14] = IA[i, 14] - u2 * e5
+            IA[j, 15] = I6[j, 4] + IA[i, 15] - u3 * e3
+            IA[j, 16] = I6[j, 5] + IA[i, 16] - u3 * e4
+            IA[j, 17] = I6[j, 6] + IA[i, 17] - u3 * e5
+            IA[j, 18] = I6[j, 8] + IA[i, 18] - u4 * e4
+            IA[j, 19] = I6[j, 9] + IA[i, 19] - u4 * e5
+            IA[j, 20] = I6[j, 12] + IA[i, 20] - u5 * e5
+    a0, a1, a2 = -ch[b + 12], -ch[b + 13], -ch[b + 14]
+    a3 = a4 = a5 = 0.0
     for i in range(n):
+        a0, a1, a2 = a0 + cb[i, 0], a1 + cb[i, 1], a2 + cb[i, 2]
+        a3, a4, a5 = a3 + cb[i, 3], a4 + cb[i, 4], a5 + cb[i, 5]
+        acc = (du[i, 1] - (U[i, 0] * a0 + U[i, 1] * a1 + U[i, 2] * a2 + U[i, 3] * a3
+                           + U[i, 4] * a4 + U[i, 5] * a5)) * du[i, 0]
+        qdd[i] = acc
         zx, zy, zz = z[i, 0], z[i, 1], z[i, 2]
         ox, oy, oz = o[i, 0], o[i, 1], o[i, 2]
-        sv[0], sv[1], sv[2] = oy * zz - oz * zy, oz * zx - ox * zz, ox * zy - oy * zx
-        sv[3], sv[4], sv[5] = zx, zy, zz
-        s = 0.0
-        for r in range(6):
-            a[r] += cb[i, r]
-            s += U[i, r] * a[r]
-        acc = (du[i, 1] - s) * du[i, 0]
-        qdd[i] = acc
-        for r in range(6):
-            a[r] += sv[r] * acc
+        a0 += (oy * zz - oz * zy) * acc
+        a1 += (oz * zx - ox * zz) * acc
+        a2 += (ox * zy - oy * zx) * acc
+        a3, a4, a5 = a3 + zx * acc, a4 + zy * acc, a5 + zz * acc
 
 
 @_jit
@@ -605,9 +666,8 @@ class ChainDynamics:
         _, o, z, _, _, I6 = self._kin(q)
         out = np.empty(n)
         chain_aba(self.chain, n, o, z, I6, np.asarray(qd, dtype=np.float64),
-                  np.asarray(tau, dtype=np.float64), out, np.empty((n, 6, 6)),
-                  np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 2)),
-                  np.empty((2, 6)))
+                  np.asarray(tau, dtype=np.float64), out, np.empty((n, 21)),
+                  np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 2)))
         return out
 
     def forward_dynamics(self, q, qd, tau) -> np.ndarray:

@@ -6,7 +6,7 @@ checks the two trajectories agree to 1e-9):
 
 * plant (4.1)-(4.5) per joint: ``tau = K (theta - q) + D (thetad - qd)``,
   ``qdd = M^{-1} (tau + J^T f - C qd - g)`` by the compiled chain
-  (:mod:`impedance_pbd.robots._chain`: RNEA, CRBA, Cholesky),
+  (:mod:`impedance_pbd.robots._chain`: the articulated-body algorithm),
   ``thetadd = (tau_m - tau_f(thetad) - tau) / B``;
 * contact: a plane with Kelvin-Voigt or Hunt-Crossley normal force and
   regularised Coulomb friction; the virtual hand's spring-damper;
@@ -18,7 +18,15 @@ checks the two trajectories agree to 1e-9):
   :data:`impedance_pbd.simulation.DORMAND_PRINCE`.
 
 One numba specialisation (every argument a float64/int64 array of fixed rank,
-optional inputs as flags plus dummy arrays), cached on disk.
+optional inputs as flags plus dummy arrays), cached on disk.  numba's cache checks
+only this file's time stamp, not that of :mod:`impedance_pbd.robots._chain`, whose
+kernels are compiled into this one: after editing the chain alone, delete this
+module's ``__pycache__/_nlink_kernel*`` entries (or touch this file).
+
+Speed (docs/theory.md §3.4, §4.8): the step loop allocates nothing and creates no
+array views, so it runs without reference counting; q_bar(theta) by chord-Newton
+steps with the previous call's LU of ``I + K^{-1} dg/dq``; the null-space projector
+from one Cholesky factor of ``Jt Jt^T`` per call.
 """
 
 from __future__ import annotations
@@ -50,8 +58,11 @@ FLAG_INDEX = {name: i for i, name in enumerate((
 
 
 @_jit
-def _solve_lu(n, A, B, m):
-    """Solve ``A X = B`` in place (A (n, n) overwritten, B (n, m) becomes X), partial pivoting."""
+def _lu_factor(n, A, piv):
+    """``P A = L U`` in place (unit ``L`` below the diagonal, ``U`` on and above), partial
+    pivoting; ``piv`` (n,) int64 receives the rows of ``A`` in pivot order."""
+    for i in range(n):
+        piv[i] = i
     for c in range(n):
         p = c
         big = abs(A[c, c])
@@ -62,87 +73,139 @@ def _solve_lu(n, A, B, m):
         if p != c:
             for k in range(n):
                 A[c, k], A[p, k] = A[p, k], A[c, k]
-            for k in range(m):
-                B[c, k], B[p, k] = B[p, k], B[c, k]
+            piv[c], piv[p] = piv[p], piv[c]
         for r in range(c + 1, n):
             f = A[r, c] / A[c, c]
-            if f != 0.0:
-                for k in range(c + 1, n):
-                    A[r, k] -= f * A[c, k]
-                for k in range(m):
-                    B[r, k] -= f * B[c, k]
-    for c in range(n - 1, -1, -1):
-        for k in range(m):
-            s = B[c, k]
-            for j in range(c + 1, n):
-                s -= A[c, j] * B[j, k]
-            B[c, k] = s / A[c, c]
+            A[r, c] = f
+            for k in range(c + 1, n):
+                A[r, k] -= f * A[c, k]
 
 
 @_jit
-def _project(n, m, Bm, S, v, out, Y):
-    """``out = v - Jt^T (Jt Jt^T)^{-1} Jt v`` with ``Jt^T = Bm[:, :m]`` and ``S[:m, :m] =
-    Jt Jt^T`` (copied into ``Y`` for the elimination)."""
+def _lu_solve(n, A, piv, b, x):
+    """``x = A^{-1} b`` (n,) from :func:`_lu_factor`'s ``A``, ``piv``."""
+    for i in range(n):
+        s = b[piv[i]]
+        for k in range(i):
+            s -= A[i, k] * x[k]
+        x[i] = s
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= A[i, k] * x[k]
+        x[i] = s / A[i, i]
+
+
+@_jit
+def _lu_solve_t(n, A, piv, B, m, y):
+    """``B = A^{-T} B`` in place (B (n, m), m <= 6) from :func:`_lu_factor`'s ``A``,
+    ``piv``; ``y`` (n, 6) is work space.  ``A^T = U^T L^T P``: forward with ``U^T``,
+    backward with ``L^T``, then the rows back through ``piv`` (all columns at once)."""
+    for i in range(n):
+        for k in range(m):
+            y[i, k] = B[i, k]
+        for j in range(i):
+            f = A[j, i]
+            for k in range(m):
+                y[i, k] -= f * y[j, k]
+        d = A[i, i]
+        for k in range(m):
+            y[i, k] /= d
+    for i in range(n - 1, -1, -1):
+        for j in range(i + 1, n):
+            f = A[j, i]
+            for k in range(m):
+                y[i, k] -= f * y[j, k]
+    for i in range(n):
+        for k in range(m):
+            B[piv[i], k] = y[i, k]
+
+
+@_jit
+def _gram_cholesky(n, m, Bm, L):
+    """Lower Cholesky factor ``L[:m, :m]`` of ``Jt Jt^T`` with ``Jt^T = Bm[:, :m]`` (n, m)."""
     for a in range(m):
-        for b in range(m):
-            Y[a, b] = S[a, b]
+        for b in range(a + 1):
+            s = 0.0
+            for i in range(n):
+                s += Bm[i, a] * Bm[i, b]
+            for k in range(b):
+                s -= L[a, k] * L[b, k]
+            L[a, b] = np.sqrt(s) if a == b else s / L[b, b]
+
+
+@_jit
+def _project_chol(n, m, Bm, L, v, out, y):
+    """``out = v - Jt^T (Jt Jt^T)^{-1} Jt v`` (n,) from :func:`_gram_cholesky`'s ``L``;
+    ``y`` (m,) is work space."""
+    for a in range(m):
         s = 0.0
         for i in range(n):
             s += Bm[i, a] * v[i]
-        Y[a, 6] = s
-    _solve_lu(m, Y[:, :m], Y[:, 6:], 1)
+        for k in range(a):
+            s -= L[a, k] * y[k]
+        y[a] = s / L[a, a]
+    for a in range(m - 1, -1, -1):
+        s = y[a]
+        for k in range(a + 1, m):
+            s -= L[k, a] * y[k]
+        y[a] = s / L[a, a]
     for i in range(n):
         s = 0.0
         for a in range(m):
-            s += Bm[i, a] * Y[a, 6]
+            s += Bm[i, a] * y[a]
         out[i] = v[i] - s
 
 
 @_jit
 def _quat_error(R, Rr):
-    """Unit quaternion (eta, eps) of ``Rr^T R`` with eta >= 0 (Shepperd), as
-    :func:`impedance_pbd.control.quaternion_error`."""
-    Re = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            Re[i, j] = Rr[0, i] * R[0, j] + Rr[1, i] * R[1, j] + Rr[2, i] * R[2, j]
-    tr = Re[0, 0] + Re[1, 1] + Re[2, 2]
+    """Unit quaternion ``(eta, eps0, eps1, eps2)`` of ``Rr^T R`` with eta >= 0 (Shepperd),
+    as :func:`impedance_pbd.control.quaternion_error`."""
+    e00 = Rr[0, 0] * R[0, 0] + Rr[1, 0] * R[1, 0] + Rr[2, 0] * R[2, 0]
+    e01 = Rr[0, 0] * R[0, 1] + Rr[1, 0] * R[1, 1] + Rr[2, 0] * R[2, 1]
+    e02 = Rr[0, 0] * R[0, 2] + Rr[1, 0] * R[1, 2] + Rr[2, 0] * R[2, 2]
+    e10 = Rr[0, 1] * R[0, 0] + Rr[1, 1] * R[1, 0] + Rr[2, 1] * R[2, 0]
+    e11 = Rr[0, 1] * R[0, 1] + Rr[1, 1] * R[1, 1] + Rr[2, 1] * R[2, 1]
+    e12 = Rr[0, 1] * R[0, 2] + Rr[1, 1] * R[1, 2] + Rr[2, 1] * R[2, 2]
+    e20 = Rr[0, 2] * R[0, 0] + Rr[1, 2] * R[1, 0] + Rr[2, 2] * R[2, 0]
+    e21 = Rr[0, 2] * R[0, 1] + Rr[1, 2] * R[1, 1] + Rr[2, 2] * R[2, 1]
+    e22 = Rr[0, 2] * R[0, 2] + Rr[1, 2] * R[1, 2] + Rr[2, 2] * R[2, 2]
+    tr = e00 + e11 + e22
     best, i = tr, 0
-    for a in range(3):
-        if Re[a, a] > best:
-            best, i = Re[a, a], a + 1
-    eps = np.zeros(3)
+    if e00 > best:
+        best, i = e00, 1
+    if e11 > best:
+        best, i = e11, 2
+    if e22 > best:
+        best, i = e22, 3
     if i == 0:
         eta = 0.5 * np.sqrt(max(1.0 + tr, 0.0))
         s = 0.25 / eta
-        eps[0] = s * (Re[2, 1] - Re[1, 2])
-        eps[1] = s * (Re[0, 2] - Re[2, 0])
-        eps[2] = s * (Re[1, 0] - Re[0, 1])
+        x, y, zq = s * (e21 - e12), s * (e02 - e20), s * (e10 - e01)
+    elif i == 1:
+        x = 0.5 * np.sqrt(max(1.0 + 2.0 * e00 - tr, 0.0))
+        s = 0.25 / x
+        eta, y, zq = s * (e21 - e12), s * (e10 + e01), s * (e20 + e02)
+    elif i == 2:
+        y = 0.5 * np.sqrt(max(1.0 + 2.0 * e11 - tr, 0.0))
+        s = 0.25 / y
+        eta, zq, x = s * (e02 - e20), s * (e21 + e12), s * (e01 + e10)
     else:
-        a = i - 1
-        b, c = (a + 1) % 3, (a + 2) % 3
-        ea = 0.5 * np.sqrt(max(1.0 + 2.0 * Re[a, a] - tr, 0.0))
-        s = 0.25 / ea
-        eta = s * (Re[c, b] - Re[b, c])
-        eps[a] = ea
-        eps[b] = s * (Re[b, a] + Re[a, b])
-        eps[c] = s * (Re[c, a] + Re[a, c])
+        zq = 0.5 * np.sqrt(max(1.0 + 2.0 * e22 - tr, 0.0))
+        s = 0.25 / zq
+        eta, x, y = s * (e10 - e01), s * (e02 + e20), s * (e12 + e21)
     if eta < 0.0:
-        eta = -eta
-        for a in range(3):
-            eps[a] = -eps[a]
-    return eta, eps
-
-
+        return -eta, -x, -y, -zq
+    return eta, x, y, zq
 
 
 @_jit
-def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr_all, xdr_all, Ks, Ds, Rr,
-             tau_m, R, o, z, xe, Re, I6, gq, w, G, J, A, Bm, u, qb, qn, wv, P, Y, S):
+def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, qr, sr, cr, sq, cq, tau, xr_all, xdr_all, Ks,
+             Ds, Rr, tau_m, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, W6, u, qb, qn, wv,
+             P, Y, S):
     """Motor torque of the law at step ``k`` + fraction ``c`` (cartesian_input_n and
     motor_torque_n, clipped to the torque limit), into ``tau_m``."""
     N = xr_all.shape[0]
-    K = jp[0]
     # q_bar(theta): fixed point q = theta - K^{-1} g(q) (5.10)-(5.11); the convergent
     # iteration starts from the previous call's q_bar (qb holds it; same fixed point)
     # (qb[n:] the theta of that call: the guess q_bar + theta - theta_prev)
@@ -154,48 +217,76 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr_all, xdr_all, Ks, Ds
             qb[i] += th[i] - qb[n + i]
     for i in range(n):
         qb[n + i] = th[i]
-    st, ct, sq, cq = wv[6:6 + n], wv[6 + n:6 + 2 * n], wv[6 + 2 * n:6 + 3 * n], wv[6 + 3 * n:]
-    for i in range(n):
-        st[i], ct[i] = np.sin(th[i]), np.cos(th[i])
-    n_it = 100 if fl[3] < 0 else fl[3]
-    for _ in range(n_it):
-        shifted_sin_cos(n, st, ct, th, qb, sq, cq)
+    # sines and cosines (sq, cq) of the iterates by angle addition from those of the
+    # step's link angles ``qr`` (``sr``, ``cr``), which q_bar is near (K^{-1} tau away);
+    # no array views in the loop (each would cost reference counting)
+    if fl[3] < 0:
+        # to convergence: a chord-Newton step q -= A_prev^{-1} (q - theta + K^{-1} g(q))
+        # with the previous call's A = I + K^{-1} dg/dq (LU in Af, piv; plain fixed point
+        # before the first); stop when the step is below 1e-14 rad (the reference's test)
+        # with the kinematics of the last evaluation (q_bar to 1e-14)
+        done = False
+        for _ in range(100):
+            shifted_sin_cos(n, sr, cr, qr, qb, sq, cq)
+            chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
+            _body_masses(ch, n, R, o, I6)
+            chain_gravity(ch, n, o, z, I6, gq, w)
+            for i in range(n):
+                u[i] = qb[i] - th[i] + gq[i] * jp[8, i]
+            if piv[0] >= 0:
+                _lu_solve(n, Af, piv, u, qn)
+            else:
+                for i in range(n):
+                    qn[i] = u[i]
+            big = 0.0
+            for i in range(n):
+                big = max(big, abs(qn[i]))
+            if big < 1e-14:
+                done = True
+                break
+            for i in range(n):
+                qb[i] -= qn[i]
+        if not done:
+            shifted_sin_cos(n, sr, cr, qr, qb, sq, cq)
+            chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
+            _body_masses(ch, n, R, o, I6)
+            chain_gravity(ch, n, o, z, I6, gq, w)
+    else:
+        # a fixed number of plain fixed-point iterations (gravity_iterations), as the
+        # reference
+        for _ in range(fl[3]):
+            shifted_sin_cos(n, sr, cr, qr, qb, sq, cq)
+            chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
+            _body_masses(ch, n, R, o, I6)
+            chain_gravity(ch, n, o, z, I6, gq, w)
+            for i in range(n):
+                qb[i] = th[i] - gq[i] / jp[0, i]
+        shifted_sin_cos(n, sr, cr, qr, qb, sq, cq)
         chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
         _body_masses(ch, n, R, o, I6)
         chain_gravity(ch, n, o, z, I6, gq, w)
-        dmax, dmin = -np.inf, np.inf
-        for i in range(n):
-            qn[i] = th[i] - gq[i] / K[i]
-            d = qn[i] - qb[i]
-            dmax = max(dmax, d)
-            dmin = min(dmin, d)
-            qb[i] = qn[i]
-        if fl[3] < 0 and max(dmax, -dmin) < 1e-14:
-            break
-    shifted_sin_cos(n, st, ct, th, qb, sq, cq)
-    chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
-    _body_masses(ch, n, R, o, I6)
-    chain_gravity(ch, n, o, z, I6, gq, w)
     for i in range(n):
         u[i] = gq[i]
     if fl[0] == 1:
         chain_gravity_jacobian(ch, n, z, w, G)
         chain_jacobian(n, o, z, xe, J)
-        # J_bar = J A^{-1}, A = I + K^{-1} G: solve A^T J_bar^T = J^T
+        # J_bar = J A^{-1}, A = I + K^{-1} G: J_bar^T = A^{-T} J^T; A's LU is kept for
+        # the next call's chord steps
         for i in range(n):
             for j in range(n):
-                A[j, i] = G[i, j] / K[i] + (1.0 if i == j else 0.0)
+                Af[i, j] = G[i, j] * jp[8, i] + (1.0 if i == j else 0.0)
             for r in range(6):
                 Bm[i, r] = J[r, i]
-        _solve_lu(n, A, Bm, 6)  # Bm = J_bar^T (n, 6)
+        _lu_factor(n, Af, piv)
+        _lu_solve_t(n, Af, piv, Bm, 6, W6)  # Bm = J_bar^T (n, 6)
         for r in range(6):
             s = 0.0
             for i in range(n):
                 s += Bm[i, r] * thd[i]
             wv[r] = s
         kk = min(k + 1, N - 1)
-        F = S[2]  # the wrench [F; m] (6,)
-        F[3] = F[4] = F[5] = 0.0
+        # S[2]: the wrench [F; m] (6,)
+        S[2, 3] = S[2, 4] = S[2, 5] = 0.0
         for a in range(3):
             S[0, a] = xe[a] - (xr_all[k, a] + c * (xr_all[kk, a] - xr_all[k, a]))
             xd_a = 0.0
@@ -214,42 +305,37 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr_all, xdr_all, Ks, Ds
                 else:
                     dx = g33[1, a, b]
                 s += -kx * S[0, b] - dx * S[1, b]
-            F[a] = s
+            S[2, a] = s
         if fl[4] == 1:
-            eta, eps = _quat_error(Re, Rr)
-            ke = S[3]
+            eta, ex, ey, ez = _quat_error(Re, Rr)
             for a in range(3):
-                ke[a] = g33[2, a, 0] * eps[0] + g33[2, a, 1] * eps[1] + g33[2, a, 2] * eps[2]
+                S[3, a] = g33[2, a, 0] * ex + g33[2, a, 1] * ey + g33[2, a, 2] * ez
             # t = 2 (eta I - [eps]) K_o eps
-            t0 = 2.0 * (eta * ke[0] - (eps[1] * ke[2] - eps[2] * ke[1]))
-            t1 = 2.0 * (eta * ke[1] - (eps[2] * ke[0] - eps[0] * ke[2]))
-            t2 = 2.0 * (eta * ke[2] - (eps[0] * ke[1] - eps[1] * ke[0]))
+            k0, k1, k2 = S[3, 0], S[3, 1], S[3, 2]
+            t0 = 2.0 * (eta * k0 - (ey * k2 - ez * k1))
+            t1 = 2.0 * (eta * k1 - (ez * k0 - ex * k2))
+            t2 = 2.0 * (eta * k2 - (ex * k1 - ey * k0))
             for a in range(3):
-                F[3 + a] = (-(Re[a, 0] * t0 + Re[a, 1] * t1 + Re[a, 2] * t2)
+                S[2, 3 + a] = (-(Re[a, 0] * t0 + Re[a, 1] * t1 + Re[a, 2] * t2)
                             - (g33[3, a, 0] * wv[3] + g33[3, a, 1] * wv[4]
                                + g33[3, a, 2] * wv[5]))
         for i in range(n):
             s = 0.0
             for r in range(6):
-                s += Bm[i, r] * F[r]
+                s += Bm[i, r] * S[2, r]
             u[i] += s
         if fl[5] == 1:
             # P v = v - Jt^T (Jt Jt^T)^{-1} Jt v with Jt = J_bar[:m] (never formed)
             m = 6 if fl[4] == 1 else 3
-            for a in range(m):
-                for b in range(m):
-                    s = 0.0
-                    for i in range(n):
-                        s += Bm[i, a] * Bm[i, b]
-                    S[a, b] = s
-            _project(n, m, Bm, S, thd, qn, Y)
+            _gram_cholesky(n, m, Bm, Y)
+            _project_chol(n, m, Bm, Y, thd, qn, wv)  # wv[:m] work (task velocity used)
             for i in range(n):
                 qn[i] = -gn[1, i] * qn[i]
                 if fl[6] == 1:
                     qn[i] -= gn[0, i] * (th[i] - gn[2, i])
-            _project(n, m, Bm, S, qn, P[0], Y)
+            _project_chol(n, m, Bm, Y, qn, P, wv)
             for i in range(n):
-                u[i] += P[0, i]
+                u[i] += P[i]
     for i in range(n):
         r = jp[3, i]
         v = r * u[i] + (1.0 - r) * tau[i]
@@ -293,59 +379,87 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
     ``out_n`` (6, N, n): q, qd, theta, thetad, tau, tau_m; ``out_3`` (4, N, 3): x, xd,
     f_env, f_hand; ``rot`` (N, 3, 3); ``f_n`` (N,).
     """
-    N = xr.shape[0]
     ny = 4 * n
     R, o, z = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 3))
     xe, Re, I6 = np.empty(3), np.empty((3, 3)), np.empty((n, 13))
     h = np.empty(n)
     gq, w, G, J = np.empty(n), np.empty((n, 3)), np.empty((n, n)), np.empty((6, n))
-    A, Bm, u, qn = np.empty((n, n)), np.empty((n, 6)), np.empty(n), np.empty(n)
+    Af, Bm, u, qn = np.empty((n, n)), np.empty((n, 6)), np.empty(n), np.empty(n)
+    piv = np.full(n, -1, dtype=np.int64)  # A's LU pivots; -1: no factor yet
+    W6 = np.empty((n, 6))
     qb = np.full(2 * n, np.nan)  # q_bar and theta of the previous control call
-    IA, pA, cA, UA, du = (np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6)),
+    IA, pA, cA, UA, du = (np.empty((n, 21)), np.empty((n, 6)), np.empty((n, 6)),
                           np.empty((n, 6)), np.empty((n, 2)))
-    # wv: the task velocity (6) then sin/cos of theta and of q_bar's iterates (4 n)
-    wv, P, Y, S = np.empty(6 + 4 * n), np.empty((n, n)), np.empty((6, 7)), np.empty((6, 6))
+    wv, P, Y, S = np.empty(6), np.empty(n), np.empty((6, 7)), np.empty((6, 6))
     s0, c0, sq, cq = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    wk = np.empty((2, 6))
+    # the state's parts as arrays of their own (views would cost reference counting)
+    q0, q, qd, th, thd = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     xd, fc, fh = np.empty(3), np.empty(3), np.empty(3)
     ks = np.empty((6, ny))
     y = y0.copy()
     yi = np.empty(ny)
     tau, tau_m, held, qdd = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    K, D, B = jp[0], jp[1], jp[2]
+    return _steps(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, dt, ca, cb, out_n,
+                  out_3, rot, f_n, y, R, o, z, xe, Re, I6, h, gq, w, G, J, Af, piv, Bm, W6, u,
+                  qb, qn, IA, pA, cA, UA, du, wv, P, Y, S, s0, c0, sq, cq, q0, q, qd, th, thd,
+                  xd, fc, fh, ks, yi, tau, tau_m, held, qdd)
+
+
+# The step loop holds no reference counts (``_nrt=False``: it allocates nothing and
+# creates no array views; run_nlink_kernel owns the work arrays).
+@njit(_nrt=False, **JIT_OPTIONS)  # type: ignore[call-overload]  # numba's private flag
+def _steps(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, dt, ca, cb, out_n, out_3,
+           rot, f_n, y, R, o, z, xe, Re, I6, h, gq, w, G, J, Af, piv, Bm, W6, u, qb, qn, IA,
+           pA, cA, UA, du, wv, P, Y, S, s0, c0, sq, cq, q0, q, qd, th, thd, xd, fc, fh, ks,
+           yi, tau, tau_m, held, qdd):  # pragma: no cover - compiled
+    """The step loop of :func:`run_nlink_kernel` (its work arrays as arguments)."""
+    N = xr.shape[0]
+    ny = 4 * n
     ratio = fl[2]
     for k in range(N):
+        # sin/cos of the step's link angles: directly every 64 steps, else by angle addition
+        # from the previous step's (error < 2e-15 per step, so < 1.3e-13 between resets)
+        if k % 64 == 0:
+            for i in range(n):
+                s0[i], c0[i] = np.sin(y[i]), np.cos(y[i])
+        else:
+            shifted_sin_cos(n, s0, c0, q0, y, sq, cq)
+            for i in range(n):
+                s0[i], c0[i] = sq[i], cq[i]
         for i in range(n):
-            s0[i], c0[i] = np.sin(y[i]), np.cos(y[i])
+            q0[i] = y[i]
         if fl[1] == 1 and k % ratio == 0:
             for i in range(n):
-                tau[i] = K[i] * (y[2 * n + i] - y[i]) + D[i] * (y[3 * n + i] - y[n + i])
-            _control(ch, n, fl, jp, g33, gn, k, 0.0, y[2 * n:3 * n], y[3 * n:], tau, xr, xdr,
-                     Ks, Ds, Rr, held, R, o, z, xe, Re, I6, gq, w, G, J, A, Bm, u, qb, qn, wv,
-                     P, Y, S)
+                th[i], thd[i] = y[2 * n + i], y[3 * n + i]
+                tau[i] = jp[0, i] * (y[2 * n + i] - y[i]) + jp[1, i] * (y[3 * n + i] - y[n + i])
+            _control(ch, n, fl, jp, g33, gn, k, 0.0, th, thd, q0, s0, c0, sq, cq, tau, xr, xdr,
+                     Ks, Ds, Rr, held, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, W6, u, qb,
+                     qn, wv, P, Y, S)
         for st in range(6):
             if st == 0:
                 for j in range(ny):
                     yi[j] = y[j]
-            else:
+            else:  # y + dt sum_m a_sm k_m, the sum over contiguous rows (vectorised)
                 for j in range(ny):
-                    s = 0.0
-                    for m in range(st):
-                        s += ca[st, m] * ks[m, j]
-                    yi[j] = y[j] + dt * s
+                    yi[j] = 0.0
+                for m in range(st):
+                    a_sm = ca[st, m]
+                    for j in range(ny):
+                        yi[j] += a_sm * ks[m, j]
+                for j in range(ny):
+                    yi[j] = y[j] + dt * yi[j]
             c = cb[1, st]
-            q, qd = yi[:n], yi[n:2 * n]
-            th, thd = yi[2 * n:3 * n], yi[3 * n:]
             for i in range(n):
-                tau[i] = K[i] * (th[i] - q[i]) + D[i] * (thd[i] - qd[i])
+                q[i], qd[i], th[i], thd[i] = yi[i], yi[n + i], yi[2 * n + i], yi[3 * n + i]
+                tau[i] = jp[0, i] * (th[i] - q[i]) + jp[1, i] * (thd[i] - qd[i])
             if fl[1] == 1:
                 for i in range(n):
                     tau_m[i] = held[i]
             else:
-                _control(ch, n, fl, jp, g33, gn, k, c, th, thd, tau, xr, xdr, Ks, Ds, Rr,
-                         tau_m, R, o, z, xe, Re, I6, gq, w, G, J, A, Bm, u, qb, qn, wv, P, Y,
-                         S)
-            shifted_sin_cos(n, s0, c0, y, q, sq, cq)
+                _control(ch, n, fl, jp, g33, gn, k, c, th, thd, q0, s0, c0, sq, cq, tau, xr, xdr,
+                         Ks, Ds, Rr, tau_m, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, W6, u,
+                         qb, qn, wv, P, Y, S)
+            shifted_sin_cos(n, s0, c0, q0, q, sq, cq)
             chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
             _body_inertias(ch, n, R, o, I6)
             chain_jacobian(n, o, z, xe, J)
@@ -376,7 +490,7 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
             f0, f1, f2 = fc[0] + fh[0], fc[1] + fh[1], fc[2] + fh[2]
             for i in range(n):
                 h[i] = tau[i] + (J[0, i] * f0 + J[1, i] * f1 + J[2, i] * f2)
-            chain_aba(ch, n, o, z, I6, qd, h, qdd, IA, pA, cA, UA, du, wk)
+            chain_aba(ch, n, o, z, I6, qd, h, qdd, IA, pA, cA, UA, du)
             for i in range(n):
                 ks[st, i] = qd[i]
                 ks[st, n + i] = qdd[i]
@@ -384,7 +498,7 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
                 fr = 0.0
                 if fl[15] == 1:
                     fr = jp[5, i] * thd[i] + jp[6, i] * np.tanh(thd[i] / jp[7, i])
-                ks[st, 3 * n + i] = (tau_m[i] - fr - tau[i]) / B[i]
+                ks[st, 3 * n + i] = (tau_m[i] - fr - tau[i]) / jp[2, i]
             if st == 0:
                 for i in range(n):
                     out_n[0, k, i] = q[i]
@@ -405,10 +519,13 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
                     return -1
         ok = True
         for j in range(ny):
-            s = 0.0
-            for m in range(6):
-                s += cb[0, m] * ks[m, j]
-            y[j] = y[j] + dt * s
+            yi[j] = 0.0
+        for m in range(6):
+            b_m = cb[0, m]
+            for j in range(ny):
+                yi[j] += b_m * ks[m, j]
+        for j in range(ny):
+            y[j] = y[j] + dt * yi[j]
             if not np.isfinite(y[j]):
                 ok = False
         if not ok:
