@@ -428,7 +428,10 @@ def design_plan(
 
             setpoint[sl] += w[:, None] * friction_setpoint_offset(
                 best, pos[sl], frc[sl], nrm, log.sample_time, k_p, log.source)
-        if arm is not None:
+        # (a span the arm cannot reach gets no lead: the plan's reach check, run by
+        # plan_from_log and replay, then names the setpoints out of reach)
+        if arm is not None and np.all(np.sqrt(np.sum(pos[sl][:, c] ** 2, axis=1))
+                                      < arm.workspace_radius):
             # along the path on the identified plane: in contact the surface blocks the
             # normal motion (the demonstration's own touch-down bounces are not replayed)
             p_s = np.asarray(best.surface_point, dtype=float)
