@@ -438,21 +438,31 @@ def read_pose_and_wrench(reader, path, pose_topic: str, wrench_topic: str,
     wc, wtype = _topic(reader, wrench_topic, path, WRENCH_TYPES, "a wrench")
     if ptype == "geometry_msgs/msg/PoseStamped" and pose_topic != wrench_topic:
         keep = stamp == "bag"
-        accs = {pose_topic: _Fixed(reader.is2, 7, _count(pc), keep),
-                wrench_topic: _Fixed(reader.is2, 6, _count(wc), keep)}
-        ok = True
-        for c, ts, raw in reader.messages(connections=pc + wc):
-            if not accs[c.topic].add(ts, raw):
-                ok = False
-                break
-        if ok:
-            pg = accs[pose_topic].finish(reader, ptype)
-            wg = accs[wrench_topic].finish(reader, wtype)
-            if pg is not None and wg is not None:
-                return (_pose_result(pg, path, pose_topic, frames, stamp),
-                        _wrench_result(wg, path, wrench_topic, stamp))
+        got = _one_pass(reader, {pose_topic: (_Fixed(reader.is2, 7, _count(pc), keep), pc, ptype),
+                                 wrench_topic: (_Fixed(reader.is2, 6, _count(wc), keep), wc,
+                                                wtype)})
+        if got is not None:
+            return (_pose_result(got[pose_topic], path, pose_topic, frames, stamp),
+                    _wrench_result(got[wrench_topic], path, wrench_topic, stamp))
     return (read_pose_stream(reader, path, pose_topic, frames, stamp),
             read_wrench_stream(reader, path, wrench_topic, stamp))
+
+
+def _one_pass(reader, streams: dict) -> dict | None:
+    """Decode fixed-layout topics in one pass over the bag.
+
+    ``streams`` maps each topic to ``(accumulator, connections, msgtype)``
+    (:class:`_Fixed` or :class:`_FixedJoints`).  Returns each topic's finished
+    arrays, or ``None`` once any topic's layout is not fixed (the caller then
+    reads message by message).
+    """
+    accs = {topic: acc for topic, (acc, _c, _t) in streams.items()}
+    conns = [c for _a, cs, _t in streams.values() for c in cs]
+    for c, ts, raw in reader.messages(connections=conns):
+        if not accs[c.topic].add(ts, raw):
+            return None
+    got = {topic: acc.finish(reader, mtype) for topic, (acc, _c, mtype) in streams.items()}
+    return None if any(v is None for v in got.values()) else got
 
 
 def _values(msg, msgtype: str) -> np.ndarray:
@@ -762,19 +772,13 @@ def read_joints_and_wrench(reader, path, joint_topic: str, joint_names: tuple[st
     if joint_topic != wrench_topic:
         keep = stamp == "bag"
         joints = _FixedJoints(reader.is2, _count(jc), keep)
-        accs = {joint_topic: joints, wrench_topic: _Fixed(reader.is2, 6, _count(wc), keep)}
-        ok = True
-        for c, ts, raw in reader.messages(connections=jc + wc):
-            if not accs[c.topic].add(ts, raw):
-                ok = False
-                break
-        if ok:
-            jg = accs[joint_topic].finish(reader, jtype)
-            wg = accs[wrench_topic].finish(reader, wtype)
-            if jg is not None and wg is not None:
-                return (_joint_result(jg, joints.names, path, joint_topic,
-                                      tuple(joint_names), stamp),
-                        _wrench_result(wg, path, wrench_topic, stamp))
+        got = _one_pass(reader, {joint_topic: (joints, jc, jtype),
+                                 wrench_topic: (_Fixed(reader.is2, 6, _count(wc), keep), wc,
+                                                wtype)})
+        if got is not None:
+            return (_joint_result(got[joint_topic], joints.names, path, joint_topic,
+                                  tuple(joint_names), stamp),
+                    _wrench_result(got[wrench_topic], path, wrench_topic, stamp))
     return (read_joint_stream(reader, path, joint_topic, joint_names, stamp),
             read_wrench_stream(reader, path, wrench_topic, stamp))
 
