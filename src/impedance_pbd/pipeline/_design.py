@@ -12,6 +12,7 @@ then everything is downsampled by 10.
 
 from __future__ import annotations
 
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -22,14 +23,14 @@ from impedance_pbd.errors import InputError
 from impedance_pbd.logs import DemonstrationLog
 from impedance_pbd.perception import Identification
 from impedance_pbd.pipeline._plan import GainSet, ReplayPlan
+from impedance_pbd.pipeline._task import DesignSpec, ReplaySpec
 from impedance_pbd.signals import butter_lowpass, derivative, downsample
 
 # directional_matrix lives in impedance_pbd._geometry and is re-exported here
-# (design_plan's local D is the damping schedule)
 _LOOKBACK = D.APPROACH_LOOKBACK
 
-__all__ = ["smooth_demonstration", "design_plan", "directional_matrix", "contact_spans",
-           "guarded_approach", "inertial_force"]
+__all__ = ["smooth_demonstration", "design_plan", "plan_factor", "guard_plan",
+           "directional_matrix", "contact_spans", "guarded_approach", "inertial_force"]
 
 
 def _ramp(t: np.ndarray, ramp_in: float, ramp_out: float) -> np.ndarray:
@@ -46,9 +47,7 @@ def _ramp(t: np.ndarray, ramp_in: float, ramp_out: float) -> np.ndarray:
     return w
 
 
-def guard_plan(plan: ReplayPlan, speed: float, band: float = D.APPROACH_BAND,
-               depth: float = D.APPROACH_DEPTH, catch_up: float = D.APPROACH_CATCH_UP
-               ) -> ReplayPlan:
+def guard_plan(plan: ReplayPlan, design: DesignSpec) -> ReplayPlan:
     """:func:`guarded_approach` applied to a finished plan, at the plan's samples.
 
     For setpoints changed after :func:`design_plan` (the friction compensation's
@@ -60,15 +59,15 @@ def guard_plan(plan: ReplayPlan, speed: float, band: float = D.APPROACH_BAND,
     Parameters
     ----------
     plan : ReplayPlan
-    speed, band, depth, catch_up : float
-        As :func:`guarded_approach` (m/s, m, m, m/s); ``speed <= 0`` leaves the plan.
+    design : DesignSpec
+        Its ``approach_*`` settings (m/s, m, m, m/s; :func:`guarded_approach`);
+        ``approach_speed <= 0`` leaves the plan.
 
     Returns
     -------
     ReplayPlan
     """
-    from dataclasses import replace
-
+    speed = design.approach_speed
     if speed <= 0.0 or not plan.contacts:
         return plan
     t = np.asarray(plan.t, dtype=float)
@@ -81,7 +80,8 @@ def guard_plan(plan: ReplayPlan, speed: float, band: float = D.APPROACH_BAND,
                    int(np.searchsorted(t, rec["end"], side="right")))
         setpoint[gs], velocity[gs] = guarded_approach(
             t[gs], setpoint[gs], velocity[gs], np.asarray(rec["normal"], dtype=float),
-            np.asarray(rec["surface_point"], dtype=float), speed, band, depth, catch_up)
+            np.asarray(rec["surface_point"], dtype=float), speed, design.approach_band,
+            design.approach_depth, design.approach_catch_up)
         previous_end = rec["end"]
     return replace(plan, setpoint=setpoint, setpoint_velocity=velocity)
 
@@ -302,35 +302,78 @@ def _offset_weight(t: np.ndarray, fn: np.ndarray, f_high: float, ramp: float,
     return w
 
 
-def design_plan(
-    log: DemonstrationLog,
-    identification: Identification,
-    free_gains: GainSet,
-    damping_normal: float,
-    damping_tangent: float,
-    constrained_inertia_scaling: np.ndarray,
-    k_f: float = D.K_F,
-    k_p: float = D.K_P,
-    controlled_axes: tuple[int, ...] = (0, 2),
-    robot: str = "laboratory",
-    f_high: float = D.HYSTERESIS_HIGH,
-    f_low: float = D.HYSTERESIS_LOW,
-    position_hz: float = D.POSITION_FILTER_HZ,
-    force_hz: float = D.FORCE_FILTER_HZ,
-    factor: int = 10,
-    merge_gap: float = D.MERGE_GAP,
-    min_contact: float = D.MIN_CONTACT,
-    ramp: float = D.SETPOINT_RAMP,
-    ramp_out: float = D.SETPOINT_RAMP_OUT,
-    friction_compensation: bool = False,
-    approach_speed: float = D.APPROACH_SPEED,
-    approach_band: float = D.APPROACH_BAND,
-    approach_depth: float = D.APPROACH_DEPTH,
-    approach_catch_up: float = D.APPROACH_CATCH_UP,
-    inertial_lead: bool = D.INERTIAL_LEAD,
-    inertial_lead_hz: float = D.INERTIAL_LEAD_HZ,
-) -> ReplayPlan:
-    """Build the replay plan.
+def plan_factor(design: DesignSpec, sample_time: float) -> int:
+    """Downsampling factor from the log's rate to the plan's (``defaults.PLAN_RATE_HZ``).
+
+    ``design.downsample`` when it is set, else ``round(1 / (PLAN_RATE_HZ * sample_time))``
+    (10 for a 1 kHz log; ``sample_time`` in s).
+    """
+    if design.downsample is not None:
+        return int(design.downsample)
+    return max(1, int(round(1.0 / (D.PLAN_RATE_HZ * sample_time))))
+
+
+def _lead_arm(robot: str, controlled_axes: tuple[int, ...]) -> Any:
+    """The built-in 2-joint arm whose dynamics give the inertial lead (:func:`inertial_force`)."""
+    from impedance_pbd.robots import get_robot
+
+    if robot not in ("simulation", "laboratory") or len(controlled_axes) != 2:
+        raise InputError(f"[design] inertial_lead: supported on the built-in 2-joint arms "
+                         f"with two controlled axes, got robot {robot!r}, axes "
+                         f"{list(controlled_axes)}")
+    return get_robot(robot)  # M and C depend on the link parameters, fixed by the name
+
+
+def _inertial_lead(arm: Any, t: np.ndarray, pos: np.ndarray, sl: slice, best: Any,
+                   design: DesignSpec, c: list[int], factor: int,
+                   inertia_scaling: np.ndarray) -> np.ndarray | None:
+    """``K_x^-1 F_in`` over one constrained span on the controlled axes, shape (m, 2), m.
+
+    ``None`` where the span lies out of the arm's reach (no lead: the plan's reach
+    check, run by ``plan_from_log`` and ``replay``, then names the setpoints).
+    ``F_in`` is :func:`inertial_force` along the demonstrated path projected onto
+    the identified plane (in contact the surface blocks the normal motion; the
+    demonstration's own touch-down bounces are not replayed), evaluated at the
+    samples the plan keeps (every ``factor``-th) and the span's ends.
+    """
+    p = pos[sl]
+    if not np.all(np.sqrt(np.sum(p[:, c] ** 2, axis=1)) < arm.workspace_radius):
+        return None
+    nrm = np.asarray(best.normal, dtype=float)
+    p_s = np.asarray(best.surface_point, dtype=float)
+    on_plane = p - np.outer((p - p_s) @ nrm, nrm)
+    kept = np.arange(sl.start, sl.stop)
+    kept = np.union1d(kept[kept % factor == 0], [sl.start, sl.stop - 1]) - sl.start
+    f_in = inertial_force(arm, t[sl], on_plane, tuple(c), inertia_scaling,
+                          design.inertial_lead_hz, kept)
+    Kc = directional_matrix(nrm, design.k_f, design.k_p)[np.ix_(c, c)]
+    return np.linalg.solve(Kc, f_in[:, c].T).T
+
+
+def _span_setpoint(log: DemonstrationLog, pos: np.ndarray, frc: np.ndarray, sl: slice,
+                   best: Any, w: np.ndarray, design: DesignSpec,
+                   friction_compensation: bool) -> np.ndarray:
+    """The constrained setpoint of one span before the inertial lead, shape (m, 3), m.
+
+    The (F.4) offset ``n n^T F_demo / k_f`` faded by ``w`` (:func:`_offset_weight`)
+    and, with ``friction_compensation``, the faded friction lead
+    (:func:`impedance_pbd.perception.friction_setpoint_offset`, docs/theory.md §7).
+    """
+    nrm = np.asarray(best.normal, dtype=float)
+    sp = pos[sl] + w[:, None] * (frc[sl] @ np.outer(nrm, nrm).T) / design.k_f  # (F.4)
+    if friction_compensation:
+        from impedance_pbd.perception._friction import friction_setpoint_offset
+
+        sp += w[:, None] * friction_setpoint_offset(
+            best, pos[sl], frc[sl], nrm, log.sample_time, design.k_p, log.source)
+    return sp
+
+
+def design_plan(log: DemonstrationLog, identification: Identification, free_gains: GainSet,
+                replay: ReplaySpec, design: DesignSpec | None = None, *,
+                controlled_axes: tuple[int, ...] = (0, 2), robot: str = "laboratory",
+                factor: int | None = None, friction_compensation: bool = False) -> ReplayPlan:
+    """Build the replay plan (appendix F.3; docs/theory.md §4.5-4.6, §5.4).
 
     Parameters
     ----------
@@ -339,48 +382,26 @@ def design_plan(
     identification : Identification
         Its identification (:func:`impedance_pbd.perception.identify`).
     free_gains : GainSet
-    damping_normal, damping_tangent : float
-        Constrained-motion damping along and across the normal, N s/m.
-    constrained_inertia_scaling : array, shape (2,)
-        B_theta of constrained motion, kg m^2.
-    k_f, k_p : float
-        Stiffness along and across the identified normal, N/m (F.3).
+        Free-motion gains (over the controlled axes).
+    replay : ReplaySpec
+        The ``[replay]`` table: the constrained damping along and across the normal
+        (``damping_normal``, ``damping_tangent``, N s/m), the constrained B_theta
+        (``inertia_scaling``, kg m^2) and the force hysteresis (``transition``, N).
+    design : DesignSpec, optional
+        The ``[design]`` table, each setting documented there (stiffness (F.3),
+        smoothing, span merging, the (F.4) offset's fade, the guarded approach and
+        the inertial lead); default ``DesignSpec()``, the values of
+        :mod:`impedance_pbd.defaults`.
     controlled_axes : tuple of int
         Axes the controller acts on.
     robot : str
-        Arm name recorded in the plan.
-    f_high, f_low : float
-        Force hysteresis, N.
-    position_hz, force_hz : float
-        Cut-offs of the smoothing filters, Hz.
-    factor : int
-        Downsampling factor.
-    merge_gap : float
-        Contact segments closer than this (s; an impact's bounces) form one
-        constrained span (:func:`contact_spans`).
-    min_contact : float
-        Shorter spans are touches, replayed as free motion (:func:`_span_segment`), s.
-    ramp, ramp_out : float
-        Fade-in and fade-out of the (F.4) offset over each constrained span, s
-        (minimum-jerk blends, :func:`_offset_weight`; 0 = the thesis's literal
-        design; why: docs/theory.md §4.5, "The (F.4) offset's fade").
+        Arm name recorded in the plan (and, for the inertial lead, the built-in arm).
+    factor : int, optional
+        Downsampling factor (default :func:`plan_factor`).
     friction_compensation : bool
         Beyond the thesis, off by default: lead the setpoint along the surface by
         the identified drag over ``k_p`` (faded like the (F.4) offset; needs
         ``identify(..., friction=True)``; docs/theory.md §7).
-    approach_speed, approach_band, approach_depth, approach_catch_up : float
-        Guarded approach (:func:`guarded_approach`, docs/theory.md §4.6), beyond
-        the thesis, from ``defaults.APPROACH_LOOKBACK`` before each constrained
-        span: m/s, m, m, m/s; ``approach_speed = 0`` (the default) turns it off.
-    inertial_lead : bool
-        Beyond the thesis, off by default: lead each constrained setpoint by
-        ``K_x^-1 F_in`` along the controlled axes (faded like the (F.4) offset),
-        ``F_in`` the force the law needs to move the arm along the demonstrated path
-        projected onto the identified plane (:func:`inertial_force`, the built-in arm
-        ``robot`` with the constrained ``B_theta``; docs/theory.md §4.6, "The inertial
-        lead").
-    inertial_lead_hz : float
-        Cut-off of the path's low-pass for the lead, Hz (:func:`inertial_force`).
 
     Returns
     -------
@@ -391,82 +412,62 @@ def design_plan(
     InputError
         If the identification found no constrained phase.
     """
+    ds = DesignSpec() if design is None else design
+    factor = plan_factor(ds, log.sample_time) if factor is None else factor
+    b_c = np.asarray(replay.inertia_scaling, dtype=float)
+    f_high, f_low = replay.transition.force_high, replay.transition.force_low
     contacts = identification.contact_segments
     if not contacts:
         raise InputError(f"{log.source}: no constrained phase found (no segment in contact); "
                          f"check --force-threshold or the log's force sign")
-    pos, frc = smooth_demonstration(log, position_hz, force_hz)
+    pos, frc = smooth_demonstration(log, ds.position_filter_hz, ds.force_filter_hz)
     t = log.t
     n = t.size
     setpoint = pos.copy()
     phase = np.zeros(n, dtype=int)
     K = np.repeat(free_gains.stiffness[None], n, axis=0)
-    D = np.repeat(free_gains.damping[None], n, axis=0)
+    Dm = np.repeat(free_gains.damping[None], n, axis=0)
     records: list[dict[str, Any]] = []
     velocity = derivative(pos, log.sample_time)
-    arm = None
-    if inertial_lead:
-        from impedance_pbd.robots import get_robot
-
-        if robot not in ("simulation", "laboratory") or len(controlled_axes) != 2:
-            raise InputError(f"[design] inertial_lead: supported on the built-in 2-joint arms "
-                             f"with two controlled axes, got robot {robot!r}, axes "
-                             f"{list(controlled_axes)}")
-        arm = get_robot(robot)  # M and C depend on the link parameters, fixed by the name
+    arm = _lead_arm(robot, controlled_axes) if ds.inertial_lead else None
     c = list(controlled_axes)
     previous_end = -np.inf
-    for span in contact_spans(contacts, merge_gap):
-        best = _span_segment(span, frc, min_contact, f_high)
+    for span in contact_spans(contacts, ds.merge_gap):
+        best = _span_segment(span, frc, ds.min_contact, f_high)
         if best is None:
             continue  # a touch, not a constrained phase: keep free-motion gains
         nrm = np.asarray(best.normal, dtype=float)
         sl = slice(span[0].start_index, span[-1].end_index + 1)
-        w = _offset_weight(t[sl], -(frc[sl] @ nrm), f_high, ramp, ramp_out)
-        setpoint[sl] = pos[sl] + w[:, None] * (frc[sl] @ np.outer(nrm, nrm).T) / k_f  # (F.4)
-        if friction_compensation:
-            from impedance_pbd.perception._friction import friction_setpoint_offset
-
-            setpoint[sl] += w[:, None] * friction_setpoint_offset(
-                best, pos[sl], frc[sl], nrm, log.sample_time, k_p, log.source)
-        # (a span the arm cannot reach gets no lead: the plan's reach check, run by
-        # plan_from_log and replay, then names the setpoints out of reach)
-        if arm is not None and np.all(np.sqrt(np.sum(pos[sl][:, c] ** 2, axis=1))
-                                      < arm.workspace_radius):
-            # along the path on the identified plane: in contact the surface blocks the
-            # normal motion (the demonstration's own touch-down bounces are not replayed)
-            p_s = np.asarray(best.surface_point, dtype=float)
-            on_plane = pos[sl] - np.outer((pos[sl] - p_s) @ nrm, nrm)
-            # the dynamics at the samples the plan keeps (every factor-th) and the span's ends
-            kept = np.arange(sl.start, sl.stop)
-            kept = np.union1d(kept[kept % factor == 0], [sl.start, sl.stop - 1]) - sl.start
-            f_in = inertial_force(arm, t[sl], on_plane, tuple(controlled_axes),
-                                  constrained_inertia_scaling, inertial_lead_hz, kept)
-            Kc = directional_matrix(nrm, k_f, k_p)[np.ix_(c, c)]
-            setpoint[sl, c] += w[:, None] * np.linalg.solve(Kc, f_in[:, c].T).T
-        if approach_speed > 0.0:
+        w = _offset_weight(t[sl], -(frc[sl] @ nrm), f_high, ds.setpoint_ramp,
+                           ds.setpoint_ramp_out)
+        setpoint[sl] = _span_setpoint(log, pos, frc, sl, best, w, ds, friction_compensation)
+        lead = None if arm is None else _inertial_lead(arm, t, pos, sl, best, ds, c, factor, b_c)
+        if lead is not None:
+            setpoint[sl, c] += w[:, None] * lead
+        if ds.approach_speed > 0.0:
             g0 = max(previous_end, span[0].start_time - _LOOKBACK)
             gs = slice(int(np.searchsorted(t, g0, side="right")), sl.stop)
             setpoint[gs], velocity[gs] = guarded_approach(
-                t[gs], setpoint[gs], velocity[gs], nrm, best.surface_point, approach_speed,
-                approach_band, approach_depth, approach_catch_up)
+                t[gs], setpoint[gs], velocity[gs], nrm, best.surface_point, ds.approach_speed,
+                ds.approach_band, ds.approach_depth, ds.approach_catch_up)
         previous_end = span[-1].end_time
         phase[sl] = 1
-        K[sl] = directional_matrix(nrm, k_f, k_p)  # (F.3)
-        D[sl] = directional_matrix(nrm, damping_normal, damping_tangent)
+        K[sl] = directional_matrix(nrm, ds.k_f, ds.k_p)  # (F.3)
+        Dm[sl] = directional_matrix(nrm, replay.damping_normal, replay.damping_tangent)
         records.append({"start": float(span[0].start_time), "end": float(span[-1].end_time),
                         "normal": nrm, "surface_point": np.asarray(best.surface_point, float),
                         "segments": [int(s.index) for s in span]})
     if not records:
-        raise InputError(f"{log.source}: no constrained phase of at least {min_contact} s "
+        raise InputError(f"{log.source}: no constrained phase of at least {ds.min_contact} s "
                          f"with an identified contact normal")
     first = records[0]["normal"]
-    constrained = GainSet(directional_matrix(first, k_f, k_p),
-                          directional_matrix(first, damping_normal, damping_tangent),
-                          np.asarray(constrained_inertia_scaling, dtype=float))
+    constrained = GainSet(directional_matrix(first, ds.k_f, ds.k_p),
+                          directional_matrix(first, replay.damping_normal,
+                                             replay.damping_tangent), b_c)
     # the velocity reference is the demonstrated motion's only (docs/theory.md §4.5)
     return ReplayPlan(
         t=downsample(t, factor), setpoint=downsample(setpoint, factor),
         setpoint_velocity=downsample(velocity, factor), phase=downsample(phase, factor),
-        stiffness=downsample(K, factor), damping=downsample(D, factor),
+        stiffness=downsample(K, factor), damping=downsample(Dm, factor),
         free_gains=free_gains, constrained_gains=constrained, f_high=f_high, f_low=f_low,
         robot=robot, controlled_axes=tuple(controlled_axes), contacts=records)

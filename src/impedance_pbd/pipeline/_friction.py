@@ -27,7 +27,6 @@ from impedance_pbd.pipeline._run import (
     _window,
     estimator_params,
     free_gain_set,
-    plan_downsample,
     prefilter,
 )
 from impedance_pbd.pipeline._task import TaskScenario
@@ -59,15 +58,9 @@ def plan_with_friction(task: TaskScenario, log: DemonstrationLog, ident: Identif
     ds = task.design
 
     def design(comp: bool) -> ReplayPlan:
-        return design_plan(
-            log, ident, free_gain_set(task), task.replay.damping_normal,
-            task.replay.damping_tangent, np.asarray(task.replay.inertia_scaling, dtype=float),
-            k_f=ds.k_f, k_p=ds.k_p, controlled_axes=axis_indices(task.task.axes),
-            robot=task.task.robot, f_high=task.replay.transition.force_high,
-            f_low=task.replay.transition.force_low, position_hz=ds.position_filter_hz,
-            force_hz=ds.force_filter_hz, factor=plan_downsample(task, log.sample_time),
-            merge_gap=ds.merge_gap, min_contact=ds.min_contact, ramp=ds.setpoint_ramp,
-            ramp_out=ds.setpoint_ramp_out, friction_compensation=comp, **ds.approach())
+        return design_plan(log, ident, free_gain_set(task), task.replay, ds,
+                           controlled_axes=axis_indices(task.task.axes), robot=task.task.robot,
+                           friction_compensation=comp)
 
     plain = design(False)
     if not compensate:
@@ -78,9 +71,7 @@ def plan_with_friction(task: TaskScenario, log: DemonstrationLog, ident: Identif
     drag = (led.setpoint - plain.setpoint) * ds.k_p
     # the cross-plane lead moves the setpoints along the normal too: guarded again, or it
     # would step into the surface past the guard (2 touch-down losses on wipe-laboratory)
-    a = ds.approach()
-    return guard_plan(cross_plane_lead(task, log, led, drag), a["approach_speed"],
-                      a["approach_band"], a["approach_depth"], a["approach_catch_up"])
+    return guard_plan(cross_plane_lead(task, log, led, drag), ds)
 
 
 def cross_plane_lead(task: TaskScenario, log: DemonstrationLog, plan: ReplayPlan,

@@ -588,9 +588,7 @@ def generalised_replay(task: Any, log: Any, start: np.ndarray | None = None,
                                  moved_motion)
     # the adapted approach lands where the moved surface is: guarded as the design is
     # (docs/theory.md §4.6), or a start further away lands faster and rebounds
-    a = task.design.approach()
-    plan2 = guard_plan(plan2, a["approach_speed"], a["approach_band"], a["approach_depth"],
-                       a["approach_catch_up"])
+    plan2 = guard_plan(plan2, task.design)
     task2, log2 = shifted_task_and_log(task, log, d)
     # before the first contact the reference is the adapted approach (the primitive's
     # motion), not the demonstrated one: what the replay is compared with and what the

@@ -29,7 +29,7 @@ from impedance_pbd.pipeline._build import (
     task_robot,
 )
 from impedance_pbd.pipeline._demonstrate import Demonstration, demonstrate
-from impedance_pbd.pipeline._design import design_plan, smooth_demonstration
+from impedance_pbd.pipeline._design import design_plan, plan_factor, smooth_demonstration
 from impedance_pbd.pipeline._evaluate import ReplayEvaluation, evaluate_replay
 from impedance_pbd.pipeline._plan import GainSet, ReplayPlan
 from impedance_pbd.pipeline._replay import check_torque_limits, replay
@@ -219,11 +219,7 @@ def plan_downsample(task: TaskScenario, sample_time: float) -> int:
     The task's ``[design] downsample`` when it sets one, else
     ``round(1 / (PLAN_RATE_HZ * sample_time))`` (10 for a 1 kHz log).
     """
-    from impedance_pbd import defaults
-
-    if task.design.downsample is not None:
-        return int(task.design.downsample)
-    return max(1, int(round(1.0 / (defaults.PLAN_RATE_HZ * sample_time))))
+    return plan_factor(task.design, sample_time)
 
 
 def plan_from_log(task: TaskScenario, log: DemonstrationLog, check_reach: bool = True
@@ -243,16 +239,8 @@ def plan_from_log(task: TaskScenario, log: DemonstrationLog, check_reach: bool =
     (Identification, ReplayPlan)
     """
     ident = identify_log(task, log)
-    ds = task.design
-    plan = design_plan(
-        log, ident, free_gain_set(task), task.replay.damping_normal,
-        task.replay.damping_tangent, np.asarray(task.replay.inertia_scaling, dtype=float),
-        k_f=ds.k_f, k_p=ds.k_p, controlled_axes=axis_indices(task.task.axes),
-        robot=task.task.robot, f_high=task.replay.transition.force_high,
-        f_low=task.replay.transition.force_low, position_hz=ds.position_filter_hz,
-        force_hz=ds.force_filter_hz, factor=plan_downsample(task, log.sample_time),
-        merge_gap=ds.merge_gap, min_contact=ds.min_contact, ramp=ds.setpoint_ramp,
-        ramp_out=ds.setpoint_ramp_out, **ds.approach())
+    plan = design_plan(log, ident, free_gain_set(task), task.replay, task.design,
+                       controlled_axes=axis_indices(task.task.axes), robot=task.task.robot)
     from impedance_pbd.pipeline._replay import check_plan_reach
 
     if check_reach:

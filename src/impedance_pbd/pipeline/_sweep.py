@@ -404,7 +404,7 @@ def _build_plans(ctx: _Context, source_index: int) -> list:
     from impedance_pbd.pipeline._demonstrate import demonstrate
     from impedance_pbd.pipeline._design import design_plan, smooth_demonstration
     from impedance_pbd.pipeline._replay import check_plan_reach
-    from impedance_pbd.pipeline._run import _window, free_gain_set, identify_log, plan_downsample
+    from impedance_pbd.pipeline._run import _window, free_gain_set, identify_log
 
     task = ctx.task
     seed = ctx.seeds[source_index]
@@ -444,15 +444,8 @@ def _build_plans(ctx: _Context, source_index: int) -> list:
             if rp.transition.force_low > rp.transition.force_high:
                 raise InputError(f"f_low {rp.transition.force_low} N exceeds f_high "
                                  f"{rp.transition.force_high} N")
-            plan = design_plan(
-                log, ident, free_gain_set(tg), rp.damping_normal, rp.damping_tangent,
-                np.asarray(rp.inertia_scaling, dtype=float), k_f=ds.k_f, k_p=ds.k_p,
-                controlled_axes=axis_indices(tg.task.axes), robot=tg.task.robot,
-                f_high=rp.transition.force_high, f_low=rp.transition.force_low,
-                position_hz=ds.position_filter_hz, force_hz=ds.force_filter_hz,
-                factor=plan_downsample(tg, log.sample_time), merge_gap=ds.merge_gap,
-                min_contact=ds.min_contact, ramp=ds.setpoint_ramp,
-                ramp_out=ds.setpoint_ramp_out, **ds.approach())
+            plan = design_plan(log, ident, free_gain_set(tg), rp, ds,
+                               controlled_axes=axis_indices(tg.task.axes), robot=tg.task.robot)
             check_plan_reach(plan, task_robot(tg), log.source)
             contact, steady = _window(plan, rp.settle)
             out.append(_Bundle(plan, pos, frc, contact, steady, float(ds.k_f)))

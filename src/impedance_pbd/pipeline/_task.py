@@ -209,7 +209,42 @@ class IdentSpec:
 
 @dataclass(frozen=True)
 class DesignSpec:
-    """``[design]`` (docs/theory.md §2.10, 5.4)."""
+    """``[design]``: the settings of :func:`impedance_pbd.pipeline.design_plan`.
+
+    Defaults from :mod:`impedance_pbd.defaults` (docs/theory.md §2.10, §4.5-4.6, §5.4).
+
+    Attributes
+    ----------
+    k_f, k_p : float
+        Stiffness along and across the identified normal, N/m (F.3).
+    position_filter_hz, force_filter_hz : float
+        Cut-offs of the zero-phase smoothing of the demonstrated positions (2nd
+        order) and forces (1st order), Hz.
+    downsample : int or None
+        Downsampling factor of the plan; ``None``: from the log's rate to
+        ``defaults.PLAN_RATE_HZ`` (10 for a 1 kHz log).
+    setpoint_ramp, setpoint_ramp_out : float
+        Fade-in and fade-out of the (F.4) offset over each constrained span, s
+        (minimum-jerk blends; 0 = the thesis's literal design; why: docs/theory.md
+        §4.5, "The (F.4) offset's fade").
+    merge_gap : float
+        Contact segments closer than this (s; an impact's bounces) form one
+        constrained span.
+    min_contact : float
+        Shorter spans are touches, replayed as free motion, s.
+    approach_speed, approach_band, approach_depth, approach_catch_up : float
+        Guarded approach (beyond the thesis; ``pipeline._design.guarded_approach``,
+        docs/theory.md §4.6) from ``defaults.APPROACH_LOOKBACK`` before each
+        constrained span: m/s, m, m, m/s; ``approach_speed = 0`` turns it off.
+    inertial_lead : bool
+        Beyond the thesis: lead each constrained setpoint by ``K_x^-1 F_in`` along
+        the controlled axes (faded like the (F.4) offset), ``F_in`` the force the
+        law needs to move the built-in 2-joint arm along the demonstrated path
+        projected onto the identified plane (``pipeline._design.inertial_force``;
+        docs/theory.md §4.6, "The inertial lead"); false = off.
+    inertial_lead_hz : float
+        Cut-off of that path's low-pass, Hz.
+    """
 
     k_f: float = field(default=D.K_F, metadata=spec("float", minimum=0.0,
                                                     exclusive_minimum=True, unit="N/m"))
@@ -242,17 +277,6 @@ class DesignSpec:
     inertial_lead: bool = field(default=D.INERTIAL_LEAD, metadata=spec("bool"))
     inertial_lead_hz: float = field(default=D.INERTIAL_LEAD_HZ, metadata=spec(
         "float", minimum=0.0, unit="Hz"))
-
-    def approach(self) -> dict:
-        """The setpoint-shaping keyword arguments of ``design_plan`` beyond the thesis.
-
-        The guarded approach (``approach_*``, docs/theory.md §4.6) and the inertial
-        lead (``inertial_lead*``, docs/theory.md §4.6).
-        """
-        return {"approach_speed": self.approach_speed, "approach_band": self.approach_band,
-                "approach_depth": self.approach_depth,
-                "approach_catch_up": self.approach_catch_up,
-                "inertial_lead": self.inertial_lead, "inertial_lead_hz": self.inertial_lead_hz}
 
 
 @dataclass(frozen=True)
