@@ -16,12 +16,15 @@ from __future__ import annotations
 
 __all__ = [
     "K_V", "B_V", "X_H", "T_H", "A_EXPERIMENT", "U", "FORCE_THRESHOLD",
-    "NOISE_FLOOR_FRACTION", "PREFILTER_HZ", "K_F", "K_P", "HYSTERESIS_HIGH", "HYSTERESIS_LOW",
+    "NOISE_FLOOR_FRACTION", "PREFILTER_HZ", "FORCE_NOISE", "TOOL_WEIGHT", "K_F", "K_P",
+    "HYSTERESIS_HIGH", "HYSTERESIS_LOW",
     "POSITION_FILTER_HZ", "FORCE_FILTER_HZ", "PLAN_RATE_HZ", "MERGE_GAP", "MIN_CONTACT",
     "SETPOINT_RAMP", "SETPOINT_RAMP_OUT", "APPROACH_SPEED", "APPROACH_BAND", "APPROACH_DEPTH",
     "APPROACH_CATCH_UP", "APPROACH_LOOKBACK", "INERTIAL_LEAD", "INERTIAL_LEAD_HZ",
     "EXCITATION_SNR", "EXCITATION_MIN",
-    "FRICTION_CONE_MU", "CONFIDENCE", "SAMPLE_TIME",
+    "FRICTION_CONE_MU", "CONFIDENCE", "SAMPLE_TIME", "RESET_MARGIN", "MAX_KAPPA_WINDOW",
+    "NUMERICAL_FLOOR", "MAX_FORCE_ERROR", "MAX_IMPACT", "MAX_CONTACT_LOSSES",
+    "MAX_POSITION_ERROR",
 ]
 
 # --- virtual soft finger and estimator (thesis section 3, experiments F.3) -------
@@ -36,12 +39,17 @@ FORCE_THRESHOLD = 0.5  # N, contact threshold of Method 1 (experiment F.3)
 # least no-contact level as a fraction of FORCE_THRESHOLD (2.5 mN: an F/T sensor's resolution)
 NOISE_FLOOR_FRACTION = 0.005  # -
 PREFILTER_HZ = 50.0  # Hz, zero-phase 4th-order low-pass before identification
+FORCE_NOISE = 0.05  # N, standard deviation of the simulated F/T sensor's noise
+TOOL_WEIGHT = 0.95  # N, weight of the laboratory setup's tool on the F/T sensor (appendix D.1)
 
 # --- plausibility and excitation (beyond the thesis, docs/theory.md) ------------
 EXCITATION_SNR = 3.0  # -, a direction is excited when its slow motion exceeds this x its noise
 EXCITATION_MIN = 1e-5  # m, ... and this RMS amplitude (resolution of any real sensor)
 FRICTION_CONE_MU = 1.0  # -, widest friction cone the normal/force cross-check accepts
 CONFIDENCE = 0.95  # -, coverage of the reported confidence intervals
+RESET_MARGIN = 0.5  # -, post-reset margin of the model-mismatch test (scale of forgetting)
+MAX_KAPPA_WINDOW = 10.0  # s, longest stored look-back for kappa (3.36)
+NUMERICAL_FLOOR = 1e-12  # -, rcond, reset and residual floors of the estimator's solves
 
 # --- design of the replay (appendix F.3) -----------------------------------------
 K_F = 200.0  # N/m, stiffness along the contact normal (F.3)
@@ -67,3 +75,9 @@ APPROACH_LOOKBACK = 0.5  # s, the guard starts this long before a span (or at th
 # K_x^-1 of the force the arm's inertia needs along the demonstrated path; False = off
 INERTIAL_LEAD = False
 INERTIAL_LEAD_HZ = 4.0  # Hz, low-pass of the path for the lead (below the 8-12 Hz tremor)
+
+# --- acceptance criteria of a replay (``sweep``; beyond the thesis) ---------------
+MAX_FORCE_ERROR = 0.2  # -, steady force error / demonstrated force
+MAX_IMPACT = 50.0  # N, impact peak
+MAX_CONTACT_LOSSES = 0  # contact losses in the constrained phase
+MAX_POSITION_ERROR = 0.005  # m, steady tangential position error

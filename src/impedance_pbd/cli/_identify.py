@@ -103,13 +103,14 @@ def register(subparsers) -> None:
                    help="controller stiffness across the normal k_p, N/m (default %(default)g)")
     p.add_argument("--damping", type=non_negative, default=0.0,
                    help="Levenberg-Marquardt damping of the least-squares solve (default 0)")
-    p.add_argument("--reset-margin", type=non_negative, default=0.5,
-                   help="post-reset margin of the model-mismatch test (forgetting scale)")
+    p.add_argument("--reset-margin", type=non_negative, default=D.RESET_MARGIN,
+                   help="post-reset margin of the model-mismatch test (forgetting scale; "
+                        "default %(default)g)")
     p.add_argument("--relative-floor", type=non_negative, default=0.0,
                    help="floor on the residual matrix S relative to the force power "
                         "(1e-9 for noise-free simulated data; default 0)")
-    p.add_argument("--kappa-window", type=positive, default=10.0,
-                   metavar="S", help="longest stored look-back for kappa, s")
+    p.add_argument("--kappa-window", type=positive, default=D.MAX_KAPPA_WINDOW,
+                   metavar="S", help="longest stored look-back for kappa, s (default %(default)g)")
     p.add_argument("--decimate", type=positive_int, default=1, metavar="N",
                    help="write every N-th sample to recursive.csv (default 1)")
     p.add_argument("--friction", action="store_true",

@@ -14,6 +14,7 @@ import argparse
 import logging
 from pathlib import Path
 
+from impedance_pbd import defaults as D
 from impedance_pbd.cli._args import count, non_negative, positive_int
 from impedance_pbd.cli._output import add_output_options, configure
 
@@ -60,17 +61,17 @@ def register(subparsers) -> None:
                         "for a Dask LocalCluster of --workers processes")
     p.add_argument("--resume", action="store_true",
                    help="continue an interrupted sweep from its checkpoint")
-    p.add_argument("--max-force-error", type=non_negative, default=0.2,
+    p.add_argument("--max-force-error", type=non_negative, default=D.MAX_FORCE_ERROR,
                    metavar="FRACTION",
-                   help="criterion: steady force error / demonstrated force (default 0.2)")
-    p.add_argument("--max-impact", type=non_negative, default=50.0, metavar="N",
-                   help="criterion: impact peak, N (default 50)")
-    p.add_argument("--max-contact-losses", type=count, default=0,
+                   help="criterion: steady force error / demonstrated force (default %(default)g)")
+    p.add_argument("--max-impact", type=non_negative, default=D.MAX_IMPACT, metavar="N",
+                   help="criterion: impact peak, N (default %(default)g)")
+    p.add_argument("--max-contact-losses", type=count, default=D.MAX_CONTACT_LOSSES,
                    metavar="K",
-                   help="criterion: contact losses in the constrained phase (default 0)")
+                   help="criterion: contact losses in the constrained phase (default %(default)d)")
     p.add_argument("--max-position-error", type=non_negative,
-                   default=0.005, metavar="M",
-                   help="criterion: steady tangential position error, m (default 0.005)")
+                   default=D.MAX_POSITION_ERROR, metavar="M",
+                   help="criterion: steady tangential position error, m (default %(default)g)")
     p.add_argument("--no-figures", action="store_true", help="no PNG figures or HTML page")
     add_output_options(p)
     p.set_defaults(func=run)

@@ -17,6 +17,7 @@ import numpy as np
 
 from impedance_pbd.errors import InputError
 from impedance_pbd.logs._frames import slerp
+from impedance_pbd.logs._log import MAX_GAP
 
 __all__ = ["Stream", "StreamStats", "align_streams", "stream_stats"]
 
@@ -123,7 +124,7 @@ def stream_stats(s: Stream) -> StreamStats:
                        float(np.max(np.abs(dt / med - 1.0))), float(dt[k]), float(s.t[k]))
 
 
-def align_streams(streams: list[Stream], rate_hz: float | None = None, max_gap: float = 3.5,
+def align_streams(streams: list[Stream], rate_hz: float | None = None, max_gap: float = MAX_GAP,
                   t0: float | None = None, columns: tuple[str, ...] = ()
                   ) -> tuple[np.ndarray, dict[str, np.ndarray], list[StreamStats]]:
     """Interpolate streams onto one uniform grid over their common span.

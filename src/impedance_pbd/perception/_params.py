@@ -187,13 +187,13 @@ class EstimatorParams:
     noise_floor_fraction: float = D.NOISE_FLOOR_FRACTION  # -
     noise_floor_sigmas: float = 4.0  # -
     noise_floor_warmup: int = 100  # samples
-    reset_eps: float = 1e-12  # (R, F units)
-    residual_floor: float = 1e-12  # N^2
+    reset_eps: float = D.NUMERICAL_FLOOR  # (R, F units)
+    residual_floor: float = D.NUMERICAL_FLOOR  # N^2
     residual_floor_relative: float = 0.0  # -
     damping: float = 0.0  # -
-    rcond: float = 1e-12  # -
-    reset_margin: float = 0.5  # scale-of-forgetting units
-    max_kappa_window: float = 10.0  # s
+    rcond: float = D.NUMERICAL_FLOOR  # -
+    reset_margin: float = D.RESET_MARGIN  # scale-of-forgetting units
+    max_kappa_window: float = D.MAX_KAPPA_WINDOW  # s
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "axes", parse_axes(self.axes, "EstimatorParams.axes"))

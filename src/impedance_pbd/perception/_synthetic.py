@@ -15,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from impedance_pbd.defaults import SAMPLE_TIME
+
 __all__ = ["PlaneContactScenario"]
 
 
@@ -201,7 +203,7 @@ class PlaneContactScenario:
         return f[off : off + n], p[off : off + n]
 
     def log_arrays(
-        self, sample_time: float = 1e-3, t_end: float | None = None
+        self, sample_time: float = SAMPLE_TIME, t_end: float | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(t, position, force)`` sampled from 0 to ``t_end`` (default one cycle)."""
         t_end = self.duration if t_end is None else t_end

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from impedance_pbd import defaults as D
 from impedance_pbd.config._validate import parse_table, spec
 from impedance_pbd.errors import InputError
 
@@ -56,7 +57,7 @@ class ArmTaskInfo:
     name: str = field(metadata=spec("str"))
     description: str = field(default="", metadata=spec("str"))
     robot: str = field(default="panda", metadata=spec("str", choices=ROBOTS))
-    time_step: float = field(default=1e-3, metadata=spec("float", minimum=0.0,
+    time_step: float = field(default=D.SAMPLE_TIME, metadata=spec("float", minimum=0.0,
                                                          exclusive_minimum=True, unit="s"))
 
 
@@ -99,7 +100,7 @@ class ArmSensorSpec:
 
     encoder: bool = field(default=True, metadata=spec("bool"))
     counts_per_rev: int = field(default=2 ** 19, metadata=spec("int", minimum=1))
-    force_noise: float = field(default=0.05, metadata=spec("float", minimum=0.0, unit="N"))
+    force_noise: float = field(default=D.FORCE_NOISE, metadata=spec("float", minimum=0.0, unit="N"))
     force_bias: tuple = field(default=(0.0, 0.0, 0.0), metadata=spec("vector", length=3,
                                                                       unit="N"))
     tool_weight: float = field(default=5.0, metadata=spec("float", minimum=0.0, unit="N"))
@@ -110,7 +111,7 @@ class ArmSensorSpec:
 class ArmDesignSpec:
     """``[design]``: (F.3) stiffness, damping and the held orientation of the replay."""
 
-    k_f: float = field(default=200.0, metadata=spec("float", minimum=0.0,
+    k_f: float = field(default=D.K_F, metadata=spec("float", minimum=0.0,
                                                     exclusive_minimum=True, unit="N/m"))
     k_p: float = field(default=5000.0, metadata=spec("float", minimum=0.0,
                                                      exclusive_minimum=True, unit="N/m"))

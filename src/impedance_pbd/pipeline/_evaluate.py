@@ -142,7 +142,7 @@ def count_contact_losses(normal_force: np.ndarray, f_high: float = D.HYSTERESIS_
 
 
 def impact_stats(t: np.ndarray, force_n: np.ndarray, steady: np.ndarray,
-                 contact_threshold: float = 0.5) -> ImpactStats:
+                 contact_threshold: float = D.FORCE_THRESHOLD) -> ImpactStats:
     """Peak impact force and its duration (see :class:`ImpactStats`).
 
     Parameters
@@ -185,7 +185,7 @@ def evaluate_replay(
     contact_interval: tuple[float, float],
     controlled_axes: tuple[int, ...] = (0, 1, 2),
     settle: float = 1.0,
-    contact_threshold: float = 0.5,
+    contact_threshold: float = D.FORCE_THRESHOLD,
     f_high: float = D.HYSTERESIS_HIGH,
     f_low: float = D.HYSTERESIS_LOW,
 ) -> ReplayEvaluation:

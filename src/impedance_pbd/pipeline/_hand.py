@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from impedance_pbd.defaults import SAMPLE_TIME
 from impedance_pbd.errors import InputError
 
 __all__ = ["HandPath", "minimum_jerk", "human_path"]
@@ -57,7 +58,7 @@ def minimum_jerk(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def human_path(
     waypoints: np.ndarray,
     durations: np.ndarray,
-    sample_time: float = 1e-3,
+    sample_time: float = SAMPLE_TIME,
     hold_start: float = 0.5,
     hold_end: float = 0.5,
     speed_variation: float = 0.1,

@@ -46,6 +46,9 @@ BASES_PER_SECOND = 30.0
 #: natural frequency of the transformation system, Hz
 BANDWIDTH_HZ = 4.0
 
+#: Decay rate of the canonical system's phase, 1/(primitive duration) (exp(-4) at the end).
+_ALPHA = 4.0
+
 __all__ = ["DMP", "PlanPrimitives", "encode_plan", "plan_motion", "plan_force",
            "force_map", "repose_setpoints", "write_primitives", "read_primitives"]
 
@@ -77,7 +80,7 @@ class DMP:
     weights: np.ndarray
     centers: np.ndarray
     widths: np.ndarray
-    alpha: float = 4.0
+    alpha: float = _ALPHA
     K: float = 400.0
     D: float = 40.0
 
@@ -94,7 +97,7 @@ class DMP:
         return self._basis(np.asarray(s, dtype=float)) @ self.weights
 
     @classmethod
-    def fit(cls, t: np.ndarray, x: np.ndarray, n_basis: int | None = None, alpha: float = 4.0,
+    def fit(cls, t: np.ndarray, x: np.ndarray, n_basis: int | None = None, alpha: float = _ALPHA,
             K: float | None = None, ridge: float = 1e-10) -> DMP:
         """Learn a primitive from a sampled path.
 

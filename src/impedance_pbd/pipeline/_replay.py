@@ -16,6 +16,7 @@ import numpy as np
 from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.contact import Environment
 from impedance_pbd.control import ControllerConfig, ImpedanceGains, Transition
+from impedance_pbd.defaults import SAMPLE_TIME
 from impedance_pbd.errors import InputError
 from impedance_pbd.pipeline._build import on_workspace
 from impedance_pbd.pipeline._plan import ReplayPlan
@@ -149,8 +150,8 @@ def check_torque_limits(robot: Robot, plant: FlexibleJointPlant, plan: ReplayPla
 
 
 def replay_inputs(plan: ReplayPlan, robot: Robot, environment: Environment,
-                  plant: FlexibleJointPlant | None = None, time_step: float = 1e-3,
-                  timing: str = "sampled", omega_n: float = 30.0, zeta: float = 1.0,
+                  plant: FlexibleJointPlant | None = None, time_step: float = SAMPLE_TIME,
+                  timing: str = "sampled", omega_n: float = Transition.omega_n, zeta: float = 1.0,
                   tail: float = 1.0
                   ) -> tuple[SimulationSetup, InitialState, ReferenceInputs]:
     """The simulation inputs of :func:`replay` (arguments as there).
@@ -204,9 +205,9 @@ def replay(
     robot: Robot,
     environment: Environment,
     plant: FlexibleJointPlant | None = None,
-    time_step: float = 1e-3,
+    time_step: float = SAMPLE_TIME,
     timing: str = "sampled",
-    omega_n: float = 30.0,
+    omega_n: float = Transition.omega_n,
     zeta: float = 1.0,
     tail: float = 1.0,
     metadata: dict | None = None,

@@ -36,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from impedance_pbd import defaults as D
 from impedance_pbd.errors import InputError
 
 __all__ = ["SweepAxis", "Criteria", "SweepSpec", "SweepResult", "parse_axes", "lhs_points",
@@ -189,10 +190,10 @@ class Criteria:
         Steady tangential position error, m.
     """
 
-    max_force_error: float = 0.2
-    max_impact: float = 50.0
-    max_contact_losses: int = 0
-    max_position_error: float = 0.005
+    max_force_error: float = D.MAX_FORCE_ERROR
+    max_impact: float = D.MAX_IMPACT
+    max_contact_losses: int = D.MAX_CONTACT_LOSSES
+    max_position_error: float = D.MAX_POSITION_ERROR
 
     def holds(self, row: dict[str, Any]) -> bool:
         """Whether one evaluated replay (a row of the sweep table) meets every criterion."""

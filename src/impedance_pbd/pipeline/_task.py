@@ -155,13 +155,13 @@ class SensorSpec:
     encoder: bool = field(default=True, metadata=spec("bool"))
     counts_per_rev: float = field(default=EncoderModel.counts_per_rev, metadata=spec(
         "float", minimum=0.0, exclusive_minimum=True))
-    force_noise: float = field(default=0.05, metadata=spec("float", minimum=0.0, unit="N"))
+    force_noise: float = field(default=D.FORCE_NOISE, metadata=spec("float", minimum=0.0, unit="N"))
     force_bias: tuple = field(default=(0.0, 0.0, 0.0), metadata=spec("vector", length=3,
                                                                      unit="N"))
     seed: int = field(default=2, metadata=spec("int", minimum=0))
     velocity_window: int = field(default=argument_default(moving_average_velocity, "n"),
                                  metadata=spec("int", minimum=1))
-    tool_weight: float = field(default=0.95, metadata=spec("float", minimum=0.0, unit="N"))
+    tool_weight: float = field(default=D.TOOL_WEIGHT, metadata=spec("float", minimum=0.0, unit="N"))
 
 
 _EP = EstimatorParams

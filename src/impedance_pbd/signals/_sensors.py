@@ -8,6 +8,7 @@ from typing import overload
 
 import numpy as np
 
+from impedance_pbd.defaults import TOOL_WEIGHT
 from impedance_pbd.errors import InputError
 
 __all__ = [
@@ -94,7 +95,7 @@ class ForceSensorModel:
 def remove_tool_weight(
     sensor_force: np.ndarray,
     rotation: np.ndarray,
-    tool_weight: float = 0.95,
+    tool_weight: float = TOOL_WEIGHT,
     gravity_direction: tuple[float, float, float] = (0.0, 0.0, 1.0),
 ) -> np.ndarray:
     """Tool-weight compensation of appendix D.1 and mapping to the base frame.

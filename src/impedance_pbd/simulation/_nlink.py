@@ -39,6 +39,7 @@ from impedance_pbd.control._cartesian_n import (
     static_link_position_n,
     task_potential_n,
 )
+from impedance_pbd.defaults import SAMPLE_TIME
 from impedance_pbd.errors import InputError
 from impedance_pbd.robots._flexible import motor_friction_n
 from impedance_pbd.simulation._plant import HandGuide
@@ -82,8 +83,8 @@ class NLinkSetup:
     environment: Environment | None = None
     law: str = "cartesian"
     timing: str = "sampled"
-    dt: float = 1e-3
-    control_period: float = 1e-3
+    dt: float = SAMPLE_TIME
+    control_period: float = SAMPLE_TIME
     hand: HandGuide | None = None
     gravity_iterations: int | None = None
 

@@ -11,6 +11,7 @@ import numpy as np
 from impedance_pbd.contact import Environment
 from impedance_pbd.control._gains import ControllerConfig, ImpedanceGains
 from impedance_pbd.control._layouts import GAIN, GAIN_NPARAM, REF, REF_NPARAM
+from impedance_pbd.defaults import SAMPLE_TIME
 from impedance_pbd.errors import InputError
 from impedance_pbd.robots import Robot, SimulationArm
 from impedance_pbd.simulation._plant import FlexibleJointPlant, HandGuide
@@ -44,7 +45,7 @@ class SimulationSetup:
     environment: Environment = field(default_factory=lambda: Environment(law=None))
     plant: FlexibleJointPlant = field(default_factory=FlexibleJointPlant)
     hand: HandGuide | None = None
-    time_step: float = 1e-3  # s
+    time_step: float = SAMPLE_TIME  # s
 
     def __post_init__(self) -> None:
         h = float(self.time_step)
