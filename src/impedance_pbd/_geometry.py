@@ -10,10 +10,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from impedance_pbd.errors import InputError
 
-__all__ = ["AXIS_NAMES", "unit_vector", "directional_matrix"]
+__all__ = ["AXIS_NAMES", "unit_vector", "directional_matrix", "vectors3", "unit_vectors",
+           "positive_stiffness"]
 
 AXIS_NAMES = "xyz"
 
@@ -41,6 +43,53 @@ def unit_vector(v: np.ndarray, name: str = "normal") -> np.ndarray:
     if a.shape != (3,) or not np.all(np.isfinite(a)) or not nrm > 0.0:
         raise InputError(f"{name}: expected a finite non-zero 3-vector, got {a.tolist()!r}")
     return a / nrm
+
+
+def vectors3(value: ArrayLike, name: str) -> np.ndarray:
+    """``value`` as finite 3-vectors, shape (..., 3) (float64); ``name`` is named in the error.
+
+    Raises
+    ------
+    InputError
+        If the last axis is not of length 3 or a value is not finite.
+    """
+    v = np.asarray(value, dtype=np.float64)
+    if v.ndim == 0 or v.shape[-1] != 3:
+        raise InputError(f"{name}: expected shape (..., 3), got {v.shape}")
+    if not np.all(np.isfinite(v)):
+        raise InputError(f"{name}: expected finite values")
+    return v
+
+
+def unit_vectors(normal: ArrayLike, name: str = "normal") -> np.ndarray:
+    """Finite, non-zero 3-vectors normalised along the last axis, shape (..., 3).
+
+    Raises
+    ------
+    InputError
+        As :func:`vectors3`, or if a vector's norm is below 1e-12.
+    """
+    n = vectors3(normal, name)
+    norm = np.linalg.norm(n, axis=-1, keepdims=True)
+    if np.any(norm < 1e-12):
+        raise InputError(f"{name}: expected non-zero vectors")
+    return n / norm
+
+
+def positive_stiffness(value: ArrayLike, name: str, allow_inf: bool) -> np.ndarray:
+    """``value`` as positive stiffness values, N/m (float64; ``inf`` only with ``allow_inf``).
+
+    Raises
+    ------
+    InputError
+        If a value is not positive, or not finite where ``allow_inf`` is false.
+    """
+    k = np.asarray(value, dtype=np.float64)
+    ok = (k > 0.0) & (np.isfinite(k) | (allow_inf & np.isposinf(k)))
+    if not np.all(ok):
+        raise InputError(f"{name}: expected positive stiffness values (N/m), got "
+                         f"{np.asarray(value).tolist()}")
+    return k
 
 
 def directional_matrix(normal: np.ndarray, along: float, across: float) -> np.ndarray:

@@ -22,6 +22,7 @@ from typing import overload
 import numpy as np
 from numpy.typing import ArrayLike
 
+from impedance_pbd._geometry import positive_stiffness, unit_vectors, vectors3
 from impedance_pbd.errors import InputError
 
 __all__ = ["apparent_stiffness", "steady_state_directional", "steady_state_isotropic"]
@@ -48,8 +49,8 @@ def apparent_stiffness(k_E: ArrayLike, k: ArrayLike) -> float | np.ndarray:
     float or ndarray
         N/m.
     """
-    k_E = _stiffness(k_E, "k_E")
-    k = _stiffness(k, "k")
+    k_E = positive_stiffness(k_E, "k_E", allow_inf=True)
+    k = positive_stiffness(k, "k", allow_inf=True)
     with np.errstate(invalid="ignore", divide="ignore"):
         out = 1.0 / (1.0 / k_E + 1.0 / k)
     return out if out.ndim else float(out)
@@ -88,7 +89,7 @@ def steady_state_isotropic(x_ref: ArrayLike, x_E: ArrayLike, normal: ArrayLike, 
     f_eq : ndarray, shape (..., 3)
         Force the robot exerts on the environment (4.39), N.
     """
-    k_x = _stiffness(k_x, "k_x", allow_inf=False)
+    k_x = positive_stiffness(k_x, "k_x", allow_inf=False)
     return steady_state_directional(x_ref, x_E, normal, k_E, k_x, k_x, delta)
 
 
@@ -131,13 +132,13 @@ def steady_state_directional(x_ref: ArrayLike, x_E: ArrayLike, normal: ArrayLike
     f_eq : ndarray, shape (..., 3)
         Force the robot exerts on the environment (4.39), N.
     """
-    x_ref = _vectors(x_ref, "x_ref")
-    x_E = _vectors(x_E, "x_E")
-    n = _unit(normal)
-    delta = np.zeros(3) if delta is None else _vectors(delta, "delta")
-    k_E = _stiffness(k_E, "k_E")
-    k_f = _stiffness(k_f, "k_f", allow_inf=False)
-    k_p = _stiffness(k_p, "k_p", allow_inf=False)
+    x_ref = vectors3(x_ref, "x_ref")
+    x_E = vectors3(x_E, "x_E")
+    n = unit_vectors(normal)
+    delta = np.zeros(3) if delta is None else vectors3(delta, "delta")
+    k_E = positive_stiffness(k_E, "k_E", allow_inf=True)
+    k_f = positive_stiffness(k_f, "k_f", allow_inf=False)
+    k_p = positive_stiffness(k_p, "k_p", allow_inf=False)
     try:
         lead = np.broadcast_shapes(x_ref.shape[:-1], x_E.shape[:-1], n.shape[:-1],
                                    delta.shape[:-1], k_E.shape, k_f.shape, k_p.shape)
@@ -163,29 +164,3 @@ def steady_state_directional(x_ref: ArrayLike, x_E: ArrayLike, normal: ArrayLike
     f_eq = k_app * normal_part(shifted_n - x_E)  # (4.51)
     shape = lead + (3,)
     return np.broadcast_to(x_eq, shape).copy(), np.broadcast_to(f_eq, shape).copy()
-
-
-def _vectors(value, name: str) -> np.ndarray:
-    v = np.asarray(value, dtype=np.float64)
-    if v.ndim == 0 or v.shape[-1] != 3:
-        raise InputError(f"{name}: expected shape (..., 3), got {v.shape}")
-    if not np.all(np.isfinite(v)):
-        raise InputError(f"{name}: expected finite values")
-    return v
-
-
-def _unit(normal) -> np.ndarray:
-    n = _vectors(normal, "normal")
-    norm = np.linalg.norm(n, axis=-1, keepdims=True)
-    if np.any(norm < 1e-12):
-        raise InputError("normal: expected non-zero vectors")
-    return n / norm
-
-
-def _stiffness(value, name: str, allow_inf: bool = True) -> np.ndarray:
-    k = np.asarray(value, dtype=np.float64)
-    ok = (k > 0.0) & (np.isfinite(k) | (allow_inf & np.isposinf(k)))
-    if not np.all(ok):
-        raise InputError(f"{name}: expected positive stiffness values (N/m), got "
-                         f"{np.asarray(value).tolist()}")
-    return k

@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
-from impedance_pbd.contact import HuntCrossley
+from impedance_pbd.contact import Environment, HuntCrossley
 from impedance_pbd.control._laws import link_side_pose, static_link_position
 from impedance_pbd.errors import InputError
 
@@ -35,7 +35,24 @@ if TYPE_CHECKING:
     from impedance_pbd.simulation._result import SimResult
     from impedance_pbd.simulation._runner import SimulationSetup
 
-__all__ = ["storage_function"]
+__all__ = ["storage_function", "environment_energy"]
+
+
+def environment_energy(env: Environment, x: np.ndarray) -> float:
+    """The environment's stored energy ``U_E`` at tip position ``x`` (m), J (4.17).
+
+    ``1/2 k_E delta^2`` for Kelvin-Voigt, ``k_E delta^(e+1)/(e+1)`` for
+    Hunt-Crossley, ``delta`` the penetration; 0 out of contact or without a law.
+    """
+    if env.law is None:
+        return 0.0
+    d = float(env.plane.penetration(x))
+    if d <= 0.0:
+        return 0.0
+    if isinstance(env.law, HuntCrossley):
+        e = env.law.exponent
+        return float(env.law.stiffness * d ** (e + 1.0) / (e + 1.0))
+    return float(0.5 * env.law.stiffness * d * d)
 
 
 def storage_function(setup: SimulationSetup, result: SimResult) -> dict[str, np.ndarray]:
@@ -73,14 +90,7 @@ def storage_function(setup: SimulationSetup, result: SimResult) -> dict[str, np.
         th, thd = result.theta[i], result.thetad[i]
         out["link_kinetic"][i] = 0.5 * qd @ robot.mass_matrix(q) @ qd
         out["link_gravity"][i] = robot.potential_energy(q)
-        if env.law is not None:
-            d = float(env.plane.penetration(result.x[i]))
-            if d > 0.0:
-                if isinstance(env.law, HuntCrossley):
-                    e = env.law.exponent
-                    out["environment"][i] = env.law.stiffness * d ** (e + 1.0) / (e + 1.0)
-                else:
-                    out["environment"][i] = 0.5 * env.law.stiffness * d * d
+        out["environment"][i] = environment_energy(env, result.x[i])
         out["motor_kinetic"][i] = 0.5 * thd @ (Bt * thd)
         out["spring"][i] = 0.5 * (th - q) @ (K * (th - q))
         if cfg.law == "joint":

@@ -42,6 +42,7 @@ from impedance_pbd.control._cartesian_n import (
 from impedance_pbd.defaults import SAMPLE_TIME
 from impedance_pbd.errors import InputError
 from impedance_pbd.robots._flexible import motor_friction_n
+from impedance_pbd.simulation._energy import environment_energy
 from impedance_pbd.simulation._plant import HandGuide
 from impedance_pbd.simulation._twin import DORMAND_PRINCE
 
@@ -541,14 +542,8 @@ def storage_function_nlink(setup: NLinkSetup, refs: NLinkReferences,
         q, qd, th, thd = result.q[i], result.qd[i], result.theta[i], result.thetad[i]
         out["link_kinetic"][i] = 0.5 * qd @ arm.mass_matrix(q) @ qd
         out["link_gravity"][i] = arm.potential_energy(q)
-        if env is not None and env.law is not None:
-            d = float(env.plane.penetration(result.x[i]))
-            if d > 0.0:
-                if isinstance(env.law, HuntCrossley):
-                    e = env.law.exponent
-                    out["environment"][i] = env.law.stiffness * d ** (e + 1.0) / (e + 1.0)
-                else:
-                    out["environment"][i] = 0.5 * env.law.stiffness * d * d
+        if env is not None:
+            out["environment"][i] = environment_energy(env, result.x[i])
         out["motor_kinetic"][i] = 0.5 * thd @ (Bt * thd)
         out["spring"][i] = 0.5 * (th - q) @ (K * (th - q))
         if setup.law == "cartesian":

@@ -5,37 +5,10 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike
 
+from impedance_pbd._geometry import positive_stiffness, unit_vectors, vectors3
 from impedance_pbd.errors import InputError
 
 __all__ = ["constrained_setpoint"]
-
-
-def _unit_normals(normal) -> np.ndarray:
-    n = np.asarray(normal, dtype=np.float64)
-    if n.ndim == 0 or n.shape[-1] != 3:
-        raise InputError(f"normal: expected shape (..., 3), got {n.shape}")
-    norm = np.linalg.norm(n, axis=-1, keepdims=True)
-    if not np.all(np.isfinite(n)) or np.any(norm < 1e-12):
-        raise InputError("normal: expected finite, non-zero vectors")
-    return n / norm
-
-
-def _vectors(value, name: str) -> np.ndarray:
-    v = np.asarray(value, dtype=np.float64)
-    if v.ndim == 0 or v.shape[-1] != 3:
-        raise InputError(f"{name}: expected shape (..., 3), got {v.shape}")
-    if not np.all(np.isfinite(v)):
-        raise InputError(f"{name}: expected finite values")
-    return v
-
-
-def _stiffness(value, name: str, allow_inf: bool = False) -> np.ndarray:
-    k = np.asarray(value, dtype=np.float64)
-    ok = (k > 0.0) & (np.isfinite(k) | (allow_inf & np.isposinf(k)))
-    if not np.all(ok):
-        raise InputError(f"{name}: expected positive stiffness values (N/m), got "
-                         f"{np.asarray(value).tolist()}")
-    return k
 
 
 def constrained_setpoint(x_des: ArrayLike, f_des: ArrayLike, normal: ArrayLike,
@@ -77,17 +50,17 @@ def constrained_setpoint(x_des: ArrayLike, f_des: ArrayLike, normal: ArrayLike,
     ndarray, shape (..., 3)
         ``x_ref`` (the leading shape is the broadcast of the inputs').
     """
-    x_des = _vectors(x_des, "x_des")
-    x_E = _vectors(surface_point, "surface_point")
-    n = _unit_normals(normal)
+    x_des = vectors3(x_des, "x_des")
+    x_E = vectors3(surface_point, "surface_point")
+    n = unit_vectors(normal)
     f = np.asarray(f_des, dtype=np.float64)
     if not np.all(np.isfinite(f)):
         raise InputError("f_des: expected finite forces (N)")
-    k_f = _stiffness(k_f, "k_f")
+    k_f = positive_stiffness(k_f, "k_f", allow_inf=False)
     if k_E is None:
         compliance = 1.0 / k_f  # (6.9)
     else:
-        k_E = _stiffness(k_E, "k_E", allow_inf=True)
+        k_E = positive_stiffness(k_E, "k_E", allow_inf=True)
         compliance = 1.0 / k_f + 1.0 / k_E  # (k_E + k_f)/(k_E k_f), inverse of (6.7)
     try:
         lead = np.broadcast_shapes(x_des.shape[:-1], x_E.shape[:-1], n.shape[:-1], f.shape,
