@@ -1,4 +1,4 @@
-"""Identify a synthetic Kelvin-Voigt wall (SPEC 2.11) and print the batch estimates.
+"""Identify a synthetic Kelvin-Voigt wall (docs/theory.md §2.11) and print the batch estimates.
 
     python examples/identify_synthetic_wall.py
 

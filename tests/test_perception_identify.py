@@ -1,4 +1,4 @@
-"""Identification on known environments: SPEC 2.11 wall, detectors, soft and tilted
+"""Identification on known environments: docs/theory.md §2.11 wall, detectors, soft and tilted
 surfaces, Hunt-Crossley vs Kelvin-Voigt, environment stiffness, design (F.2)-(F.4)."""
 
 from types import SimpleNamespace
@@ -20,7 +20,7 @@ from impedance_pbd.perception import (
 )
 
 TS = 1e-3
-Y_E = 0.49497  # SPEC 6.1 Table 5.1
+Y_E = 0.49497  # docs/theory.md §6.1 Table 5.1
 K_E, B_E, K_V, B_V = 5e4, 25.0, 700.0, 10.0
 
 
@@ -37,16 +37,18 @@ def _u_distance_time(du, k0, U):
 
 @pytest.fixture(scope="module")
 def wall():
-    # SPEC 2.11 NOTE / 6.1: Kelvin-Voigt wall k_E = 5e4 N/m, b_E = 25 N s/m at y_E, VSF 700/10
+    # docs/theory.md §2.11 NOTE / 6.1: Kelvin-Voigt wall k_E = 5e4 N/m, b_E = 25 N s/m at y_E,
+    # VSF 700/10
     sc = PlaneContactScenario(surface_point=(0.42426, Y_E, 0.25980), normal=(0, 1, 0),
                               stiffness=K_E, damping=B_E)
     log, sc, t = _log(sc)
-    prm = EstimatorParams.simulation()  # x, y; A = 0.1; U = 0.1; model mismatch (SPEC 6.1)
+    # x, y; A = 0.1; U = 0.1; model mismatch (docs/theory.md §6.1)
+    prm = EstimatorParams.simulation()
     return identify(log, prm), sc, t
 
 
 def test_apparent_stiffness_closed_form():
-    # SPEC 6.4 row 1: k_E K_v / (k_E + K_v) = 690.335 (thesis rounds to 690.35)
+    # docs/theory.md §6.4 row 1: k_E K_v / (k_E + K_v) = 690.335 (thesis rounds to 690.35)
     assert K_E * K_V / (K_E + K_V) == pytest.approx(690.335, abs=1e-3)
 
 
@@ -55,15 +57,15 @@ def test_synthetic_wall_batch_estimates(wall):
     seg = [s for s in ident.segments if s.in_contact]
     assert len(seg) == 1
     b = seg[0].batch
-    # SPEC 2.11 NOTE: batch K_yy = 690.3 N/m (series value), within 1.5 %
+    # docs/theory.md §2.11 NOTE: batch K_yy = 690.3 N/m (series value), within 1.5 %
     assert b.K[1, 1] == pytest.approx(690.3, rel=0.015)
-    # c_y / K_yy = -y_E within 1 mm (SPEC 6.1: |c_y/K_yy| ~ 0.495 m)
+    # c_y / K_yy = -y_E within 1 mm (docs/theory.md §6.1: |c_y/K_yy| ~ 0.495 m)
     assert b.c[1] / b.K[1, 1] == pytest.approx(-Y_E, abs=1e-3)
     # B_yy ~ 9.7 N s/m, within 15 % of B_v
     assert abs(b.B[1, 1] - 9.7) < 0.15 * B_V
     # series damping (b_E K_v^2 + B_v k_E^2)/(k_E + K_v)^2 = 9.73 N s/m (derived)
     assert b.B[1, 1] == pytest.approx((B_E * K_V**2 + B_V * K_E**2) / (K_E + K_V) ** 2, rel=0.01)
-    # f_x = 0: the x column is exactly zero (SPEC 6.1: K_xx, K_yx exactly 0) and K_xy ~ 0
+    # f_x = 0: the x column is exactly zero (docs/theory.md §6.1: K_xx, K_yx exactly 0) and K_xy ~ 0
     assert np.all(b.K[:, 0] == 0.0) and np.all(b.B[:, 0] == 0.0)
     assert abs(b.K[0, 1]) < 0.01 * b.K[1, 1]
     # surface point and normal (F.2)
@@ -91,7 +93,7 @@ def test_synthetic_wall_model_mismatch_detections(wall):
         assert rec.kappa[disc.detection_index] == disc.onset_index
         assert np.all(rec.e[disc.onset_index + 1 : disc.detection_index + 1] > 1.0)
         assert not rec.e[disc.onset_index] > 1.0
-    # free phases: bias and stiffness ~0 (SPEC 6.1)
+    # free phases: bias and stiffness ~0 (docs/theory.md §6.1)
     free = [s for s in ident.segments if not s.in_contact]
     assert len(free) == 2
     for s in free:
@@ -226,7 +228,7 @@ def test_hunt_crossley_fit_is_finite_and_more_uncertain_than_kelvin_voigt():
 
 
 def test_contact_normal_uses_theta_I_layout_with_friction():
-    # SPEC 2.10: with Coulomb friction f = k (n + mu t) n^T p; the Theta_I K block is its
+    # docs/theory.md §2.10: with Coulomb friction f = k (n + mu t) n^T p; the Theta_I K block is its
     # transpose and its first left singular vector is exactly n
     n = np.array([0.6, 0.8])
     tg = np.array([0.8, -0.6])

@@ -33,7 +33,7 @@ TS = 1e-3
 
 @pytest.mark.parametrize("d", [1, 2, 3])
 def test_tustin_matrix_closed_form_inverse(d):
-    # SPEC 2.3: T^-1 = blockdiag(1/4, T_1^-1 kron I)
+    # docs/theory.md §2.3: T^-1 = blockdiag(1/4, T_1^-1 kron I)
     T = tustin_matrix(d, TS)
     assert T.shape == (1 + 3 * d, 1 + 3 * d)
     np.testing.assert_allclose(tustin_matrix_inverse(d, TS) @ T, np.eye(1 + 3 * d), atol=1e-12)
@@ -62,7 +62,7 @@ def test_bilinear_transfer_function_identity():
 
 
 def test_psi_I_equals_T_transpose_psi_and_outputs_agree():
-    # SPEC 2.3 NOTE: psi_I = T^T psi and Theta^T psi = Theta_I^T psi_I
+    # docs/theory.md §2.3 NOTE: psi_I = T^T psi and Theta^T psi = Theta_I^T psi_I
     rng = np.random.default_rng(2)
     p0, p1, p2 = rng.standard_normal((3, 3))
     psi = regressor(p0, p1, p2)
@@ -74,7 +74,8 @@ def test_psi_I_equals_T_transpose_psi_and_outputs_agree():
 
 
 def test_recovery_formulas_of_spec():
-    # SPEC 2.3: c^T = th0/4, K^T = (Th1+Th2+Th3)/4, B^T = Ts(Th1-Th3)/4, M^T = Ts^2(Th1-Th2+Th3)/16
+    # docs/theory.md §2.3: c^T = th0/4, K^T = (Th1+Th2+Th3)/4, B^T = Ts(Th1-Th3)/4,
+    # M^T = Ts^2(Th1-Th2+Th3)/16
     rng = np.random.default_rng(3)
     d = 2
     theta = rng.standard_normal((7, d)) * 1e4
@@ -129,7 +130,8 @@ def test_forgetting_and_rls_sums():
 
 
 def test_uncertainty_formulas_are_kronecker_consistent():
-    # (3.29)/SPEC 2.5: sigma_rb = sqrt(A [S kron R^-1]_ii), i = r + n b; (3.40) Pi = S kron R^-1
+    # (3.29)/docs/theory.md §2.5: sigma_rb = sqrt(A [S kron R^-1]_ii), i = r + n b;
+    # (3.40) Pi = S kron R^-1
     rng = np.random.default_rng(5)
     n, d, A = 7, 2, 0.5
     X = rng.standard_normal((50, n))
@@ -172,4 +174,5 @@ def test_params_validation_names_the_field():
     assert EstimatorParams(axes="xy").axes == (0, 1)
     assert EstimatorParams().axes == (0, 2)  # thesis experiments: x and z
     sim = EstimatorParams.simulation()
-    assert (sim.axes, sim.A, sim.U, sim.detector) == ((0, 1), 0.1, 0.1, "model")  # SPEC 6.1
+    # docs/theory.md §6.1
+    assert (sim.axes, sim.A, sim.U, sim.detector) == ((0, 1), 0.1, 0.1, "model")

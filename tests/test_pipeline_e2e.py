@@ -42,7 +42,7 @@ def test_identified_surface_within_1mm_and_normal_within_1deg(result):
     main = max(result.identification.contact_segments, key=lambda s: s.end_time - s.start_time)
     assert abs(float((main.surface_point - env.plane.point) @ n_true)) < 1e-3
     assert np.degrees(np.arccos(min(1.0, float(main.normal @ n_true)))) < 1.0
-    # apparent stiffness: the surface in series with the virtual finger (SPEC 2.2)
+    # apparent stiffness: the surface in series with the virtual finger (docs/theory.md §2.2)
     expected = apparent_stiffness(env.law.stiffness, result.task.identification.kv)
     assert main.apparent_stiffness == pytest.approx(expected, rel=0.03)
 

@@ -1,4 +1,7 @@
-"""Reproduction of thesis chapter 5.2 and the 5.1 simulation (SPEC 6.2, 6.4 rows 8, 12-16)."""
+"""Reproduction of thesis chapter 5.2 and the 5.1 simulation.
+
+docs/theory.md §6.2, §6.4 rows 8, 12-16.
+"""
 
 import pytest
 
@@ -19,7 +22,7 @@ def test_every_criterion_holds(reps):
 
 def test_setpoint_errors_vanish_only_with_motor_side_compensation(reps):
     q = reps["thesis-5.2-setpoint"].summary["quantities"]
-    # SPEC 6.4 row 12: link errors -> 0 (below 1e-6 rad at the end) with g(q_bar(theta))
+    # docs/theory.md §6.4 row 12: link errors -> 0 (below 1e-6 rad at the end) with g(q_bar(theta))
     assert max(q["final_link_error_motor_side_compensation"]["obtained"]) < 1e-6
     # plain g(theta) without the elasticity correction: about K^-1 g(q_d), mrad
     assert max(q["final_link_error_plain_gravity_no_offset"]["obtained"]) > 1e-3
@@ -27,7 +30,7 @@ def test_setpoint_errors_vanish_only_with_motor_side_compensation(reps):
 
 @pytest.mark.parametrize("name", ["thesis-5.2-cartesian", "thesis-5.2-joint-approx"])
 def test_tracking_errors_in_the_thesis_range(reps, name):
-    # SPEC 6.4 rows 13-15: max abs errors within a factor of two of the thesis's
+    # docs/theory.md §6.4 rows 13-15: max abs errors within a factor of two of the thesis's
     q = reps[name].summary["quantities"]
     for key in ("max_abs_error_x", "max_abs_error_y", "max_abs_error_z"):
         assert 0.5 <= q[key]["obtained"] / q[key]["thesis"] <= 2.0
@@ -45,5 +48,5 @@ def test_contact_steady_state(reps, name):
 
 def test_identification_demo_contact_times(reps):
     q = reps["thesis-5.1"].summary["quantities"]
-    assert q["contact_gained"]["obtained"] == pytest.approx(1.96, abs=0.02)  # SPEC 6.1
+    assert q["contact_gained"]["obtained"] == pytest.approx(1.96, abs=0.02)  # docs/theory.md §6.1
     assert q["contact_lost"]["obtained"] == pytest.approx(8.03, abs=0.02)

@@ -1,5 +1,5 @@
 """Thesis section 5.1 reproduced end to end: simulate the wiping demonstration of
-table 5.1, then identify it (SPEC 6.1, 6.4 rows 1-11)."""
+table 5.1, then identify it (docs/theory.md §6.1, 6.4 rows 1-11)."""
 
 import numpy as np
 import pytest
@@ -35,12 +35,12 @@ def test_batch_estimates_of_the_constrained_phase(rep):
     seg = max((s for s in rep.identification.segments if s.in_contact),
               key=lambda s: s.n_samples)
     K, B, c = seg.batch.K, seg.batch.B, seg.batch.c
-    k_app = apparent_stiffness(5e4, 700.0)  # SPEC 6.1: 690.335 N/m
+    k_app = apparent_stiffness(5e4, 700.0)  # docs/theory.md §6.1: 690.335 N/m
     assert k_app == pytest.approx(690.335, abs=1e-3)
     assert K[1, 1] == pytest.approx(k_app, rel=0.015)
     assert -c[1] / K[1, 1] == pytest.approx(0.49497, abs=1e-3)
     assert abs(K[0, 1]) < 0.02 * K[1, 1] and abs(K[1, 0]) < 0.02 * K[1, 1]
-    assert K[0, 0] == 0.0 and K[1, 0] == 0.0  # f_x = 0: exactly zero (SPEC 6.4 row 6)
+    assert K[0, 0] == 0.0 and K[1, 0] == 0.0  # f_x = 0: exactly zero (docs/theory.md §6.4 row 6)
     assert B[1, 1] == pytest.approx(10.0, rel=0.15)
 
 

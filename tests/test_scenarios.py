@@ -36,7 +36,7 @@ def test_builtin_scenarios_load_and_carry_the_thesis_parameters():
         sc = load_scenario(name)
         assert sc.name == name
         build_simulation(sc)
-    # SPEC 6.1 table 5.1 and 6.2 parameters are the built-in defaults
+    # docs/theory.md §6.1 table 5.1 and 6.2 parameters are the built-in defaults
     s51 = load_scenario("thesis-5.1")
     assert s51.environment.stiffness == 5e4 and s51.environment.damping == 25.0
     assert s51.environment.point[1] == 0.49497

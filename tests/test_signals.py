@@ -1,4 +1,4 @@
-"""Signal processing and sensor models (SPEC 5.3-5.6, table 6.1, appendix D)."""
+"""Signal processing and sensor models (docs/theory.md §5.3-5.6, table 6.1, appendix D)."""
 
 import numpy as np
 import pytest
@@ -112,7 +112,8 @@ def test_tool_weight_removal_recovers_contact_force():
 
 
 def test_torque_sensor_calibration_table_d1():
-    # SPEC 5.6: reversed torque columns give T1 = 16.289 V1 - 38.862, T2 = -21.687 V2 + 55.219
+    # docs/theory.md §5.6: reversed torque columns give T1 = 16.289 V1 - 38.862,
+    # T2 = -21.687 V2 + 55.219
     (g1, b1), (g2, b2) = fit_torque_sensor_calibration()
     assert g1 == pytest.approx(16.289, abs=1e-3)
     assert b1 == pytest.approx(-38.862, abs=1e-3)
@@ -121,5 +122,5 @@ def test_torque_sensor_calibration_table_d1():
 
 
 def test_motor_voltage_per_newton_metre():
-    # SPEC 5.5: 0.2247 V per link-side N m with table 6.1
+    # docs/theory.md §5.5: 0.2247 V per link-side N m with table 6.1
     assert motor_voltage(1.0) == pytest.approx(0.2247, abs=1e-4)

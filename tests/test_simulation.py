@@ -27,7 +27,7 @@ from impedance_pbd.simulation import (
     static_motor_position,
 )
 
-Q_SURF = np.array([np.pi / 4, -0.38028])  # tip on the surface y_E = 0.49497 (SPEC 6.1)
+Q_SURF = np.array([np.pi / 4, -0.38028])  # tip on the surface y_E = 0.49497 (docs/theory.md §6.1)
 
 
 def _press_refs(robot, n, dt=1e-3, depth=0.05, t_ramp=0.05):

@@ -1,4 +1,4 @@
-"""Closed-form constrained-motion steady state (4.37)-(4.51), SPEC 4.5."""
+"""Closed-form constrained-motion steady state (4.37)-(4.51), docs/theory.md §4.5."""
 
 import numpy as np
 import pytest
@@ -77,8 +77,8 @@ def test_directional_satisfies_the_force_balance_and_a_linear_solve():
 
 
 def test_printed_4_47_violates_the_normal_balance():
-    # SPEC 4.5 AMBIGUITY: the extracted (4.47) has k_E/(k_E+k_f) * delta_eq as its last term;
-    # solving (4.46) directly gives k_E/(k_E+k_f) * x_E.  The printed form breaks (4.46).
+    # docs/theory.md §4.5, §8.17: the extracted (4.47) has k_E/(k_E+k_f) * delta_eq as its
+    # last term; solving (4.46) directly gives k_E/(k_E+k_f) * x_E.  The printed form breaks (4.46).
     rng = np.random.default_rng(43)
     c = random_case(rng)
     k_f, k_p, k_E = 100.0, 2000.0, c["k_E"]
@@ -95,8 +95,9 @@ def test_printed_4_47_violates_the_normal_balance():
 
 
 def test_thesis_example_ten_newton():
-    # SPEC 4.5: k_f = 100 N/m, setpoint 0.1 m through the surface, k_E = 1e5 N/m -> 9.99001 N
-    n = np.array([0.0, 1.0, 0.0])  # simulation surface normal along Y0 (SPEC 1.3)
+    # docs/theory.md §4.5: k_f = 100 N/m, setpoint 0.1 m through the surface, k_E = 1e5 N/m
+    # -> 9.99001 N
+    n = np.array([0.0, 1.0, 0.0])  # simulation surface normal along Y0 (docs/theory.md §1.3)
     x_E = np.array([0.3, 0.4, 0.1])
     x_ref = x_E - 0.1 * n
     x_eq, f_eq = steady_state_directional(x_ref, x_E, n, 1e5, 100.0, 2000.0)
@@ -122,7 +123,7 @@ def test_isotropic_is_directional_with_equal_gains_and_normal_sign_is_irrelevant
 
 
 def test_limits_of_the_apparent_stiffness():
-    # SPEC 4.5: ~ k_x if k_E >> k_x, ~ k_E if k_x >> k_E
+    # docs/theory.md §4.5: ~ k_x if k_E >> k_x, ~ k_E if k_x >> k_E
     assert apparent_stiffness(1e9, 100.0) == pytest.approx(100.0, rel=1e-6)
     assert apparent_stiffness(100.0, 1e9) == pytest.approx(100.0, rel=1e-6)
     assert apparent_stiffness(np.inf, 250.0) == 250.0
