@@ -26,7 +26,6 @@ from impedance_pbd.perception._uncertainty import (
     parameter_uncertainty,
     rls_update,
 )
-from impedance_pbd.perception._vsf import virtual_soft_finger_reference
 
 TS = 1e-3
 
@@ -93,12 +92,20 @@ def test_model_output():
     np.testing.assert_allclose(model_output(f[2], f[1], f[0]), f[2] + 2 * f[1] + f[0])  # (3.14)
 
 
-def test_vsf_compiled_equals_reference_and_statics():
+def test_vsf_equals_scipy_tustin_filter_and_statics():
+    # independent oracle: scipy's IIR filter of the Tustin transfer function of (3.6),
+    # dp(z)/f(z) = (1 + z^-1) / ((2 B_v/T_s + K_v) - (2 B_v/T_s - K_v) z^-1), started at
+    # the static deflection dp[0] = f[0]/K_v (lfilter divides by the leading denominator
+    # coefficient, so y[0] = x[0]/b + zi)
+    from scipy.signal import lfilter
+
     rng = np.random.default_rng(4)
     f = rng.standard_normal((500, 2))
-    np.testing.assert_array_equal(
-        virtual_soft_finger(f, 700.0, 10.0, TS), virtual_soft_finger_reference(f, 700.0, 10.0, TS)
-    )
+    a, b = 2 * 10.0 / TS - 700.0, 2 * 10.0 / TS + 700.0
+    zi = (f[0] / 700.0 - f[0] / b)[None, :]
+    want = lfilter([1.0, 1.0], [b, -a], f, axis=0, zi=zi)[0]
+    np.testing.assert_allclose(virtual_soft_finger(f, 700.0, 10.0, TS), want, rtol=1e-12,
+                               atol=1e-15)
     # constant force: static deflection f/K_v (3.6)
     dp = virtual_soft_finger(np.full((50, 1), 7.0), 700.0, 10.0, TS)
     np.testing.assert_allclose(dp, 0.01, rtol=1e-12)

@@ -19,7 +19,7 @@ from numba import njit
 
 from impedance_pbd import defaults as D
 
-__all__ = ["vsf_coefficients", "virtual_soft_finger", "virtual_soft_finger_reference"]
+__all__ = ["vsf_coefficients", "virtual_soft_finger"]
 
 
 @njit(cache=True)
@@ -70,19 +70,3 @@ def virtual_soft_finger(
     if f.ndim != 2:
         raise ValueError("force must have shape (n_samples, n_dims)")
     return _vsf_kernel(f, float(K_v), float(B_v), float(sample_time))
-
-
-def virtual_soft_finger_reference(
-    force: np.ndarray, K_v: float, B_v: float, sample_time: float
-) -> np.ndarray:
-    """Plain-numpy reference of :func:`virtual_soft_finger` (same recursion)."""
-    f = np.asarray(force, dtype=float)
-    a = 2.0 * B_v / sample_time - K_v
-    b = 2.0 * B_v / sample_time + K_v
-    out = np.empty_like(f)
-    if len(f) == 0:
-        return out
-    out[0] = f[0] / K_v
-    for k in range(1, len(f)):
-        out[k] = (f[k] + f[k - 1] + a * out[k - 1]) / b
-    return out
