@@ -24,7 +24,8 @@ __all__ = [
     "EXCITATION_SNR", "EXCITATION_MIN",
     "FRICTION_CONE_MU", "CONFIDENCE", "SAMPLE_TIME", "RESET_MARGIN", "MAX_KAPPA_WINDOW",
     "NUMERICAL_FLOOR", "MAX_FORCE_ERROR", "MAX_IMPACT", "MAX_CONTACT_LOSSES",
-    "MAX_POSITION_ERROR",
+    "MAX_POSITION_ERROR", "GRAVITY", "ENV_STIFFNESS", "ENV_DAMPING", "IK_TOLERANCE",
+    "GRAVITY_ITERATIONS",
 ]
 
 # --- virtual soft finger and estimator (thesis section 3, experiments F.3) -------
@@ -35,12 +36,19 @@ T_H = 1.0  # s, half-life time of the forgetting (3.32)
 A_EXPERIMENT = 0.5  # -, size of the confidence ellipsoid (3.28) in the experiments
 U = 0.1  # -, distance to the referential past instant (3.36)
 SAMPLE_TIME = 1e-3  # s, the thesis's 1 kHz
+GRAVITY = (0.0, 0.0, -9.81)  # m/s^2, gravity in the base frame (z up)
 FORCE_THRESHOLD = 0.5  # N, contact threshold of Method 1 (experiment F.3)
 # least no-contact level as a fraction of FORCE_THRESHOLD (2.5 mN: an F/T sensor's resolution)
 NOISE_FLOOR_FRACTION = 0.005  # -
 PREFILTER_HZ = 50.0  # Hz, zero-phase 4th-order low-pass before identification
 FORCE_NOISE = 0.05  # N, standard deviation of the simulated F/T sensor's noise
 TOOL_WEIGHT = 0.95  # N, weight of the laboratory setup's tool on the F/T sensor (appendix D.1)
+
+# --- environment, arm and controller numerics ---------------------------------------
+ENV_STIFFNESS = 5e4  # N/m, the simulated wall's k_E (table 5.1)
+ENV_DAMPING = 25.0  # N s/m, its b_E (table 5.1)
+IK_TOLERANCE = 1e-6  # m, largest accepted tip-position error of an inverse-kinematics solution
+GRAVITY_ITERATIONS = 5  # fixed-point iterations of q_bar(theta) (5.10)-(5.11)
 
 # --- plausibility and excitation (beyond the thesis, docs/theory.md) ------------
 EXCITATION_SNR = 3.0  # -, a direction is excited when its slow motion exceeds this x its noise

@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from impedance_pbd._flat import FlatLayout
+from impedance_pbd.defaults import ENV_DAMPING, ENV_STIFFNESS
 from impedance_pbd.errors import InputError
 
 __all__ = [
@@ -134,8 +135,8 @@ class Plane:
 class KelvinVoigt:
     """Linear spring-damper normal force (3.3)."""
 
-    stiffness: float = 5e4  # N/m, k_E
-    damping: float = 25.0  # N s/m, b_E
+    stiffness: float = ENV_STIFFNESS  # N/m, k_E
+    damping: float = ENV_DAMPING  # N s/m, b_E
     unilateral: bool = True  # clamp at 0 (never pulls); False = (3.3) as printed
 
     def __post_init__(self) -> None:
@@ -159,8 +160,8 @@ class KelvinVoigt:
 class HuntCrossley:
     """Hunt-Crossley normal force (3.4): ``k d^e + b d^e d_dot``."""
 
-    stiffness: float = 5e4  # N/m^e
-    damping: float = 25.0  # N s/m^(e+1)
+    stiffness: float = ENV_STIFFNESS  # N/m^e
+    damping: float = ENV_DAMPING  # N s/m^(e+1)
     exponent: float = 1.5  # dimensionless, the thesis's n
     unilateral: bool = True
 

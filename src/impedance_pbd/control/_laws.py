@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from impedance_pbd.control._gains import ControllerConfig, ImpedanceGains
+from impedance_pbd.defaults import GRAVITY_ITERATIONS
 
 if TYPE_CHECKING:
     from impedance_pbd.robots._base import Robot
@@ -50,7 +51,7 @@ class ControlReference:
     thetadd: np.ndarray = field(default_factory=lambda: np.zeros(2))
 
 
-def static_link_position(robot: Robot, theta: np.ndarray, iterations: int = 5,
+def static_link_position(robot: Robot, theta: np.ndarray, iterations: int = GRAVITY_ITERATIONS,
                          solver: str = "fixed-point") -> np.ndarray:
     """Static link-position estimate ``q_bar(theta)`` by (5.10)-(5.11).
 
@@ -85,7 +86,7 @@ def static_link_position(robot: Robot, theta: np.ndarray, iterations: int = 5,
 
 
 def motor_gravity(robot: Robot, theta: np.ndarray, mode: str = "motor",
-                  iterations: int = 5, solver: str = "fixed-point") -> np.ndarray:
+                  iterations: int = GRAVITY_ITERATIONS, solver: str = "fixed-point") -> np.ndarray:
     """Gravity compensation from motor positions (docs/theory.md §4.2), N m.
 
     ``mode="motor"``: ``g_bar(theta) = g(q_hat_n)`` (5.11); ``"plain"``:
@@ -151,8 +152,9 @@ def motor_reference(robot: Robot, q_d: np.ndarray, qd_d: np.ndarray | None = Non
     return th, thd, thdd
 
 
-def link_side_pose(robot: Robot, theta: np.ndarray, error_at: str = "link", iterations: int = 5,
-                   solver: str = "fixed-point") -> tuple[np.ndarray, np.ndarray]:
+def link_side_pose(robot: Robot, theta: np.ndarray, error_at: str = "link",
+                   iterations: int = GRAVITY_ITERATIONS, solver: str = "fixed-point"
+                   ) -> tuple[np.ndarray, np.ndarray]:
     """Position and Jacobian at which the Cartesian error is evaluated (docs/theory.md §4.3).
 
     Parameters

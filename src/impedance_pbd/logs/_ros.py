@@ -29,6 +29,9 @@ import numpy as np
 from impedance_pbd.errors import InputError
 from impedance_pbd.logs._frames import quat_multiply, quat_normalize, quat_to_matrix, slerp
 
+#: Bytes read from a bag at a time by the stream readers.
+_BLOCK = 65536
+
 __all__ = ["TopicInfo", "list_topics", "is_bag", "read_pose_stream", "read_wrench_stream",
            "read_pose_and_wrench", "read_joint_stream", "read_joints_and_wrench",
            "POSE_TYPES", "WRENCH_TYPES", "JOINT_TYPES", "open_bag"]
@@ -224,7 +227,7 @@ class _Fixed:
     """
 
     def __init__(self, is2: bool, n_values: int, capacity: int = 0, keep_recv: bool = True,
-                 block: int = 65536) -> None:
+                 block: int = _BLOCK) -> None:
         self.is2, self.n_values, self.block = is2, n_values, block
         self.first: bytes | None = None
         self.last: bytes | None = None
@@ -349,7 +352,7 @@ class _FixedJoints(_Fixed):
     """
 
     def __init__(self, is2: bool, capacity: int = 0, keep_recv: bool = True,
-                 block: int = 65536) -> None:
+                 block: int = _BLOCK) -> None:
         super().__init__(is2, 1, capacity, keep_recv, block)
         self.names: tuple[str, ...] = ()
         self.capacity = max(int(capacity), 16)

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from impedance_pbd._geometry import AXIS_NAMES
+from impedance_pbd.defaults import GRAVITY
 from impedance_pbd.errors import InputError, warn_input
 from impedance_pbd.logs._align import Stream, align_streams
 from impedance_pbd.logs._files import FORCE_UNITS, POSITION_UNITS, TIME_UNITS, read_log
@@ -131,7 +132,7 @@ class SourceOptions:
     tool_point: tuple[float, float, float] = (0.0, 0.0, 0.0)
     tool_mass: float | str = 0.0
     centre_of_mass: tuple[float, float, float] = (0.0, 0.0, 0.0)
-    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+    gravity: tuple[float, float, float] = GRAVITY
     bias: str | tuple[float, float, float] = "none"
     free_motion: tuple[float, float] = (0.0, 0.5)
     demo: str | None = None

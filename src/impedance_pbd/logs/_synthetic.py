@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from impedance_pbd.defaults import GRAVITY
 from impedance_pbd.errors import InputError
 from impedance_pbd.logs._frames import quat_multiply, quat_to_matrix, slerp
 from impedance_pbd.logs._log import DemonstrationLog
@@ -78,7 +79,7 @@ class RecordingSpec:
     sensor_rotation: tuple[float, float, float, float] = (0.1830127, 0.1830127, 0.6830127,
                                                           0.6830127)
     tool_mass: float = 0.35
-    gravity: tuple[float, float, float] = (0.0, 0.0, -9.81)
+    gravity: tuple[float, float, float] = GRAVITY
     bias: tuple[float, float, float] = (0.8, -0.5, 1.2)
     torque_bias: tuple[float, float, float] = (0.02, -0.01, 0.005)
     tilt_amplitude: float = 0.35

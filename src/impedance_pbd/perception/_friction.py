@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 from scipy.signal import lfilter
 
+from impedance_pbd.defaults import POSITION_FILTER_HZ
 from impedance_pbd.perception._regression import tustin_rows
 from impedance_pbd.perception._vsf import virtual_soft_finger
 
@@ -128,7 +129,8 @@ class FrictionTrack:
     sliding: np.ndarray
 
 
-def tip_velocity(position: np.ndarray, sample_time: float, cutoff: float = 20.0) -> np.ndarray:
+def tip_velocity(position: np.ndarray, sample_time: float,
+                 cutoff: float = POSITION_FILTER_HZ) -> np.ndarray:
     """Velocity of the real tip: zero-phase low-pass (2nd order) then central differences.
 
     Parameters

@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import least_squares
 
+from impedance_pbd.defaults import POSITION_FILTER_HZ
 from impedance_pbd.errors import InputError
 
 #: zero-phase low-pass of the position before differentiating, Hz
@@ -80,7 +81,7 @@ class ContactModelFit:
 
 
 def normal_penetration(position: np.ndarray, force: np.ndarray, normal: np.ndarray,
-                       sample_time: float, cutoff: float = 20.0
+                       sample_time: float, cutoff: float = POSITION_FILTER_HZ
                        ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Position along the normal, its rate, and the normal force.
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from impedance_pbd.defaults import SAMPLE_TIME
+from impedance_pbd.defaults import ENV_DAMPING, ENV_STIFFNESS, SAMPLE_TIME
 
 __all__ = ["PlaneContactScenario"]
 
@@ -77,8 +77,8 @@ class PlaneContactScenario:
     surface_point: tuple[float, float, float] = (0.42426, 0.49497, 0.25980)
     normal: tuple[float, float, float] = (0.0, 1.0, 0.0)
     tangent: tuple[float, float, float] = (1.0, 0.0, 0.0)
-    stiffness: float = 5e4
-    damping: float = 25.0
+    stiffness: float = ENV_STIFFNESS
+    damping: float = ENV_DAMPING
     exponent: float = 1.0
     model: str = "kelvin-voigt"
     contact_start: float = 2.0

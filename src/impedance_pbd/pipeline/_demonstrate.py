@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from impedance_pbd.control import ControllerConfig, ImpedanceGains
+from impedance_pbd.defaults import IK_TOLERANCE
 from impedance_pbd.errors import InputError
 from impedance_pbd.logs import DemonstrationLog
 from impedance_pbd.pipeline._build import (
@@ -98,7 +99,7 @@ def demonstrate(task: TaskScenario) -> Demonstration:
     # initial configuration: the start point on the workspace (branch 1)
     start = on_workspace(robot, np.asarray(d.start, dtype=float), idx,
                          f"{task.name}: [demonstration] start")
-    q0 = robot.inverse_kinematics(start, branch=1, tol=1e-6)
+    q0 = robot.inverse_kinematics(start, branch=1, tol=IK_TOLERANCE)
     hand_pos = np.zeros_like(hp.position)
     hand_pos[:, list(idx)] = hp.position[:, list(idx)]
     hand_vel = np.zeros_like(hp.velocity)

@@ -19,6 +19,7 @@ import numpy as np
 
 from impedance_pbd import defaults as D
 from impedance_pbd._geometry import directional_matrix
+from impedance_pbd.defaults import IK_TOLERANCE
 from impedance_pbd.errors import InputError
 from impedance_pbd.logs import DemonstrationLog
 from impedance_pbd.perception import Identification
@@ -215,7 +216,7 @@ def inertial_force(robot: Any, t: np.ndarray, position: np.ndarray, axes: tuple[
     xd = derivative(x, dt)
     xdd = derivative(xd, dt)
     q0 = robot.inverse_kinematics(on_workspace(robot, x[0], axes, "demonstrated position"),
-                                  branch=1, tol=1e-6)
+                                  branch=1, tol=IK_TOLERANCE)
     lr = track_cartesian(robot, x, xd, xdd, tuple(AXIS_NAMES[i] for i in axes), q0)
     b = np.asarray(inertia_scaling, dtype=float)
     idx = np.arange(x.shape[0]) if at is None else np.asarray(at, dtype=int)

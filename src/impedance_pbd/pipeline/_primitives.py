@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from impedance_pbd.defaults import IK_TOLERANCE
 from impedance_pbd.errors import InputError
 from impedance_pbd.pipeline._plan import ReplayPlan
 
@@ -371,7 +372,7 @@ def _path_configurations(robot: Any, x: np.ndarray, axes: tuple[int, ...]) -> np
     from impedance_pbd.simulation import track_cartesian
 
     q0 = robot.inverse_kinematics(on_workspace(robot, x[0], axes, "plan setpoint"),
-                                  branch=1, tol=1e-6)
+                                  branch=1, tol=IK_TOLERANCE)
     zeros = np.zeros_like(x)
     return track_cartesian(robot, x, zeros, zeros, tuple(AXIS_NAMES[i] for i in axes), q0).q
 

@@ -16,7 +16,7 @@ import numpy as np
 from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.contact import Environment
 from impedance_pbd.control import ControllerConfig, ImpedanceGains, Transition
-from impedance_pbd.defaults import SAMPLE_TIME
+from impedance_pbd.defaults import IK_TOLERANCE, SAMPLE_TIME
 from impedance_pbd.errors import InputError
 from impedance_pbd.pipeline._build import on_workspace
 from impedance_pbd.pipeline._plan import ReplayPlan
@@ -171,7 +171,8 @@ def replay_inputs(plan: ReplayPlan, robot: Robot, environment: Environment,
     n = t.size
     xdd = np.zeros_like(xd)  # no acceleration feed-forward from a 100 Hz plan
     q_start = robot.inverse_kinematics(
-        on_workspace(robot, x[0], plan.controlled_axes, "plan setpoint"), branch=1, tol=1e-6)
+        on_workspace(robot, x[0], plan.controlled_axes, "plan setpoint"), branch=1,
+        tol=IK_TOLERANCE)
     lr = track_cartesian(robot, x, xd, xdd, axes, q_start)
     theta, thetad, thetadd = motor_side_reference(robot, lr.q, lr.qd, lr.qdd)
     fg, cg = plan.free_gains, plan.constrained_gains

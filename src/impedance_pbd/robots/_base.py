@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from impedance_pbd.defaults import IK_TOLERANCE
 from impedance_pbd.errors import InputError
 
 __all__ = ["Robot"]
@@ -119,7 +120,8 @@ class Robot(ABC):
         """Translational Jacobian ``J = dx/dq``, shape (3, 2), m/rad."""
 
     @abstractmethod
-    def inverse_kinematics(self, x: np.ndarray, branch: int = 1, tol: float = 1e-6) -> np.ndarray:
+    def inverse_kinematics(self, x: np.ndarray, branch: int = 1,
+                           tol: float = IK_TOLERANCE) -> np.ndarray:
         """Link positions that put the tip at ``x``.
 
         Parameters

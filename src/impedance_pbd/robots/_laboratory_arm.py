@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from impedance_pbd.defaults import IK_TOLERANCE
 from impedance_pbd.errors import InputError
 from impedance_pbd.robots._base import Robot, as_vector, check_branch
 from impedance_pbd.robots._kernels import LAB_ARM, LAB_ARM_LAYOUT, LAB_ARM_MASS
@@ -185,7 +186,8 @@ class LaboratoryArm(Robot):
                          [sb, -cb, 0.0],
                          [-s1 * cb, -s1 * sb, -c1]])
 
-    def inverse_kinematics(self, x: np.ndarray, branch: int = 1, tol: float = 1e-6) -> np.ndarray:
+    def inverse_kinematics(self, x: np.ndarray, branch: int = 1,
+                           tol: float = IK_TOLERANCE) -> np.ndarray:
         """Closed-form inverse kinematics (C.4)-(C.9).
 
         Branch 1 has ``m = a s2 + b c2 = +mu``, branch 2 ``m = -mu``, with

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from impedance_pbd.defaults import IK_TOLERANCE
 from impedance_pbd.errors import InputError
 from impedance_pbd.robots._base import Robot, as_vector, check_branch
 from impedance_pbd.robots._kernels import SIM_ARM, SIM_ARM_LAYOUT
@@ -183,7 +184,8 @@ class SimulationArm(Robot):
         """Rotation of frame 2 in the base frame, the upper-left block of (B.2), (3, 3)."""
         return self.link_transform(q)[:3, :3]
 
-    def inverse_kinematics(self, x: np.ndarray, branch: int = 1, tol: float = 1e-6) -> np.ndarray:
+    def inverse_kinematics(self, x: np.ndarray, branch: int = 1,
+                           tol: float = IK_TOLERANCE) -> np.ndarray:
         """Closed-form inverse kinematics (B.6)-(B.10).
 
         Branch 1 has ``L c2 = +rho`` (``cos q2 > 0``), branch 2 ``L c2 = -rho``,

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
+from impedance_pbd.defaults import GRAVITY
 from impedance_pbd.errors import InputError
 
 if TYPE_CHECKING:
@@ -118,7 +119,7 @@ class UrdfArm:
     def __init__(self, urdf: str | os.PathLike, ee_frame: str,
                  locked_joints: Sequence[str] = (),
                  locked_positions: Mapping[str, float] | None = None,
-                 gravity_vector: Sequence[float] = (0.0, 0.0, -9.81), name: str | None = None,
+                 gravity_vector: Sequence[float] = GRAVITY, name: str | None = None,
                  joints: FlexibleJoints | None = None) -> None:
         pin = import_pinocchio()
         self._pin = pin

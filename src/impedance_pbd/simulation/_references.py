@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numba import njit
 
+from impedance_pbd.defaults import IK_TOLERANCE
 from impedance_pbd.errors import InputError
 from impedance_pbd.robots._kernels import gravity, gravity_jacobian, kinematics
 
@@ -129,7 +130,7 @@ def _track(arm, prm, target, target_d, target_dd, mask, q0, max_iter, tol, eps):
 
 def track_cartesian(robot: Robot, position: np.ndarray, velocity: np.ndarray,
                     acceleration: np.ndarray, axes: Sequence[str], q_start: np.ndarray,
-                    tol: float = 1e-6) -> LinkReference:
+                    tol: float = IK_TOLERANCE) -> LinkReference:
     """Link reference that puts the tip on ``position`` along ``axes``.
 
     Parameters
