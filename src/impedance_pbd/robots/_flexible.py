@@ -29,11 +29,35 @@ from impedance_pbd.errors import InputError
 if TYPE_CHECKING:
     from impedance_pbd.robots._urdf import UrdfArm
 
-__all__ = ["FlexibleJoints", "ArmConfig", "load_arm_config", "motor_friction_n"]
+__all__ = ["FlexibleJoints", "ArmConfig", "load_arm_config", "motor_friction_n", "per_joint"]
 
 
-def _per_joint(name: str, value, n: int, positive: bool = False,
-               allow_inf: bool = False) -> np.ndarray:
+def per_joint(name: str, value: Any, n: int, positive: bool = False,
+              allow_inf: bool = False) -> np.ndarray:
+    """``value`` as one number per joint, shape (n,): a scalar is repeated.
+
+    Parameters
+    ----------
+    name : str
+        Named in the error message.
+    value : float or array_like, shape (n,)
+    n : int
+        Number of joints.
+    positive : bool
+        Require ``> 0`` (else ``>= 0``).
+    allow_inf : bool
+        Accept ``+inf`` (a torque limit of none).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+
+    Raises
+    ------
+    InputError
+        If the shape is wrong, a value is NaN (or infinite without ``allow_inf``) or
+        negative (or zero with ``positive``).
+    """
     a = np.asarray(value, dtype=np.float64)
     if a.ndim == 0:
         a = np.full(n, float(a))
@@ -81,15 +105,15 @@ class FlexibleJoints:
         K = np.atleast_1d(np.asarray(self.stiffness, dtype=np.float64))
         n = K.shape[0]
         set_ = lambda k, v: object.__setattr__(self, k, v)
-        set_("stiffness", _per_joint("stiffness", K, n, positive=True))
-        set_("rotor_inertia", _per_joint("rotor_inertia", self.rotor_inertia, n, positive=True))
+        set_("stiffness", per_joint("stiffness", K, n, positive=True))
+        set_("rotor_inertia", per_joint("rotor_inertia", self.rotor_inertia, n, positive=True))
         defaults = {"damping": 0.0, "viscous_friction": 0.0, "coulomb_friction": 0.0,
                     "smoothing_velocity": 1e-3, "torque_limit": np.inf}
         for k, d in defaults.items():
             v = getattr(self, k)
             if np.size(v) == 0:
                 v = d
-            set_(k, _per_joint(k, v, n, positive=k in ("smoothing_velocity", "torque_limit"),
+            set_(k, per_joint(k, v, n, positive=k in ("smoothing_velocity", "torque_limit"),
                                allow_inf=k == "torque_limit"))
 
     @property

@@ -21,6 +21,7 @@ import numpy as np
 
 from impedance_pbd._flat import FlatLayout
 from impedance_pbd.errors import InputError
+from impedance_pbd.robots._flexible import per_joint
 
 if TYPE_CHECKING:
     from impedance_pbd.robots._base import Robot
@@ -48,20 +49,6 @@ PLANT_NPARAM = PLANT.size
  P_TORQUE_LIMIT, P_HAND, P_HAND_K, P_HAND_D) = PLANT.offsets(*(f.name for f in PLANT.fields))
 
 
-def _vec2(name: str, value, positive: bool = False, allow_inf: bool = False) -> np.ndarray:
-    a = np.asarray(value, dtype=np.float64)
-    if a.ndim == 0:
-        a = np.full(2, float(a))
-    if a.shape != (2,):
-        raise InputError(f"{name}: expected 1 or 2 numbers, got {value!r}")
-    if np.any(np.isnan(a)) or (not allow_inf and not np.all(np.isfinite(a))):
-        raise InputError(f"{name}: expected finite numbers, got {value!r}")
-    if np.any(a < 0.0) or (positive and np.any(a <= 0.0)):
-        raise InputError(f"{name}: expected numbers {'>' if positive else '>='} 0, "
-                         f"got {value!r}")
-    return a
-
-
 @dataclass(frozen=True)
 class MotorFriction:
     """Motor-side friction ``tau_f`` of (4.2), per joint.
@@ -82,9 +69,9 @@ class MotorFriction:
 
     def __post_init__(self) -> None:
         for name in ("viscous", "coulomb", "static"):
-            object.__setattr__(self, name, _vec2(name, getattr(self, name)))
+            object.__setattr__(self, name, per_joint(name, getattr(self, name), 2))
         for name in ("stribeck_velocity", "smoothing_velocity"):
-            object.__setattr__(self, name, _vec2(name, getattr(self, name), positive=True))
+            object.__setattr__(self, name, per_joint(name, getattr(self, name), 2, positive=True))
 
     @property
     def active(self) -> bool:
@@ -129,10 +116,10 @@ class FlexibleJointPlant:
         default_factory=lambda: np.full(2, np.inf))  # N m, |tau_m| <= limit
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "joint_damping", _vec2("joint_damping", self.joint_damping))
+        object.__setattr__(self, "joint_damping", per_joint("joint_damping", self.joint_damping, 2))
         object.__setattr__(self, "torque_limit",
-                           _vec2("torque_limit", self.torque_limit, positive=True,
-                                 allow_inf=True))
+                           per_joint("torque_limit", self.torque_limit, 2, positive=True,
+                                     allow_inf=True))
 
     def kernel_params(self, robot: Robot, hand: HandGuide | None = None) -> np.ndarray:
         """Flat parameters :data:`PLANT` (PLANT_NPARAM,) for ``robot``."""
