@@ -25,7 +25,7 @@ __all__ = [
     "FRICTION_CONE_MU", "CONFIDENCE", "SAMPLE_TIME", "RESET_MARGIN", "MAX_KAPPA_WINDOW",
     "NUMERICAL_FLOOR", "MAX_FORCE_ERROR", "MAX_IMPACT", "MAX_CONTACT_LOSSES",
     "MAX_POSITION_ERROR", "GRAVITY", "ENV_STIFFNESS", "ENV_DAMPING", "IK_TOLERANCE",
-    "GRAVITY_ITERATIONS",
+    "GRAVITY_ITERATIONS", "CONTROLLED_AXES",
 ]
 
 # --- virtual soft finger and estimator (thesis section 3, experiments F.3) -------
@@ -36,6 +36,7 @@ T_H = 1.0  # s, half-life time of the forgetting (3.32)
 A_EXPERIMENT = 0.5  # -, size of the confidence ellipsoid (3.28) in the experiments
 U = 0.1  # -, distance to the referential past instant (3.36)
 SAMPLE_TIME = 1e-3  # s, the thesis's 1 kHz
+CONTROLLED_AXES = (0, 2)  # x and z: the plane the thesis's 2-joint arms move in
 GRAVITY = (0.0, 0.0, -9.81)  # m/s^2, gravity in the base frame (z up)
 FORCE_THRESHOLD = 0.5  # N, contact threshold of Method 1 (experiment F.3)
 # least no-contact level as a fraction of FORCE_THRESHOLD (2.5 mN: an F/T sensor's resolution)

@@ -38,6 +38,9 @@ import numpy as np
 #: singular to rounding, and no position sensor resolves it)
 R_FLOOR = 1e-20
 
+#: Default number of states of the smoother's model: 3 = constant acceleration.
+_ORDER = 3
+
 __all__ = ["KalmanStates", "measurement_noise", "kalman_smooth", "kalman_states",
            "kalman_batch", "KalmanBatch"]
 
@@ -139,7 +142,7 @@ def _init(y: np.ndarray, order: int, ts: float, r: float) -> tuple[np.ndarray, n
     return x0, P0
 
 
-def kalman_smooth(y: np.ndarray, sample_time: float, q: float, r: float, order: int = 3
+def kalman_smooth(y: np.ndarray, sample_time: float, q: float, r: float, order: int = _ORDER
                   ) -> np.ndarray:
     """RTS-smoothed states of one series.
 
@@ -212,7 +215,7 @@ def _best_ratio(ys, rs, ts, order, max_samples: int = 20000) -> float:
     return float(10.0**res.x)
 
 
-def kalman_states(position: np.ndarray, sample_time: float, order: int = 3,
+def kalman_states(position: np.ndarray, sample_time: float, order: int = _ORDER,
                   ratio: float | None = None) -> KalmanStates:
     """Smoothed states of every column of ``position`` with the noise from the data.
 

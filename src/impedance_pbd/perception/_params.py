@@ -173,7 +173,7 @@ class EstimatorParams:
         Bounds the memory: ``max_kappa_window / sample_time`` stored models.
     """
 
-    axes: tuple[int, ...] = (0, 2)
+    axes: tuple[int, ...] = D.CONTROLLED_AXES
     K_v: float = D.K_V  # N/m
     B_v: float = D.B_V  # N s/m
     X_H: float = D.X_H  # m

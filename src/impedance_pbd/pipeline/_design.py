@@ -372,7 +372,7 @@ def _span_setpoint(log: DemonstrationLog, pos: np.ndarray, frc: np.ndarray, sl: 
 
 def design_plan(log: DemonstrationLog, identification: Identification, free_gains: GainSet,
                 replay: ReplaySpec, design: DesignSpec | None = None, *,
-                controlled_axes: tuple[int, ...] = (0, 2), robot: str = "laboratory",
+                controlled_axes: tuple[int, ...] = D.CONTROLLED_AXES, robot: str = "laboratory",
                 factor: int | None = None, friction_compensation: bool = False) -> ReplayPlan:
     """Build the replay plan (appendix F.3; docs/theory.md §4.5-4.6, §5.4).
 

@@ -180,7 +180,7 @@ class ReplayPlan:
     f_high: float = D.HYSTERESIS_HIGH
     f_low: float = D.HYSTERESIS_LOW
     robot: str | None = None
-    controlled_axes: tuple[int, ...] = (0, 2)
+    controlled_axes: tuple[int, ...] = D.CONTROLLED_AXES
     contacts: list[dict[str, Any]] = field(default_factory=list)
     frame_id: str = "base"
     orientation: np.ndarray | None = None
