@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+from typing import Any
 
 from impedance_pbd import defaults as D
 from impedance_pbd.cli._args import non_negative, positive, positive_int
@@ -135,35 +136,29 @@ def register(subparsers) -> None:
     p.set_defaults(func=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    """Run the identification and write the outputs (atomically)."""
-    from impedance_pbd.pipeline._fleet import fleet_dispatch
-
-    if (rc := fleet_dispatch(args, run)) is not None:  # several logs: one folder each
-        return rc
-    from impedance_pbd._io import check_out_dir, staged_dir, write_json
-    from impedance_pbd.cli._source import read_source, source_inputs
+def _estimator_params(args: argparse.Namespace, axes: tuple[int, ...], ts: float) -> Any:
+    """The estimator settings from the options (:data:`_OPTION_OF_FIELD`) at ``ts`` (s);
+    a bad value is named by its option."""
     from impedance_pbd.errors import InputError
-    from impedance_pbd.logs import write_table
-    from impedance_pbd.perception import EstimatorParams, data_axes, identify, parse_axes
+    from impedance_pbd.perception import EstimatorParams
+
+    values = {field: getattr(args, option.lstrip("-").replace("-", "_"))
+              for field, option in _OPTION_OF_FIELD.items()}
+    values.update(axes=axes, sample_time=ts, max_kappa_window=max(args.kappa_window, 2 * ts))
+    try:
+        return EstimatorParams(**values)
+    except InputError as exc:  # name the command-line option, not the dataclass field
+        msg = str(exc)
+        for field, option in _OPTION_OF_FIELD.items():
+            msg = msg.replace(f"EstimatorParams.{field}:", f"{option}:")
+        raise InputError(msg) from None
+
+
+def _identification(args: argparse.Namespace, log: Any, task: Any, say) -> Any:
+    """Identify ``log`` with the task's settings (``--scenario``) or the options'."""
+    from impedance_pbd.perception import data_axes, identify, parse_axes
     from impedance_pbd.pipeline._run import prefilter
 
-    configure(args)
-
-    def say(msg: str) -> None:
-        _log.info(msg)
-
-    inputs = [*source_inputs(args)] + ([args.scenario] if args.scenario else [])
-    check_out_dir(args.out, inputs)  # SOURCE, --profile, a URDF --arm, the scenario
-    task = None
-    if args.scenario is not None:
-        from impedance_pbd.pipeline import load_task
-
-        task = load_task(args.scenario)
-    log, _report = read_source(args)  # any source, the force sign and sensor options applied
-    ts = log.sample_time
-    say(f"read {args.log}: {log.n_samples} samples, T_s = {ts * 1e3:.6g} ms, "
-        f"{log.duration:.3f} s")
     axes = parse_axes(args.axes, "--axes") if args.axes is not None else None
     if task is not None:
         from impedance_pbd.pipeline import identify_log
@@ -184,37 +179,19 @@ def run(args: argparse.Namespace) -> int:
             ident = identify_log(task, log, axes)
         if args.decimate != 1:
             say("note: --decimate is ignored with --scenario")
-    else:
-        if axes is None:
-            axes = data_axes(log.position, log.force, args.force_threshold)
-            say(f"axes from the data: {''.join('xyz'[a] for a in axes)} (--axes to choose)")
-        try:
-            params = EstimatorParams(
-                axes=axes,
-                K_v=args.kv,
-                B_v=args.bv,
-                X_H=args.xh,
-                T_H=args.th,
-                A=args.a,
-                U=args.u,
-                sample_time=ts,
-                detector=args.detector,
-                force_threshold=args.force_threshold,
-                noise_floor=args.noise_floor,
-                damping=args.damping,
-                reset_margin=args.reset_margin,
-                residual_floor_relative=args.relative_floor,
-                max_kappa_window=max(args.kappa_window, 2 * ts),
-            )
-        except InputError as exc:  # name the command-line option, not the dataclass field
-            msg = str(exc)
-            for field, option in _OPTION_OF_FIELD.items():
-                msg = msg.replace(f"EstimatorParams.{field}:", f"{option}:")
-            raise InputError(msg) from None
-        say(f"identifying axes {params.axis_names} with the {params.detector} detector ...")
-        ident = identify(prefilter(log, args.prefilter_hz), params, k_f=args.kf, k_p=args.kp,
-                         decimation=args.decimate, friction=args.friction,
-                         contact_models=args.contact_models, velocity=args.velocity)
+        return ident
+    if axes is None:
+        axes = data_axes(log.position, log.force, args.force_threshold)
+        say(f"axes from the data: {''.join('xyz'[a] for a in axes)} (--axes to choose)")
+    params = _estimator_params(args, axes, log.sample_time)
+    say(f"identifying axes {params.axis_names} with the {params.detector} detector ...")
+    return identify(prefilter(log, args.prefilter_hz), params, k_f=args.kf, k_p=args.kp,
+                    decimation=args.decimate, friction=args.friction,
+                    contact_models=args.contact_models, velocity=args.velocity)
+
+
+def _summary(ident: Any, say) -> None:
+    """The identification's warnings and one line per contact (friction, contact model)."""
     for w in ident.warnings:
         _log.warning("%s", w)
     n_c = len(ident.contact_segments)
@@ -236,6 +213,35 @@ def run(args: argparse.Namespace) -> int:
             say(f"    contact model: {cm['preferred']} preferred (BIC difference "
                 f"{cm['delta_bic']:.1f}); Hunt-Crossley k = {hc['k']:.4g} N/m^n, n = "
                 f"{hc['exponent']:.3f} +- {1.96 * hc['exponent_stderr']:.3f}")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the identification and write the outputs (atomically)."""
+    from impedance_pbd.pipeline._fleet import fleet_dispatch
+
+    if (rc := fleet_dispatch(args, run)) is not None:  # several logs: one folder each
+        return rc
+    from impedance_pbd._io import check_out_dir, staged_dir, write_json
+    from impedance_pbd.cli._source import read_source, source_inputs
+    from impedance_pbd.logs import write_table
+
+    configure(args)
+
+    def say(msg: str) -> None:
+        _log.info(msg)
+
+    inputs = [*source_inputs(args)] + ([args.scenario] if args.scenario else [])
+    check_out_dir(args.out, inputs)  # SOURCE, --profile, a URDF --arm, the scenario
+    task = None
+    if args.scenario is not None:
+        from impedance_pbd.pipeline import load_task
+
+        task = load_task(args.scenario)
+    log, _report = read_source(args)  # any source, the force sign and sensor options applied
+    say(f"read {args.log}: {log.n_samples} samples, T_s = {log.sample_time * 1e3:.6g} ms, "
+        f"{log.duration:.3f} s")
+    ident = _identification(args, log, task, say)
+    _summary(ident, say)
     with staged_dir(args.out, inputs) as stage:
         write_json(stage / "identification.json", ident.to_dict())
         write_table(ident.recursive.columns(), stage / "recursive.csv", missing_as_empty=True)
