@@ -177,23 +177,38 @@ def write_recording(log: DemonstrationLog, path: str | os.PathLike, fmt: str,
     path = Path(path)
     if path.exists():
         raise InputError(f"{path}: exists already; a recording is written to a new path")
-    tp, pos, q_p, tw, F_s, T_s = _signals(log, spec)
+    signals = _signals(log, spec)
     if fmt == "hdf5":
-        import h5py
+        _write_hdf5(path, spec, *signals)
+    else:
+        _write_bag(path, fmt, spec, *signals)
+    return path
 
-        if spec.pose_type == "JointState":
-            raise InputError("RecordingSpec: pose_type JointState is for bags, not HDF5")
-        pos_w = np.column_stack([np.interp(tw, tp, pos[:, j]) for j in range(3)])
-        q_w = slerp(tw, tp, q_p)
-        with h5py.File(path, "w") as h:
-            g = h.create_group("demos/demo_0")
-            g["t"] = tw
-            g["ee_pos"] = pos_w
-            g["ee_quat"] = q_w
-            g["ft_force"] = F_s
-            g["ft_torque"] = T_s
-            h.create_group("demos/demo_1")["t"] = tw[:10]
-        return path
+
+def _write_hdf5(path: Path, spec: RecordingSpec, tp: np.ndarray, pos: np.ndarray,
+                q_p: np.ndarray, tw: np.ndarray, F_s: np.ndarray, T_s: np.ndarray) -> None:
+    """The HDF5 layout of :func:`write_recording` (the pose interpolated onto the wrench
+    stamps)."""
+    import h5py
+
+    if spec.pose_type == "JointState":
+        raise InputError("RecordingSpec: pose_type JointState is for bags, not HDF5")
+    pos_w = np.column_stack([np.interp(tw, tp, pos[:, j]) for j in range(3)])
+    q_w = slerp(tw, tp, q_p)
+    with h5py.File(path, "w") as h:
+        g = h.create_group("demos/demo_0")
+        g["t"] = tw
+        g["ee_pos"] = pos_w
+        g["ee_quat"] = q_w
+        g["ft_force"] = F_s
+        g["ft_torque"] = T_s
+        h.create_group("demos/demo_1")["t"] = tw[:10]
+
+
+def _write_bag(path: Path, fmt: str, spec: RecordingSpec, tp: np.ndarray, pos: np.ndarray,
+               q_p: np.ndarray, tw: np.ndarray, F_s: np.ndarray, T_s: np.ndarray) -> None:
+    """A ROS 1 bag or a ROS 2 bag (sqlite3 or MCAP) of :func:`write_recording`: the pose
+    topic (``spec.pose_type``) and the wrench topic, in stamp order."""
     from rosbags.typesys import Stores, get_typestore
 
     ros1 = fmt == "ros1"
@@ -266,7 +281,6 @@ def write_recording(log: DemonstrationLog, path: str | os.PathLike, fmt: str,
                 conns[topic] = writer.add_connection(topic, typ, typestore=ts)
         for ns, topic, typ, m in msgs:
             writer.write(conns[topic], ns, ser(m, typ))
-    return path
 
 
 def _arm_names(spec: RecordingSpec) -> tuple[str, ...]:
