@@ -24,6 +24,7 @@ from impedance_pbd.perception._uncertainty import (
     rls_update,
     weighted_ls,
 )
+from impedance_pbd.perception._vsf import virtual_soft_finger
 
 __all__ = ["recursive_reference"]
 
@@ -72,17 +73,13 @@ def recursive_reference(
     i0 = 2
     u_reset = 0.0
     k_run = None
-    a_v = 2.0 * prm.B_v / ts - prm.K_v
-    b_v = 2.0 * prm.B_v / ts + prm.K_v
-    p = np.zeros((N, d))
-    dpv = np.zeros(d)
+    # 1. virtual soft finger (3.6)-(3.7), Tustin: the one implementation of the recursion
+    # (checked against scipy's IIR filter in tests/test_perception_regression.py)
+    p = pr + virtual_soft_finger(fr, prm.K_v, prm.B_v, ts)
     thresh = _ThresholdDetector(prm, events)
 
     for k in range(N):
         f_k = fr[k]
-        # 1. virtual soft finger (3.6)-(3.7), Tustin
-        dpv = f_k / prm.K_v if k == 0 else (f_k + fr[k - 1] + a_v * dpv) / b_v
-        p[k] = pr[k] + dpv
         out_pos[k] = p[k]
         if k >= 1:
             du = forgetting_distance(p[k], p[k - 1], prm.X_H, prm.T_H, ts)
