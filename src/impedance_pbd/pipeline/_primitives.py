@@ -312,6 +312,21 @@ def encode_plan(plan: ReplayPlan, motion: np.ndarray | None = None,
     return PlanPrimitives(plan, i, approach, task, plan.setpoint - x)
 
 
+def _at_plan_samples(task: Any, log: Any, plan: ReplayPlan, which: int) -> np.ndarray:
+    """The design's smoothed demonstration (``which``: 0 path, 1 force) at the plan's
+    samples (:func:`impedance_pbd.pipeline._design.smooth_demonstration`, downsampled by
+    :func:`impedance_pbd.pipeline._design.plan_factor`)."""
+    from impedance_pbd.pipeline._design import plan_factor, smooth_demonstration
+    from impedance_pbd.signals import downsample
+
+    smoothed = smooth_demonstration(log, task.design.position_filter_hz,
+                                    task.design.force_filter_hz)[which]
+    x = downsample(smoothed, plan_factor(task.design, log.sample_time))
+    if x.shape != plan.setpoint.shape:
+        raise InputError("primitives: the log does not match the plan's samples")
+    return x
+
+
 def plan_motion(task: Any, log: Any, plan: ReplayPlan) -> np.ndarray:
     """The demonstrated motion at the plan's samples: the design's smoothed path, downsampled.
 
@@ -327,16 +342,7 @@ def plan_motion(task: Any, log: Any, plan: ReplayPlan) -> np.ndarray:
     ndarray, shape (n, 3)
         m.
     """
-    from impedance_pbd.pipeline._design import smooth_demonstration
-    from impedance_pbd.pipeline._run import plan_downsample
-    from impedance_pbd.signals import downsample
-
-    pos, _ = smooth_demonstration(log, task.design.position_filter_hz,
-                                  task.design.force_filter_hz)
-    x = downsample(pos, plan_downsample(task, log.sample_time))
-    if x.shape != plan.setpoint.shape:
-        raise InputError("primitives: the log does not match the plan's samples")
-    return x
+    return _at_plan_samples(task, log, plan, 0)
 
 
 def plan_force(task: Any, log: Any, plan: ReplayPlan) -> np.ndarray:
@@ -353,16 +359,7 @@ def plan_force(task: Any, log: Any, plan: ReplayPlan) -> np.ndarray:
     ndarray, shape (n, 3)
         Force applied to the environment, N.
     """
-    from impedance_pbd.pipeline._design import smooth_demonstration
-    from impedance_pbd.pipeline._run import plan_downsample
-    from impedance_pbd.signals import downsample
-
-    _, frc = smooth_demonstration(log, task.design.position_filter_hz,
-                                  task.design.force_filter_hz)
-    f = downsample(frc, plan_downsample(task, log.sample_time))
-    if f.shape != plan.setpoint.shape:
-        raise InputError("primitives: the log does not match the plan's samples")
-    return f
+    return _at_plan_samples(task, log, plan, 1)
 
 
 def _path_configurations(robot: Any, x: np.ndarray, axes: tuple[int, ...]) -> np.ndarray:
