@@ -15,7 +15,7 @@ from impedance_pbd.perception import (
     theta_from_theta_I,
     virtual_soft_finger,
 )
-from impedance_pbd.perception._reference import recursive_reference
+from impedance_pbd.perception._oracle import recursive_reference
 
 TS = 1e-3
 

@@ -29,7 +29,7 @@ from impedance_pbd.errors import InputError
 
 if TYPE_CHECKING:
     from impedance_pbd.contact import Environment
-    from impedance_pbd.robots._base import Robot
+    from impedance_pbd.robots._robot import Robot
 
 __all__ = ["Equilibrium", "exact_equilibrium"]
 

@@ -17,7 +17,7 @@ from impedance_pbd.control._gains import ControllerConfig, ImpedanceGains
 from impedance_pbd.defaults import GRAVITY_ITERATIONS
 
 if TYPE_CHECKING:
-    from impedance_pbd.robots._base import Robot
+    from impedance_pbd.robots._robot import Robot
 
 __all__ = [
     "ControlReference",

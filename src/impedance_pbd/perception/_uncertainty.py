@@ -1,7 +1,7 @@
 """Forgetting, least-squares and uncertainty formulas as plain numpy functions.
 
 These read like the thesis's equations and serve the reference implementation
-(:mod:`._reference`) and the batch estimator.  The compiled kernel implements
+(:mod:`._oracle`) and the batch estimator.  The compiled kernel implements
 the same formulas with a Cholesky factorisation.
 """
 

@@ -23,10 +23,10 @@ Arms with n joints from a URDF: :class:`UrdfArm` (Pinocchio builds the model;
 Their closed loop is :mod:`impedance_pbd.simulation` ``simulate_nlink``.
 """
 
-from impedance_pbd.robots._base import Robot
 from impedance_pbd.robots._flexible import ArmConfig, FlexibleJoints, load_arm_config
 from impedance_pbd.robots._laboratory_arm import LaboratoryArm
 from impedance_pbd.robots._panda import example_robot_data_file, panda
+from impedance_pbd.robots._robot import Robot
 from impedance_pbd.robots._simulation_arm import SimulationArm
 from impedance_pbd.robots._urdf import JointLimits, UrdfArm
 

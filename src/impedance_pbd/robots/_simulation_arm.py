@@ -9,8 +9,8 @@ import numpy as np
 
 from impedance_pbd.defaults import IK_TOLERANCE
 from impedance_pbd.errors import InputError
-from impedance_pbd.robots._base import Robot, as_vector, check_branch
 from impedance_pbd.robots._kernels import SIM_ARM, SIM_ARM_LAYOUT
+from impedance_pbd.robots._robot import Robot, as_vector, check_branch
 
 __all__ = ["SimulationArm"]
 

@@ -24,7 +24,7 @@ from impedance_pbd.errors import InputError
 from impedance_pbd.robots._flexible import per_joint
 
 if TYPE_CHECKING:
-    from impedance_pbd.robots._base import Robot
+    from impedance_pbd.robots._robot import Robot
 
 __all__ = ["MotorFriction", "FlexibleJointPlant", "HandGuide", "friction_torque",
            "PLANT", "PLANT_NPARAM"]

@@ -23,7 +23,7 @@ from impedance_pbd.errors import InputError
 from impedance_pbd.robots._kernels import gravity, gravity_jacobian, kinematics
 
 if TYPE_CHECKING:
-    from impedance_pbd.robots._base import Robot
+    from impedance_pbd.robots._robot import Robot
 
 __all__ = ["LinkReference", "track_cartesian", "motor_side_reference"]
 
