@@ -16,9 +16,33 @@ import numpy as np
 from impedance_pbd._io import atomic_write_bytes, atomic_write_text, to_jsonable
 from impedance_pbd.errors import InputError
 
-__all__ = ["write_csv", "read_csv", "write_parquet", "read_parquet"]
+__all__ = ["write_csv", "read_csv", "write_parquet", "read_parquet", "exact_csv_text"]
 
 _META_PREFIX = "# metadata: "
+
+
+def exact_csv_text(names: list[str], data: np.ndarray, first_line: str | None = None) -> str:
+    """The 17-significant-digit CSV of simulation results and replay plans.
+
+    Parameters
+    ----------
+    names : list of str
+        Column names, the header line.
+    data : array, shape (n, len(names))
+        Rows; each value is written with 17 significant digits (reads back bit for bit).
+    first_line : str, optional
+        A line before the header (the results' ``# metadata: {json}``).
+
+    Returns
+    -------
+    str
+    """
+    buf = io.StringIO()
+    if first_line is not None:
+        buf.write(first_line + "\n")
+    buf.write(",".join(names) + "\n")
+    np.savetxt(buf, data, delimiter=",", fmt="%.17g")
+    return buf.getvalue()
 
 
 def write_csv(result, path) -> None:
@@ -26,11 +50,8 @@ def write_csv(result, path) -> None:
     cols = result.columns()
     names = list(cols)
     data = np.column_stack([cols[n] for n in names])
-    buf = io.StringIO()
-    buf.write(_META_PREFIX + json.dumps(to_jsonable(result.metadata), sort_keys=True) + "\n")
-    buf.write(",".join(names) + "\n")
-    np.savetxt(buf, data, delimiter=",", fmt="%.17g")
-    atomic_write_text(path, buf.getvalue())
+    meta = _META_PREFIX + json.dumps(to_jsonable(result.metadata), sort_keys=True)
+    atomic_write_text(path, exact_csv_text(names, data, meta))
 
 
 def read_csv(path):

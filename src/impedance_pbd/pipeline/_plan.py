@@ -47,7 +47,6 @@ File formats
 
 from __future__ import annotations
 
-import io
 import json
 import os
 from dataclasses import dataclass, field
@@ -61,6 +60,7 @@ from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd._io import atomic_write_text, to_jsonable
 from impedance_pbd.errors import InputError
 from impedance_pbd.logs._log import ORIENTATION_COLUMNS
+from impedance_pbd.logs._results import exact_csv_text
 
 __all__ = ["GainSet", "ReplayPlan", "read_plan_csv", "read_plan_json", "read_plan_mcap",
            "for_robot", "PLAN_TOPICS", "principal_frame"]
@@ -240,11 +240,7 @@ class ReplayPlan:
         if self.orientation is not None:
             cols.append(self.orientation)
             names += list(ORIENTATION_COLUMNS)
-        data = np.column_stack(cols)
-        buf = io.StringIO()
-        buf.write(",".join(names) + "\n")
-        np.savetxt(buf, data, delimiter=",", fmt="%.17g")
-        return buf.getvalue()
+        return exact_csv_text(names, np.column_stack(cols))
 
     def metadata(self) -> dict[str, Any]:
         return {
