@@ -268,6 +268,11 @@ def test_stiffness_design_and_replay_setpoint():
         stiffness_design(np.array([0.0, 0.0, 0.0]))
     with pytest.raises(InputError):
         replay_setpoint(x, f, n, -1.0)
+    # the faded offset of a plan's ramp: half the offset at w = 0.5, none at w = 0
+    xw = replay_setpoint(x, f, n, 200.0, weight=np.array([0.5, 0.0]))
+    np.testing.assert_allclose(xw, x + np.array([[0, 0, -0.025], [0, 0, 0.0]]))
+    with pytest.raises(InputError):
+        replay_setpoint(x, f, n, 200.0, weight=np.array([1.0]))
 
 
 def test_identification_to_dict_is_json_ready(wall):

@@ -272,21 +272,28 @@ def recursive_stiffness_design(normals: np.ndarray, axes: tuple[int, ...], k_f: 
 
 
 def replay_setpoint(
-    x_demo: np.ndarray, f_demo: np.ndarray, normal: np.ndarray, k_f: float = D.K_F
+    x_demo: np.ndarray, f_demo: np.ndarray, normal: np.ndarray, k_f: float = D.K_F,
+    weight: np.ndarray | None = None,
 ) -> np.ndarray:
-    """Replay setpoint ``x_ref = x_demo + n n^T F_demo / k_f`` (F.4).
+    """Replay setpoint ``x_ref = x_demo + w n n^T F_demo / k_f`` (F.4).
+
+    The one home of (F.4): the 2-D plans (:mod:`impedance_pbd.pipeline._design`)
+    and the 3-D arm task both call it.
 
     Parameters
     ----------
-    x_demo : array, shape (n_samples, 3) or (3,)
-        Demonstrated positions, m.
+    x_demo : array, shape (n_samples, d) or (d,)
+        Demonstrated positions, m (``d`` = 2 or 3 axes).
     f_demo : array, same shape
         Demonstrated force applied to the environment, N (so the setpoint lies
         inside the object).
-    normal : array, shape (3,)
+    normal : array, shape (d,)
         Unit contact normal.
     k_f : float
         Stiffness along the normal, N/m.
+    weight : array, shape (n_samples,), optional
+        Fade of the offset in [0, 1] (the plan's ramp in and out of a contact
+        span, docs/theory.md §4); None applies it in full (the thesis's (F.4)).
 
     Returns
     -------
@@ -296,10 +303,17 @@ def replay_setpoint(
     x = np.asarray(x_demo, dtype=float)
     f = np.asarray(f_demo, dtype=float)
     n = np.asarray(normal, dtype=float)
-    if x.shape != f.shape or x.shape[-1] != 3:
+    if x.shape != f.shape or n.shape != (x.shape[-1],):
         raise InputError(
-            f"x_demo, f_demo: expected equal shapes (..., 3), got {x.shape} and {f.shape}"
+            f"x_demo, f_demo, normal: expected shapes (..., d), (..., d), (d,), got "
+            f"{x.shape}, {f.shape} and {n.shape}"
         )
     if not (math.isfinite(k_f) and k_f > 0):
         raise InputError(f"k_f: expected a positive finite stiffness in N/m, got {k_f!r}")
-    return x + np.outer(f @ n, n).reshape(x.shape) / k_f
+    offset = f @ np.outer(n, n).T
+    if weight is None:
+        return x + offset / k_f
+    w = np.asarray(weight, dtype=float)
+    if w.shape != x.shape[:-1] or x.ndim != 2:
+        raise InputError(f"weight: expected shape {x.shape[:-1]}, got {w.shape}")
+    return x + w[:, None] * offset / k_f

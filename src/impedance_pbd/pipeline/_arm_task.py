@@ -520,7 +520,7 @@ def run_arm_task(task: ArmTaskScenario, progress=None) -> ArmTaskResult:
     ramp = max(d.setpoint_ramp, dt)
     w = np.clip(np.minimum(t - seg.start_time, seg.end_time - t) / ramp, 0.0, 1.0)
     x_demo = log.position
-    x_ref = x_demo + w[:, None] * (replay_setpoint(x_demo, log.force, normal, d.k_f) - x_demo)
+    x_ref = replay_setpoint(x_demo, log.force, normal, d.k_f, weight=w)  # (F.4)
     xd_ref = np.gradient(x_demo, dt, axis=0)
     gains = CartesianGainsN(stiffness=Kx, damping=Dx,
                             rotational_stiffness=np.asarray(d.orientation_stiffness),

@@ -23,6 +23,7 @@ from impedance_pbd.defaults import IK_TOLERANCE
 from impedance_pbd.errors import InputError
 from impedance_pbd.logs import DemonstrationLog
 from impedance_pbd.perception import Identification
+from impedance_pbd.perception._design import replay_setpoint
 from impedance_pbd.pipeline._plan import GainSet, ReplayPlan
 from impedance_pbd.pipeline._task import DesignSpec, ReplaySpec
 from impedance_pbd.signals import butter_lowpass, derivative, downsample
@@ -361,7 +362,7 @@ def _span_setpoint(log: DemonstrationLog, pos: np.ndarray, frc: np.ndarray, sl: 
     (:func:`impedance_pbd.perception.friction_setpoint_offset`, docs/theory.md §7).
     """
     nrm = np.asarray(best.normal, dtype=float)
-    sp = pos[sl] + w[:, None] * (frc[sl] @ np.outer(nrm, nrm).T) / design.k_f  # (F.4)
+    sp = replay_setpoint(pos[sl], frc[sl], nrm, design.k_f, weight=w)  # (F.4)
     if friction_compensation:
         from impedance_pbd.perception._friction import friction_setpoint_offset
 
