@@ -82,9 +82,10 @@ def test_replay_phase_axis_is_0_to_1_and_in_the_legend():
     twin = fig.axes[-1]
     lo, hi = twin.get_ylim()
     assert (lo, hi) == (-0.05, 1.05)
-    legend = twin.get_legend()
+    (legend,) = fig.legends  # one legend for the figure, below the axes
     texts = [t.get_text() for t in legend.get_texts()]
     assert "phase Q (right)" in texts and "replayed" in texts
+    assert len(texts) == len(set(texts))  # each entry once
 
 
 def test_direction_angles_have_no_sign_jumps():

@@ -266,8 +266,18 @@ def recursive_stiffness_design(normals: np.ndarray, axes: tuple[int, ...], k_f: 
     """
     u = np.asarray(normals, dtype=float)
     out = np.full((len(u), 3, 3), np.nan)
-    for j in np.nonzero(np.all(np.isfinite(u), axis=1))[0]:
-        out[j] = stiffness_design(embed_axes(u[j], tuple(axes), 0.0), k_f, k_p)
+    ok = np.all(np.isfinite(u), axis=1)
+    if not ok.any():
+        return out
+    stiffness_design(embed_axes(u[ok][0], tuple(axes), 0.0), k_f, k_p)  # checks k_f, k_p
+    n = np.zeros((int(ok.sum()), 3))
+    n[:, list(axes)] = u[ok]
+    nrm = np.linalg.norm(n, axis=1)
+    if not np.all(nrm > 0.0):
+        raise InputError("normals: a finite row is zero (expected unit normals)")
+    n /= nrm[:, None]
+    P = n[:, :, None] * n[:, None, :]  # n n^T per sample, all at once (F.3)
+    out[ok] = float(k_f) * P + float(k_p) * (np.eye(3) - P)
     return out
 
 

@@ -24,11 +24,15 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 __all__ = ["HtmlReport", "figure_to_png", "envelope_indices", "new_figure",
-           "finish_layout", "subplots_in", "axes_in", "styled"]
+           "finish_layout", "subplots_in", "axes_in", "styled", "inch_layout",
+           "sci_formatter", "legend_right", "legend_below"]
 
 
+# axes.titley fixed at 1.0 (matplotlib's place for a title over axes without top tick
+# labels): matplotlib then skips measuring the axes to place each title when drawn
 _STYLE: dict[Any, Any] = {"figure.dpi": 100, "savefig.dpi": 100, "font.size": 9,
-                          "axes.grid": True, "grid.alpha": 0.3, "svg.hashsalt": "impedance-pbd"}
+                          "axes.grid": True, "grid.alpha": 0.3, "svg.hashsalt": "impedance-pbd",
+                          "axes.titley": 1.0}
 
 
 def styled(func):
@@ -49,7 +53,7 @@ def styled(func):
     return wrapper
 
 
-def new_figure(figsize: tuple[float, float]):
+def new_figure(figsize: tuple[float, float], constrained: bool = True):
     """A :class:`matplotlib.figure.Figure` not registered with pyplot, constrained layout.
 
     The constrained layout engine places the axes, labels and legends when the
@@ -60,10 +64,12 @@ def new_figure(figsize: tuple[float, float]):
     ----------
     figsize : (float, float)
         Width and height in inches.
+    constrained : bool
+        False: no layout engine (the caller sets one, :func:`inch_layout`).
     """
     from matplotlib.figure import Figure
 
-    return Figure(figsize=figsize, layout="constrained")
+    return Figure(figsize=figsize, layout="constrained" if constrained else None)
 
 
 def finish_layout(fig) -> None:
@@ -75,6 +81,142 @@ def finish_layout(fig) -> None:
     """
     if fig.get_layout_engine() is None:
         fig.tight_layout()
+
+
+def inch_layout(fig, left: float = 0.8, right: float = 0.2, bottom: float = 0.5,
+                top: float = 0.35, hspace: float = 0.4, wspace: float = 0.7) -> None:
+    """Lay ``fig``'s subplot grid out with fixed margins and gaps, in inches.
+
+    What the report's figures use instead of the constrained layout, whose
+    measuring of every tick label took about half their drawing time: the
+    margins are fixed for each figure's labels, and its legends sit in them,
+    outside the data (see :func:`legend_right`, :func:`legend_below`).  Set
+    only where the figure has no layout engine or has this one (a figure given
+    with, say, the constrained layout keeps it).
+
+    Parameters
+    ----------
+    fig : matplotlib Figure
+    left, right, bottom, top : float
+        Margins from the figure's edges to the grid, inches.
+    hspace, wspace : float
+        Gaps between rows and between columns of the grid, inches.
+    """
+    cls = _inch_layout_class()
+    engine = fig.get_layout_engine()
+    if engine is None or isinstance(engine, cls):
+        fig.set_layout_engine(cls(left=left, right=right, bottom=bottom, top=top,
+                                  hspace=hspace, wspace=wspace))
+
+
+_ENGINE: list = []  # the layout engine class, made (matplotlib imported) on first use
+
+
+def _inch_layout_class():
+    if _ENGINE:
+        return _ENGINE[0]
+    from matplotlib.layout_engine import LayoutEngine
+
+    class InchLayout(LayoutEngine):
+        """Fixed margins and gaps in inches (:func:`inch_layout`), applied when drawn."""
+
+        _adjust_compatible = True
+        _colorbar_gridspec = False
+
+        def __init__(self, **params: float) -> None:
+            super().__init__()
+            self._params = dict(params)
+
+        def execute(self, fig) -> None:
+            p = self.get()
+            w, h = fig.get_size_inches()
+            grid = next((ax.get_subplotspec().get_gridspec() for ax in fig.axes
+                         if ax.get_subplotspec() is not None), None)
+            nrows, ncols = grid.get_geometry() if grid is not None else (1, 1)
+            ax_w = max((w - p["left"] - p["right"] - (ncols - 1) * p["wspace"]) / ncols, 1e-3)
+            ax_h = max((h - p["bottom"] - p["top"] - (nrows - 1) * p["hspace"]) / nrows, 1e-3)
+            fig.subplots_adjust(left=p["left"] / w, right=1.0 - p["right"] / w,
+                                bottom=p["bottom"] / h, top=1.0 - p["top"] / h,
+                                wspace=p["wspace"] / ax_w, hspace=p["hspace"] / ax_h)
+
+    _ENGINE.append(InchLayout)
+    return InchLayout
+
+
+_SUPERSCRIPT = str.maketrans("-0123456789", "\u207b\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076"
+                                            "\u2077\u2078\u2079")
+
+
+def sci_formatter(power_limits: tuple[int, int] = (-3, 4)):
+    """A :class:`~matplotlib.ticker.ScalarFormatter` whose offset reads ``\u00d710\u00b3``.
+
+    The same ticks and offset as ``ScalarFormatter(useMathText=True)``, the
+    power written with Unicode superscripts instead of mathtext (whose parser
+    took a fifth of a figure's drawing time).
+
+    Parameters
+    ----------
+    power_limits : (int, int)
+        :meth:`~matplotlib.ticker.ScalarFormatter.set_powerlimits`.
+    """
+    from matplotlib.ticker import ScalarFormatter
+
+    class _UnicodeSci(ScalarFormatter):
+        def get_offset(self) -> str:
+            if len(self.locs) == 0 or not (self.orderOfMagnitude or self.offset):
+                return ""
+            sci = (f"\u00d710{str(self.orderOfMagnitude).translate(_SUPERSCRIPT)}"
+                   if self.orderOfMagnitude else "")
+            off = ""
+            if self.offset:
+                off = ("+" if self.offset > 0 else "") + self.format_data(self.offset)
+            return self.fix_minus(sci + off)
+
+    fmt = _UnicodeSci(useMathText=False)
+    fmt.set_powerlimits(power_limits)
+    return fmt
+
+
+def legend_right(ax, gap: float = 0.08, **kwargs):
+    """A legend in the right margin, its top at the top of ``ax`` (outside the data).
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    gap : float
+        Inches between the axes (or what sits right of it) and the legend.
+    **kwargs
+        Passed to :meth:`~matplotlib.axes.Axes.legend` (``handles``, ``labels``,
+        ``fontsize``, ...).
+    """
+    from matplotlib.transforms import ScaledTranslation, blended_transform_factory
+
+    fig = ax.figure
+    at = blended_transform_factory(ax.transAxes, ax.transAxes) + ScaledTranslation(
+        gap, 0.0, fig.dpi_scale_trans)
+    handles = kwargs.pop("handles", None)
+    labels = kwargs.pop("labels", None)
+    args = () if handles is None else ((handles, labels) if labels is not None else (handles,))
+    return ax.legend(*args, loc="upper left", bbox_to_anchor=(1.0, 1.0), bbox_transform=at,
+                     borderaxespad=0.0, **kwargs)
+
+
+def legend_below(fig, handles, labels, ncol: int, fontsize: float = 7):
+    """A figure legend centred in the bottom margin (one row of ``ncol`` entries).
+
+    Parameters
+    ----------
+    fig : matplotlib Figure
+    handles, labels : list
+        Legend entries.
+    ncol : int
+    fontsize : float
+    """
+    from matplotlib.transforms import ScaledTranslation
+
+    at = fig.transFigure + ScaledTranslation(0.0, 0.04, fig.dpi_scale_trans)
+    return fig.legend(handles, labels, loc="lower center", bbox_to_anchor=(0.5, 0.0),
+                      bbox_transform=at, ncol=ncol, fontsize=fontsize, borderaxespad=0.0)
 
 
 def subplots_in(fig, figsize: tuple[float, float], nrows: int = 1, ncols: int = 1,
@@ -90,15 +232,17 @@ def subplots_in(fig, figsize: tuple[float, float], nrows: int = 1, ncols: int = 
     nrows, ncols : int
         Grid shape.
     **kwargs
-        Passed to :meth:`matplotlib.figure.Figure.subplots`.
+        Passed to :meth:`matplotlib.figure.Figure.subplots`; ``constrained``
+        (default True) to :func:`new_figure`.
     """
+    constrained = kwargs.pop("constrained", True)
     if fig is None:
-        fig = new_figure(figsize)
+        fig = new_figure(figsize, constrained)
     axs = fig.subplots(nrows, ncols, squeeze=False, **kwargs)
     return fig, axs
 
 
-def axes_in(ax, figsize: tuple[float, float]):
+def axes_in(ax, figsize: tuple[float, float], constrained: bool = True):
     """``(figure, ax)``: the given Axes and its figure, or a new one of ``figsize``.
 
     Parameters
@@ -106,9 +250,11 @@ def axes_in(ax, figsize: tuple[float, float]):
     ax : matplotlib Axes or None
     figsize : (float, float)
         Size of the new figure when ``ax`` is None, inches.
+    constrained : bool
+        Passed to :func:`new_figure`.
     """
     if ax is None:
-        fig = new_figure(figsize)
+        fig = new_figure(figsize, constrained)
         return fig, fig.add_subplot()
     return ax.figure, ax
 
@@ -333,21 +479,35 @@ class HtmlReport:
         )
         return self
 
-    def interactive(self, fig: go.Figure, caption: str = "") -> HtmlReport:
+    def interactive(self, fig: go.Figure | dict, caption: str = "") -> HtmlReport:
         """Embed an interactive plotly figure; plotly.js is inlined once in the page.
 
         Parameters
         ----------
-        fig : plotly.graph_objects.Figure
+        fig : plotly.graph_objects.Figure or dict
+            A Figure, or a figure spec ``{"data": [...], "layout": {...}}`` of
+            plain values and NumPy arrays (:mod:`impedance_pbd.report._plotly`),
+            written as JSON here without importing plotly.
         caption : str
         """
-        import plotly.io as pio
+        from impedance_pbd.report._plotly import spec_to_json
 
         self._n_interactive += 1
-        div = pio.to_html(fig, full_html=False, include_plotlyjs=False,
-                          div_id=f"plot-{self._n_interactive}",
-                          config={"displaylogo": False, "responsive": True,
-                                  "modeBarButtonsToRemove": ["sendDataToCloud"]})
+        div_id = f"plot-{self._n_interactive}"
+        config = {"displaylogo": False, "responsive": True,
+                  "modeBarButtonsToRemove": ["sendDataToCloud"]}
+        if isinstance(fig, dict):
+            height = fig.get("layout", {}).get("height")
+            style = f"height:{int(height)}px; width:100%;" if height else "width:100%;"
+            div = (f'<div id="{div_id}" class="plotly-graph-div" style="{style}"></div>'
+                   f'<script type="text/javascript">Plotly.newPlot("{div_id}", '
+                   f'{spec_to_json(fig.get("data", []))}, '
+                   f'{spec_to_json(fig.get("layout", {}))}, {spec_to_json(config)});</script>')
+        else:
+            import plotly.io as pio
+
+            div = pio.to_html(fig, full_html=False, include_plotlyjs=False, div_id=div_id,
+                              config=config)
         cap = f"<figcaption>{html.escape(caption)}</figcaption>" if caption else ""
         self._cur().blocks.append(f'<figure class="interactive">{div}{cap}</figure>')
         return self
@@ -369,10 +529,10 @@ class HtmlReport:
             f"<title>{html.escape(self.title)}</title><style>{css}</style>",
         ]
         if self._n_interactive:
-            from plotly.offline import get_plotlyjs
+            from impedance_pbd.report._plotly import plotly_js
 
             # plotly.js inline: the page works offline and needs no CDN
-            parts.append(f'<script type="text/javascript">{get_plotlyjs()}</script>')
+            parts.append(f'<script type="text/javascript">{plotly_js()}</script>')
         parts += [
             "</head><body>",
             f"<h1>{html.escape(self.title)}</h1>",

@@ -19,7 +19,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from impedance_pbd._geometry import AXIS_NAMES
-from impedance_pbd.report._html import axes_in, figure_to_png, styled, subplots_in
+from impedance_pbd.report._html import (
+    axes_in,
+    figure_to_png,
+    inch_layout,
+    legend_below,
+    legend_right,
+    sci_formatter,
+    styled,
+    subplots_in,
+)
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -96,8 +105,6 @@ def plot_parameter_block(ident: Identification, block: str, fig: Figure | None =
     -------
     matplotlib.figure.Figure
     """
-    from matplotlib.ticker import ScalarFormatter
-
     rec = ident.recursive
     prm = ident.params
     d = prm.n_axes
@@ -107,7 +114,8 @@ def plot_parameter_block(ident: Identification, block: str, fig: Figure | None =
     rows = [0] if block == "c" else list(range(d))
     st = _stride(len(rec.t))
     tt = rec.t[::st]
-    fig, axs = subplots_in(fig, (4.4 * d, 2.5 * len(rows) + 0.8), len(rows), d, sharex=True)
+    fig, axs = subplots_in(fig, (4.4 * d, 2.5 * len(rows) + 1.0), len(rows), d, sharex=True,
+                           constrained=False)
     bsegs = _batch_segments(ident)
     for ri, a in enumerate(rows):
         for b in range(d):
@@ -130,14 +138,13 @@ def plot_parameter_block(ident: Identification, block: str, fig: Figure | None =
             label = f"c_{letters[b]}" if block == "c" else f"{block}_{letters[a]}{letters[b]}"
             # the unit in the title, not beside the tick labels (which it crowded)
             ax.set_title(f"{label} [{unit}]")
-            fmt = ScalarFormatter(useMathText=True)
-            fmt.set_powerlimits((-3, 4))
-            ax.yaxis.set_major_formatter(fmt)
+            ax.yaxis.set_major_formatter(sci_formatter((-3, 4)))
             if ri == len(rows) - 1:
                 ax.set_xlabel("t [s]")
-    axs[0][0].legend(loc="best", fontsize=7)
+    handles, labels = axs[0][0].get_legend_handles_labels()
+    legend_below(fig, handles, labels, ncol=3)
     fig.suptitle(f"Estimated {name} (K_ab = dF_b/dp_a), A = {prm.A:g}")
-    fig.set_layout_engine("constrained")
+    inch_layout(fig, left=0.6, right=0.2, bottom=0.75, top=0.55, hspace=0.5, wspace=0.6)
     return fig
 
 
@@ -160,7 +167,7 @@ def plot_output(ident: Identification, fig: Figure | None = None) -> Figure:
     letters = _letters(ident.params.axes)
     st = _stride(len(rec.t))
     tt = rec.t[::st]
-    fig, axs = subplots_in(fig, (4.2 * d, 5.2), 2, d, sharex=True)
+    fig, axs = subplots_in(fig, (4.2 * d, 5.4), 2, d, sharex=True, constrained=False)
     for b in range(d):
         ph = rec.phi[::st, b]
         phh = rec.phi_hat[::st, b]
@@ -170,7 +177,6 @@ def plot_output(ident: Identification, fig: Figure | None = None) -> Figure:
         _discontinuity_lines(ax, ident)
         ax.set_title(f"output phi_{letters[b]} (3.14)")
         ax.set_ylabel("N")
-        ax.legend(loc="best", fontsize=7)
         ax = axs[1][b]
         err = ph - phh
         ax.plot(tt, err, color="C2", linewidth=1.0)
@@ -181,7 +187,9 @@ def plot_output(ident: Identification, fig: Figure | None = None) -> Figure:
         ax.set_title(f"error phi_{letters[b]} - phi_hat_{letters[b]}")
         ax.set_ylabel("N")
         ax.set_xlabel("t [s]")
-    fig.set_layout_engine("constrained")
+    handles, labels = axs[0][0].get_legend_handles_labels()
+    legend_below(fig, handles, labels, ncol=2)
+    inch_layout(fig, left=0.75, right=0.15, bottom=0.85, top=0.3, hspace=0.45, wspace=0.75)
     return fig
 
 
@@ -202,14 +210,15 @@ def plot_speed(ident: Identification, ax: Axes | None = None) -> Figure:
     rec = ident.recursive
     prm = ident.params
     st = _stride(len(rec.t))
-    fig, ax = axes_in(ax, (7, 3))
+    fig, ax = axes_in(ax, (8, 3), constrained=False)
     ax.plot(rec.t[::st], rec.speed[::st], color="C0", linewidth=1.0, label="|dp/dt| (VSF)")
     ax.axhline(prm.X_H / prm.T_H, color="C3", linestyle="--", label="X_H / T_H")
     _discontinuity_lines(ax, ident)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("m/s")
     ax.set_title(f"End-effector speed ({prm.axis_names})")
-    ax.legend(loc="best", fontsize=7)
+    legend_right(ax, fontsize=7)
+    inch_layout(fig, left=0.8, right=1.3, bottom=0.5, top=0.3)
     return fig
 
 
@@ -229,7 +238,7 @@ def plot_force(ident: Identification, ax: Axes | None = None) -> Figure:
     """
     prm = ident.params
     st = _stride(len(ident.time))
-    fig, ax = axes_in(ax, (7, 3))
+    fig, ax = axes_in(ax, (8, 3), constrained=False)
     for b, lb in enumerate(_letters(prm.axes)):
         ax.plot(ident.time[::st], ident.force[::st, b], linewidth=1.0, label=f"f_{lb}")
     nf = np.linalg.norm(ident.force[::st], axis=1)
@@ -241,7 +250,8 @@ def plot_force(ident: Identification, ax: Axes | None = None) -> Figure:
     ax.set_xlabel("t [s]")
     ax.set_ylabel("N")
     ax.set_title("Force applied to the environment")
-    ax.legend(loc="best", fontsize=7)
+    legend_right(ax, fontsize=7)
+    inch_layout(fig, left=0.8, right=1.3, bottom=0.5, top=0.3)
     return fig
 
 
@@ -320,7 +330,7 @@ def plot_contact_directions(ident: Identification,
     ang = direction_angles(U)
     letters = _letters(prm.axes)
     d = prm.n_axes
-    fig, axs = subplots_in(fig, (7, 7.5), 3, 1, sharex=True)
+    fig, axs = subplots_in(fig, (8.5, 7.5), 3, 1, sharex=True, constrained=False)
     axs = axs[:, 0]
     for i in range(d):
         axs[0].plot(tt, ang[:, i], ".", markersize=1.5, label=f"u_{i + 1}")
@@ -343,8 +353,8 @@ def plot_contact_directions(ident: Identification,
     axs[2].set_xlabel("t [s]")
     for ax in axs:
         _discontinuity_lines(ax, ident)
-        ax.legend(loc="best", fontsize=7, markerscale=4)
-    fig.set_layout_engine("constrained")
+        legend_right(ax, fontsize=7, markerscale=4)
+    inch_layout(fig, left=0.8, right=1.35, bottom=0.5, top=0.3, hspace=0.45)
     return fig
 
 

@@ -19,7 +19,25 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from impedance_pbd._geometry import AXIS_NAMES
-from impedance_pbd.report._html import HtmlReport, figure_to_png, styled, subplots_in
+from impedance_pbd.report._html import (
+    HtmlReport,
+    figure_to_png,
+    inch_layout,
+    legend_below,
+    legend_right,
+    styled,
+    subplots_in,
+)
+from impedance_pbd.report._plotly import (
+    MAX_POINTS,
+    as_figure,
+    decimate,
+    finish,
+    hline,
+    line_trace,
+    row_spans,
+    subplot_grid,
+)
 
 if TYPE_CHECKING:
     import plotly.graph_objects as go
@@ -63,7 +81,8 @@ def plot_demonstration(result: TaskResult, fig: Figure | None = None) -> Figure:
     log, plan = result.log, result.plan
     axes = plan.controlled_axes
     n_true = np.asarray(result.replays[0].environment.plane.normal)
-    fig, ax = subplots_in(fig, (9, 2.2 * (len(axes) + 1)), len(axes) + 1, 1, sharex=True)
+    fig, ax = subplots_in(fig, (9, 2.2 * (len(axes) + 1)), len(axes) + 1, 1, sharex=True,
+                          constrained=False)
     ax = ax[:, 0]
     demo = result.demonstration
     for k, a in enumerate(axes):
@@ -73,13 +92,14 @@ def plot_demonstration(result: TaskResult, fig: Figure | None = None) -> Figure:
                        ls="--", label="virtual hand")
         ax[k].set_ylabel(f"{'xyz'[a]} [m]")
         _contact_lines(ax[k], plan)
-    ax[0].legend(loc="best", fontsize=8)
+    legend_right(ax[0], fontsize=8)
     fn = -(log.force @ n_true)
     ax[-1].plot(log.t, fn, color=_COLORS["demo"], lw=0.8)
     ax[-1].set_ylabel("normal force [N]")
     ax[-1].set_xlabel("time [s]")
     _contact_lines(ax[-1], plan)
     ax[0].set_title("Demonstration (dotted: identified constrained phase)")
+    inch_layout(fig, left=0.85, right=1.3, bottom=0.5, top=0.3, hspace=0.25)
     return fig
 
 
@@ -105,7 +125,8 @@ def plot_replay(result: TaskResult, outcome: ReplayOutcome, fig: Figure | None =
     log, plan, sim = result.log, result.plan, outcome.sim
     axes = plan.controlled_axes
     n = np.asarray(outcome.environment.plane.normal)
-    fig, ax = subplots_in(fig, (9, 2.2 * (len(axes) + 1)), len(axes) + 1, 1, sharex=True)
+    fig, ax = subplots_in(fig, (9, 2.2 * (len(axes) + 1) + 0.3), len(axes) + 1, 1, sharex=True,
+                          constrained=False)
     ax = ax[:, 0]
     for k, a in enumerate(axes):
         ax[k].plot(log.t, log.position[:, a], color=_COLORS["demo"], lw=1, label="demonstrated")
@@ -114,7 +135,6 @@ def plot_replay(result: TaskResult, outcome: ReplayOutcome, fig: Figure | None =
         ax[k].plot(sim.t, sim.x[:, a], color=_COLORS["replay"], lw=1, label="replayed")
         ax[k].set_ylabel(f"{'xyz'[a]} [m]")
         _contact_lines(ax[k], plan)
-    ax[0].legend(loc="best", fontsize=8)
     ax[-1].plot(log.t, -(log.force @ n), color=_COLORS["demo"], lw=0.8, label="demonstrated")
     ax[-1].plot(sim.t, sim.normal_force, color=_COLORS["replay"], lw=1, label="replayed")
     if outcome.predicted_force is not None:
@@ -129,10 +149,14 @@ def plot_replay(result: TaskResult, outcome: ReplayOutcome, fig: Figure | None =
     ax2.grid(False)
     ax[-1].set_ylabel("normal force [N]")
     ax[-1].set_xlabel("time [s]")
+    h0, l0 = ax[0].get_legend_handles_labels()
     h1, l1 = ax[-1].get_legend_handles_labels()
     h2, l2 = ax2.get_legend_handles_labels()
-    ax2.legend(h1 + h2, l1 + l2, loc="upper right", fontsize=8)
+    extra = [(h, lb) for h, lb in zip(h1 + h2, l1 + l2, strict=True) if lb not in l0]
+    handles = h0 + [h for h, _ in extra]
+    legend_below(fig, handles, l0 + [lb for _, lb in extra], ncol=len(handles), fontsize=8)
     ax[0].set_title(f"Replay on the {outcome.perturbation.name} surface")
+    inch_layout(fig, left=0.85, right=0.75, bottom=0.8, top=0.3, hspace=0.25)
     return fig
 
 
@@ -152,7 +176,7 @@ def plot_stiffness_schedule(result: TaskResult, fig: Figure | None = None) -> Fi
     """
     plan = result.plan
     axes = plan.controlled_axes
-    fig, ax = subplots_in(fig, (9, 4.4), 2, 1, sharex=True)
+    fig, ax = subplots_in(fig, (9, 4.4), 2, 1, sharex=True, constrained=False)
     ax = ax[:, 0]
     for i in axes:
         for j in axes:
@@ -160,7 +184,7 @@ def plot_stiffness_schedule(result: TaskResult, fig: Figure | None = None) -> Fi
                 ax[0].plot(plan.t, plan.stiffness[:, i, j],
                            label=f"K_{'xyz'[i]}{'xyz'[j]}")
     ax[0].set_ylabel("planned stiffness [N/m]")
-    ax[0].legend(loc="best", fontsize=8)
+    legend_right(ax[0], fontsize=8)
     sim = result.replays[0].sim
     ax[1].plot(sim.t, sim.phase, label="hysteresis Q", lw=0.8)
     ax[1].plot(sim.t, sim.gain_blend, label="gain blend (5.1)", lw=1)
@@ -168,10 +192,11 @@ def plot_stiffness_schedule(result: TaskResult, fig: Figure | None = None) -> Fi
     ax[1].set_ylabel("constrained-motion share")
     ax[1].set_ylim(-0.05, 1.05)
     ax[1].set_xlabel("time [s]")
-    ax[1].legend(loc="best", fontsize=8)
+    legend_right(ax[1], fontsize=8)
     for a in ax:
         _contact_lines(a, plan)
     ax[0].set_title("Stiffness schedule (F.3) and contact-transition control")
+    inch_layout(fig, left=0.85, right=1.55, bottom=0.5, top=0.3, hspace=0.25)
     return fig
 
 
@@ -206,7 +231,7 @@ def plot_errors(result: TaskResult, fig: Figure | None = None) -> Figure:
 
     ds = result.task.design  # the filters the evaluation used (summary.json agrees)
     pos, frc = smooth_demonstration(result.log, ds.position_filter_hz, ds.force_filter_hz)
-    fig, ax = subplots_in(fig, (9, 4.6), 2, 1, sharex=True)
+    fig, ax = subplots_in(fig, (9, 4.6), 2, 1, sharex=True, constrained=False)
     ax = ax[:, 0]
     for o in result.replays:
         t, ep, ef = _replay_errors(result, o, pos, frc)
@@ -215,81 +240,60 @@ def plot_errors(result: TaskResult, fig: Figure | None = None) -> Figure:
     ax[0].set_ylabel("tangential error [mm]")
     ax[1].set_ylabel("force error [N]")
     ax[1].set_xlabel("time [s]")
-    ax[0].legend(loc="best", fontsize=8, ncol=3)
+    legend_right(ax[0], fontsize=8)
     for a in ax:
         _contact_lines(a, result.plan)
     ax[0].set_title("Replay errors against the demonstration")
+    inch_layout(fig, left=0.85, right=1.1, bottom=0.5, top=0.3, hspace=0.25)
     return fig
 
 
 # --------------------------------------------------------------------------- plotly
+# The interactive figures are plain specs (impedance_pbd.report._plotly): the report
+# embeds their JSON; the public interactive_* functions return plotly Figures of them.
 
-_MAX_POINTS = 4000
+_MAX_POINTS = MAX_POINTS
+_decimate = decimate
 _PALETTE = ("#1f77b4", "#ff7f0e", "#2ca02c", "#8c564b")
 
 
-def _decimate(t, y, n_max: int = _MAX_POINTS):
-    """Keep each bucket's minimum and maximum (peaks survive), as float32.
-
-    Parameters
-    ----------
-    t, y : array, shape (m,)
-    n_max : int
-        About the number of points kept.
-    """
-    t = np.asarray(t, dtype=float)
-    y = np.asarray(y, dtype=float)
-    m = t.size
-    if m > n_max:
-        w = int(math.ceil(2 * m / n_max))
-        nb = m // w
-        blk = y[:nb * w].reshape(nb, w)
-        base = np.arange(nb) * w
-        fin = np.where(np.isfinite(blk), blk, 0.0)
-        idx = np.concatenate([base + np.argmin(fin, axis=1), base + np.argmax(fin, axis=1),
-                              np.arange(nb * w, m)])
-        idx = np.unique(idx)
-        t, y = t[idx], y[idx]
-    return t.astype(np.float32), y.astype(np.float32)
+def _shade_contacts(plan, rows: int) -> list[dict]:
+    return [sh for c in plan.contacts
+            for sh in row_spans(rows, "rect", c["start"], c["end"],
+                                fillcolor="rgba(120,120,120,0.10)", line={"width": 0},
+                                layer="below")]
 
 
-def _line(go, t, y, name, color, dash=None, width=1.2, group=None, show=True, **kw):
-    """A decimated line trace; traces of one ``group`` toggle together from the legend."""
-    tt, yy = _decimate(t, y)
-    line = {"color": color, "width": width}
-    if "line_shape" in kw:
-        line["shape"] = kw.pop("line_shape")
-    if dash:
-        line["dash"] = dash
-    return go.Scatter(x=tt, y=yy, name=name, mode="lines", legendgroup=group or name,
-                      showlegend=show, line=line, **kw)
+def demonstration_spec(result: TaskResult) -> dict:
+    """The spec of :func:`interactive_demonstration` (:mod:`~impedance_pbd.report._plotly`)."""
+    log, plan = result.log, result.plan
+    axes = plan.controlled_axes
+    n_true = np.asarray(result.replays[0].environment.plane.normal)
+    rows = len(axes) + 1
+    layout = subplot_grid(rows, 0.04)
+    data = []
+    demo = result.demonstration
+    for k, a in enumerate(axes):
+        data.append(line_trace(log.t, log.position[:, a], "measured", "#404040", row=k + 1,
+                               show=k == 0))
+        if demo is not None:
+            data.append(line_trace(demo.hand.t, demo.hand.position[:, a], "virtual hand",
+                                   "#2ca02c", row=k + 1, dash="dash", width=1, show=k == 0))
+        layout[_yaxis(k + 1)]["title"] = {"text": f"{'xyz'[a]} [m]"}
+    data.append(line_trace(log.t, -(log.force @ n_true), "normal force", "#404040", row=rows,
+                           width=1))
+    layout[_yaxis(rows)]["title"] = {"text": "normal force [N]"}
+    layout[_xaxis(rows)]["title"] = {"text": "time [s]"}
+    return finish(data, layout, "Demonstration (gray: identified constrained phase)",
+                  220 * rows + 60, _shade_contacts(plan, rows))
 
 
-def _layout(fig, title: str, height: int) -> None:
-    fig.update_layout(title={"text": title, "x": 0.01}, height=height, template="plotly_white",
-                      hovermode="x unified", margin={"l": 70, "r": 20, "t": 60, "b": 40},
-                      legend={"orientation": "h", "y": -0.08, "x": 0})
+def _xaxis(row: int) -> str:
+    return "xaxis" if row == 1 else f"xaxis{row}"
 
 
-def _row_spans(rows: int, kind: str, x0: float, x1: float, **style) -> list[dict]:
-    """Full-height shapes (``kind`` "rect" or "line") from ``x0`` to ``x1`` in each row of
-    a one-column subplot grid: what ``add_vrect``/``add_vline`` add, as plain dicts
-    (one ``update_layout`` for all of them instead of a layout pass per shape)."""
-    return [{"type": kind, "x0": x0, "x1": x1, "y0": 0, "y1": 1,
-             "xref": "x" if r == 1 else f"x{r}", "yref": ("y" if r == 1 else f"y{r}") + " domain",
-             **style} for r in range(1, rows + 1)]
-
-
-def _add_shapes(fig, shapes: list[dict]) -> None:
-    if shapes:
-        fig.update_layout(shapes=[*fig.layout.shapes, *shapes])
-
-
-def _shade_contacts(fig, plan, rows: int) -> None:
-    _add_shapes(fig, [sh for c in plan.contacts
-                      for sh in _row_spans(rows, "rect", c["start"], c["end"],
-                                           fillcolor="rgba(120,120,120,0.10)",
-                                           line={"width": 0}, layer="below")])
+def _yaxis(row: int) -> str:
+    return "yaxis" if row == 1 else f"yaxis{row}"
 
 
 def interactive_demonstration(result: TaskResult) -> go.Figure:
@@ -304,29 +308,61 @@ def interactive_demonstration(result: TaskResult) -> go.Figure:
     plotly.graph_objects.Figure
         Gray bands: the identified constrained phases.
     """
-    import plotly.graph_objects as go
-    from plotly.subplots import make_subplots
+    return as_figure(demonstration_spec(result))
 
-    log, plan = result.log, result.plan
-    axes = plan.controlled_axes
-    n_true = np.asarray(result.replays[0].environment.plane.normal)
-    rows = len(axes) + 1
-    fig = make_subplots(rows=rows, cols=1, shared_xaxes=True, vertical_spacing=0.04)
-    demo = result.demonstration
-    for k, a in enumerate(axes):
-        fig.add_trace(_line(go, log.t, log.position[:, a], "measured", "#404040",
-                            show=k == 0), row=k + 1, col=1)
-        if demo is not None:
-            fig.add_trace(_line(go, demo.hand.t, demo.hand.position[:, a], "virtual hand",
-                                "#2ca02c", dash="dash", width=1, show=k == 0), row=k + 1, col=1)
-        fig.update_yaxes(title_text=f"{'xyz'[a]} [m]", row=k + 1, col=1)
-    fig.add_trace(_line(go, log.t, -(log.force @ n_true), "normal force", "#404040", width=1),
-                  row=rows, col=1)
-    fig.update_yaxes(title_text="normal force [N]", row=rows, col=1)
-    fig.update_xaxes(title_text="time [s]", row=rows, col=1)
-    _shade_contacts(fig, plan, rows)
-    _layout(fig, "Demonstration (gray: identified constrained phase)", 220 * rows + 60)
-    return fig
+
+def _band_traces(rec, a: int, b: int, row: int, first: bool) -> list[dict]:
+    """Recursive estimate of ``K_ab`` and its band ``theta +- sigma`` (fill between)."""
+    th = rec.theta_I[:, 1 + a, b]
+    sg = rec.sigma_I[:, 1 + a, b]
+    tt, lo = decimate(rec.t, th - sg)
+    _, hi = decimate(rec.t, th + sg)
+    return [line_trace(tt, hi, "theta + sigma", "rgba(0,0,0,0)", row=row, width=0,
+                       group="band", show=False, decimated=False, hoverinfo="skip"),
+            line_trace(tt, lo, "uncertainty +- sigma", "rgba(0,0,0,0)", row=row, width=0,
+                       group="band", show=first, decimated=False, fill="tonexty",
+                       fillcolor="rgba(150,150,150,0.45)"),
+            line_trace(rec.t, th, "recursive", "#1f77b4", row=row, width=1, show=first)]
+
+
+def identification_spec(result: TaskResult) -> dict:
+    """The spec of :func:`interactive_identification`."""
+    ident = result.identification
+    rec, prm = ident.recursive, ident.params
+    d = prm.n_axes
+    letters = [AXIS_NAMES[a] for a in prm.axes]
+    pairs = [(a, b) for a in range(d) for b in range(d)]
+    rows = 1 + len(pairs)
+    layout = subplot_grid(rows, 0.03)
+    data = [line_trace(ident.time, ident.force[:, b], f"f_{letters[b]}", _PALETTE[b + 1],
+                       width=1) for b in range(d)]
+    shapes = []
+    if prm.detector == "threshold":
+        shapes.append(hline(prm.force_threshold, line={"color": "#d62728", "dash": "dash",
+                                                       "width": 1}))
+    layout["yaxis"]["title"] = {"text": "force [N]"}
+    # every one of segs has a batch estimate (s.batch below is not None)
+    segs = [s for s in ident.segments if s.batch is not None and s.in_contact]
+    for r, (a, b) in enumerate(pairs, start=2):
+        th = rec.theta_I[:, 1 + a, b]
+        data += _band_traces(rec, a, b, r, r == 2)
+        bvals = [float(s.batch.theta_I[1 + a, b]) for s in segs]  # type: ignore[union-attr]
+        for k, (s, val) in enumerate(zip(segs, bvals, strict=True)):
+            data.append(line_trace(np.array([s.start_time, s.end_time]), np.array([val, val]),
+                                   "batch", "#d62728", row=r, dash="dashdot", width=2,
+                                   show=r == 2 and k == 0, decimated=False))
+        if np.isfinite(th).any():
+            pts = [*np.percentile(th[np.isfinite(th)], [2.0, 98.0]).tolist(), *bvals]
+            span = max(max(pts) - min(pts), 1e-9 + 0.1 * abs(max(pts)))
+            layout[_yaxis(r)]["range"] = [min(pts) - 0.2 * span, max(pts) + 0.2 * span]
+        layout[_yaxis(r)]["title"] = {"text": f"K_{letters[a]}{letters[b]} [N/m]"}
+    shapes += [sh for dsc in ident.discontinuities
+               for sh in row_spans(rows, "line", dsc.onset_time, dsc.onset_time,
+                                   line={"color": "black", "dash": "dot", "width": 1})]
+    layout[_xaxis(rows)]["title"] = {"text": "time [s]"}
+    return finish(data, layout, f"Identification: recursive stiffness estimates (K_ab = "
+                                f"dF_b/dp_a, A = {prm.A:g}); dotted: discontinuities",
+                  200 * rows + 60, shapes)
 
 
 def interactive_identification(result: TaskResult) -> go.Figure:
@@ -343,63 +379,44 @@ def interactive_identification(result: TaskResult) -> go.Figure:
         the recursive estimate, the band ``theta +- sigma``, the batch estimate
         per contact segment; dotted lines at the discontinuities' onsets.
     """
-    import plotly.graph_objects as go
-    from plotly.subplots import make_subplots
+    return as_figure(identification_spec(result))
 
-    ident = result.identification
-    rec, prm = ident.recursive, ident.params
-    d = prm.n_axes
-    letters = [AXIS_NAMES[a] for a in prm.axes]
-    pairs = [(a, b) for a in range(d) for b in range(d)]
-    rows = 1 + len(pairs)
-    fig = make_subplots(rows=rows, cols=1, shared_xaxes=True, vertical_spacing=0.03)
-    for b in range(d):
-        fig.add_trace(_line(go, ident.time, ident.force[:, b], f"f_{letters[b]}",
-                            _PALETTE[b + 1], width=1), row=1, col=1)
-    if prm.detector == "threshold":
-        fig.add_hline(y=prm.force_threshold, line={"color": "#d62728", "dash": "dash",
-                                                   "width": 1}, row=1, col=1)
-    fig.update_yaxes(title_text="force [N]", row=1, col=1)
-    # every one of segs has a batch estimate (s.batch below is not None)
-    segs = [s for s in ident.segments if s.batch is not None and s.in_contact]
-    for r, (a, b) in enumerate(pairs, start=2):
-        th = rec.theta_I[:, 1 + a, b]
-        sg = rec.sigma_I[:, 1 + a, b]
-        tt, lo = _decimate(rec.t, th - sg)
-        _, hi = _decimate(rec.t, th + sg)
-        first = r == 2
-        fig.add_trace(go.Scatter(x=tt, y=hi, mode="lines", line={"width": 0},
-                                 legendgroup="band", showlegend=False, hoverinfo="skip",
-                                 name="theta + sigma"), row=r, col=1)
-        fig.add_trace(go.Scatter(x=tt, y=lo, mode="lines", line={"width": 0},
-                                 fill="tonexty", fillcolor="rgba(150,150,150,0.45)",
-                                 legendgroup="band", showlegend=first,
-                                 name="uncertainty +- sigma"), row=r, col=1)
-        fig.add_trace(_line(go, rec.t, th, "recursive", "#1f77b4", width=1, show=first),
-                      row=r, col=1)
-        for k, s in enumerate(segs):
-            val = float(s.batch.theta_I[1 + a, b])  # type: ignore[union-attr]
-            fig.add_trace(go.Scatter(x=[s.start_time, s.end_time], y=[val, val], mode="lines",
-                                     line={"color": "#d62728", "dash": "dashdot", "width": 2},
-                                     name="batch", legendgroup="batch",
-                                     showlegend=first and k == 0), row=r, col=1)
-        lo_hi = np.percentile(th[np.isfinite(th)], [2.0, 98.0]) if np.isfinite(th).any() \
-            else None
-        if lo_hi is not None:
-            pts = [*lo_hi, *[float(s.batch.theta_I[1 + a, b])  # type: ignore[union-attr]
-                             for s in segs]]
-            span = max(max(pts) - min(pts), 1e-9 + 0.1 * abs(max(pts)))
-            fig.update_yaxes(range=[min(pts) - 0.2 * span, max(pts) + 0.2 * span], row=r,
-                             col=1)
-        fig.update_yaxes(title_text=f"K_{letters[a]}{letters[b]} [N/m]", row=r, col=1)
-    _add_shapes(fig, [sh for dsc in ident.discontinuities
-                      for sh in _row_spans(rows, "line", dsc.onset_time, dsc.onset_time,
-                                           line={"color": "black", "dash": "dot",
-                                                 "width": 1})])
-    fig.update_xaxes(title_text="time [s]", row=rows, col=1)
-    _layout(fig, f"Identification: recursive stiffness estimates (K_ab = dF_b/dp_a, "
-                 f"A = {prm.A:g}); dotted: discontinuities", 200 * rows + 60)
-    return fig
+
+def replay_spec(result: TaskResult, outcome: ReplayOutcome) -> dict:
+    """The spec of :func:`interactive_replay`."""
+    log, plan, sim = result.log, result.plan, outcome.sim
+    axes = plan.controlled_axes
+    n = np.asarray(outcome.environment.plane.normal)
+    rows = len(axes) + 2
+    layout = subplot_grid(rows, 0.04, [1.0] * (rows - 1) + [0.4])
+    data = []
+    for k, a in enumerate(axes):
+        first = k == 0
+        data += [line_trace(log.t, log.position[:, a], "demonstrated", "#404040", row=k + 1,
+                            show=first),
+                 line_trace(sim.t, sim.x_ref[:, a], "setpoint (F.4)", "#ff7f0e", row=k + 1,
+                            dash="dash", width=1, show=first),
+                 line_trace(sim.t, sim.x[:, a], "replayed", "#1f77b4", row=k + 1, show=first)]
+        layout[_yaxis(k + 1)]["title"] = {"text": f"{'xyz'[a]} [m]"}
+    r = len(axes) + 1
+    data += [line_trace(log.t, -(log.force @ n), "demonstrated", "#404040", row=r, width=1,
+                        show=False),
+             line_trace(sim.t, sim.normal_force, "replayed", "#1f77b4", row=r, show=False)]
+    if outcome.predicted_force is not None:
+        data.append(line_trace(np.array([float(sim.t[0]), float(sim.t[-1])]),
+                               np.array([outcome.predicted_force] * 2), "predicted (6.7)",
+                               "#d62728", row=r, dash="dashdot", width=1, decimated=False))
+    layout[_yaxis(r)]["title"] = {"text": "normal force [N]"}
+    data += [line_trace(sim.t, sim.phase, "phase Q", "#9467bd", row=rows, width=1, shape="hv"),
+             line_trace(sim.t, sim.gain_blend, "gain blend (5.1)", "#17becf", row=rows,
+                        width=1)]
+    layout[_yaxis(rows)].update(title={"text": "phase"}, range=[-0.05, 1.05], tickvals=[0, 1])
+    layout[_xaxis(rows)]["title"] = {"text": "time [s]"}
+    peak = getattr(getattr(outcome.evaluation, "impact", None), "peak", None)
+    title = f"Replay on the {outcome.perturbation.name} surface"
+    if peak is not None and math.isfinite(peak):
+        title += f" (impact peak {peak:.3g} N: zoom in at touch-down)"
+    return finish(data, layout, title, 200 * rows + 80)
 
 
 def interactive_replay(result: TaskResult, outcome: ReplayOutcome) -> go.Figure:
@@ -414,48 +431,7 @@ def interactive_replay(result: TaskResult, outcome: ReplayOutcome) -> go.Figure:
     -------
     plotly.graph_objects.Figure
     """
-    import plotly.graph_objects as go
-    from plotly.subplots import make_subplots
-
-    log, plan, sim = result.log, result.plan, outcome.sim
-    axes = plan.controlled_axes
-    n = np.asarray(outcome.environment.plane.normal)
-    rows = len(axes) + 2
-    fig = make_subplots(rows=rows, cols=1, shared_xaxes=True, vertical_spacing=0.04,
-                        row_heights=[1.0] * (rows - 1) + [0.4])
-    for k, a in enumerate(axes):
-        first = k == 0
-        fig.add_trace(_line(go, log.t, log.position[:, a], "demonstrated", "#404040",
-                            show=first), row=k + 1, col=1)
-        fig.add_trace(_line(go, sim.t, sim.x_ref[:, a], "setpoint (F.4)", "#ff7f0e",
-                            dash="dash", width=1, show=first), row=k + 1, col=1)
-        fig.add_trace(_line(go, sim.t, sim.x[:, a], "replayed", "#1f77b4", show=first),
-                      row=k + 1, col=1)
-        fig.update_yaxes(title_text=f"{'xyz'[a]} [m]", row=k + 1, col=1)
-    r = len(axes) + 1
-    fig.add_trace(_line(go, log.t, -(log.force @ n), "demonstrated", "#404040", width=1,
-                        show=False), row=r, col=1)
-    fig.add_trace(_line(go, sim.t, sim.normal_force, "replayed", "#1f77b4", show=False),
-                  row=r, col=1)
-    if outcome.predicted_force is not None:
-        fig.add_trace(go.Scatter(x=[float(sim.t[0]), float(sim.t[-1])],
-                                 y=[outcome.predicted_force] * 2, mode="lines",
-                                 name="predicted (6.7)",
-                                 line={"color": "#d62728", "dash": "dashdot", "width": 1}),
-                      row=r, col=1)
-    fig.update_yaxes(title_text="normal force [N]", row=r, col=1)
-    fig.add_trace(_line(go, sim.t, sim.phase, "phase Q", "#9467bd", width=1,
-                        line_shape="hv"), row=rows, col=1)
-    fig.add_trace(_line(go, sim.t, sim.gain_blend, "gain blend (5.1)", "#17becf", width=1),
-                  row=rows, col=1)
-    fig.update_yaxes(title_text="phase", range=[-0.05, 1.05], tickvals=[0, 1], row=rows, col=1)
-    fig.update_xaxes(title_text="time [s]", row=rows, col=1)
-    peak = getattr(getattr(outcome.evaluation, "impact", None), "peak", None)
-    title = f"Replay on the {outcome.perturbation.name} surface"
-    if peak is not None and math.isfinite(peak):
-        title += f" (impact peak {peak:.3g} N: zoom in at touch-down)"
-    _layout(fig, title, 200 * rows + 80)
-    return fig
+    return as_figure(replay_spec(result, outcome))
 
 
 def _fmt(v: Any, scale: float = 1.0, digits: int = 3) -> str:
@@ -631,10 +607,10 @@ def write_pipeline_report(result: TaskResult, summary: dict, out_dir: str | os.P
             while_drawing()
         plots = {}
         if interactive:
-            plots["demonstration"] = interactive_demonstration(result)
-            plots["identification"] = interactive_identification(result)
+            plots["demonstration"] = demonstration_spec(result)
+            plots["identification"] = identification_spec(result)
             for o in result.replays:
-                plots[o.perturbation.name] = interactive_replay(result, o)
+                plots[o.perturbation.name] = replay_spec(result, o)
     finally:
         pngs = {s: b for s, b in zip(stems, collect(), strict=True) if b is not None}
 
