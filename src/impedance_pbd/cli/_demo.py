@@ -75,19 +75,27 @@ def run(args: argparse.Namespace) -> int:
         compile_notice()
         out = Path(args.out)
         with staged_dir(out, [args.scenario]) as stage:
-            extra = None
-            if args.friction_compensation:
-                from impedance_pbd.pipeline._friction import (
-                    run_task_with_friction_compensation,
-                )
+            from impedance_pbd.report._pipeline_figures import FigureDrawing
 
-                result, fc = run_task_with_friction_compensation(task, progress=say)
-                extra = {"friction_compensation": fc}
-            else:
-                result = run_task(task, progress=say)
-            summary = write_task_outputs(result, stage, say,
-                                         interactive=not args.no_interactive, extra=extra,
-                                         static_figures=args.static_figures or None)
+            extra = None
+            # the identification figures are drawn in workers while the replays run
+            drawing = FigureDrawing()
+            try:
+                if args.friction_compensation:
+                    from impedance_pbd.pipeline._friction import (
+                        run_task_with_friction_compensation,
+                    )
+
+                    result, fc = run_task_with_friction_compensation(task, progress=say)
+                    extra = {"friction_compensation": fc}
+                else:
+                    result = run_task(task, progress=say, on_identified=drawing.start)
+                summary = write_task_outputs(result, stage, say,
+                                             interactive=not args.no_interactive, extra=extra,
+                                             static_figures=args.static_figures or None,
+                                             drawing=drawing)
+            finally:
+                drawing.close()
         say("done")
     for k, v in result.timings.items():
         _log.debug("time %s: %.2f s", k, v)

@@ -22,12 +22,13 @@ def progress(start: float) -> Stages:
 
 def write_task_outputs(result, stage: Path, say, interactive: bool = True,
                        extra: dict | None = None,
-                       static_figures: bool | None = None) -> dict:
+                       static_figures: bool | None = None, drawing=None) -> dict:
     """Write summary.json, report.html, identification.json, the log and the plan.
 
     ``extra`` (JSON-able) is added to summary.json (e.g. ``friction_compensation``);
-    ``static_figures``: see :func:`~impedance_pbd.report.write_pipeline_report`. The
-    plan, the log and identification.json are written while the PNG workers draw.
+    ``static_figures``, ``drawing``: see
+    :func:`~impedance_pbd.report.write_pipeline_report`. The plan, the log and
+    identification.json are written while the PNG workers draw.
     """
     from impedance_pbd._io import write_json
     from impedance_pbd.logs import write_log
@@ -45,7 +46,8 @@ def write_task_outputs(result, stage: Path, say, interactive: bool = True,
         say("writing figures and report.html")
 
     write_pipeline_report(result, summary, stage, interactive=interactive,
-                          static_figures=static_figures, while_drawing=plan_log_identification)
+                          static_figures=static_figures, while_drawing=plan_log_identification,
+                          drawing=drawing)
     write_json(stage / "summary.json", summary)
     return summary
 

@@ -363,7 +363,9 @@ def replay_task(task: TaskScenario, plan: ReplayPlan, log: DemonstrationLog,
     return out, warnings
 
 
-def run_task(task: TaskScenario, progress: Progress | None = None) -> TaskResult:
+def run_task(task: TaskScenario, progress: Progress | None = None,
+             on_identified: Callable[[Identification, ReplayPlan], None] | None = None
+             ) -> TaskResult:
     """Demonstrate, identify, design, replay and evaluate a task scenario.
 
     Parameters
@@ -371,6 +373,9 @@ def run_task(task: TaskScenario, progress: Progress | None = None) -> TaskResult
     task : TaskScenario
     progress : callable, optional
         Called with one short line per stage.
+    on_identified : callable, optional
+        Called with the identification and the plan before the replays (the
+        demo starts drawing the identification figures there).
 
     Returns
     -------
@@ -386,6 +391,8 @@ def run_task(task: TaskScenario, progress: Progress | None = None) -> TaskResult
     say("identification: recursive estimate, discontinuities, batch estimates, normal")
     ident, plan = plan_from_log(task, demo.log)
     timings["identification_and_design"] = time.perf_counter() - t1
+    if on_identified is not None:
+        on_identified(ident, plan)
     t2 = time.perf_counter()
     replays, warnings = replay_task(task, plan, demo.log, say)
     warnings = list(ident.warnings) + list(warnings)

@@ -163,10 +163,16 @@ def sci_formatter(power_limits: tuple[int, int] = (-3, 4)):
 
     class _UnicodeSci(ScalarFormatter):
         def get_offset(self) -> str:
-            if len(self.locs) == 0 or not (self.orderOfMagnitude or self.offset):
+            # the attributes are private from matplotlib 3.11 (public before)
+            oom = getattr(self, "_orderOfMagnitude", None)
+            if oom is None:
+                oom = self.orderOfMagnitude
+            locs = getattr(self, "_locs", None)
+            if locs is None:
+                locs = self.locs
+            if len(locs) == 0 or not (oom or self.offset):
                 return ""
-            sci = (f"\u00d710{str(self.orderOfMagnitude).translate(_SUPERSCRIPT)}"
-                   if self.orderOfMagnitude else "")
+            sci = f"\u00d710{str(oom).translate(_SUPERSCRIPT)}" if oom else ""
             off = ""
             if self.offset:
                 off = ("+" if self.offset > 0 else "") + self.format_data(self.offset)
@@ -194,10 +200,7 @@ def legend_right(ax, gap: float = 0.08, **kwargs):
     fig = ax.figure
     at = blended_transform_factory(ax.transAxes, ax.transAxes) + ScaledTranslation(
         gap, 0.0, fig.dpi_scale_trans)
-    handles = kwargs.pop("handles", None)
-    labels = kwargs.pop("labels", None)
-    args = () if handles is None else ((handles, labels) if labels is not None else (handles,))
-    return ax.legend(*args, loc="upper left", bbox_to_anchor=(1.0, 1.0), bbox_transform=at,
+    return ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), bbox_transform=at,
                      borderaxespad=0.0, **kwargs)
 
 

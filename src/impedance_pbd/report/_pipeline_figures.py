@@ -47,7 +47,7 @@ if TYPE_CHECKING:
 
 __all__ = ["plot_demonstration", "plot_replay", "plot_stiffness_schedule", "plot_errors",
            "interactive_demonstration", "interactive_identification", "interactive_replay",
-           "render_figures", "write_pipeline_report"]
+           "render_figures", "write_pipeline_report", "FigureDrawing"]
 
 _log = logging.getLogger("impedance_pbd.report")
 
@@ -496,6 +496,127 @@ def _render(stem: str) -> bytes | None:
     return None if fig is None else figure_to_png(fig)
 
 
+def _identification_makers(ident) -> dict:
+    """File stem -> a function drawing that identification figure (from ``ident`` alone)."""
+    from types import SimpleNamespace
+
+    return {s: f for s, f in _figure_makers(SimpleNamespace(identification=ident, replays=()),
+                                            twins=False).items() if s in _IDENTIFICATION_STEMS}
+
+
+_IDENTIFICATION_STEMS = ("force", "speed", "bias", "stiffness", "damping", "mass", "output",
+                         "contact_directions")
+
+
+def _render_identification(stem: str) -> bytes | None:
+    """PNG bytes of one identification figure of ``_JOB["ident"]`` (forked worker)."""
+    fig = _identification_makers(_JOB["ident"])[stem]()
+    return None if fig is None else figure_to_png(fig)
+
+
+def _render_sent(stems: list[str], result) -> list:
+    """PNG bytes of figures of a ``result`` sent to a worker (pickled)."""
+    makers = _figure_makers(result)
+    out = []
+    for s in stems:
+        fig = makers[s]()
+        out.append(None if fig is None else figure_to_png(fig))
+    return out
+
+
+class FigureDrawing:
+    """The report's PNG figures, drawn in worker processes from the identification on.
+
+    :meth:`start` (``run_task``'s ``on_identified`` hook) forks the workers and
+    has them draw the identification figures while the replays are computed;
+    :func:`write_pipeline_report` (``drawing=``) draws the stiffness schedule
+    and the errors in this process meanwhile, and sends the workers the
+    finished result (pickled: they forked before it existed) for the PNG
+    twins of the interactive figures, when those are asked for.
+    Where the platform does not fork, or with one worker, :meth:`start` does
+    nothing and the report draws as it would without it.  The PNG bytes are
+    the same either way.
+
+    Parameters
+    ----------
+    workers : int
+        Worker processes.
+    """
+
+    def __init__(self, workers: int = 2) -> None:
+        self.workers = workers
+        self._pool: Any = None
+        self._futures: dict = {}
+
+    def start(self, ident, plan=None) -> None:
+        """Fork the workers and start drawing the identification figures of ``ident``.
+
+        Parameters
+        ----------
+        ident : Identification
+        plan : ReplayPlan, optional
+            Unused (the hook's signature).
+        """
+        import multiprocessing as mp
+
+        if self._pool is not None or self.workers <= 1 or \
+                "fork" not in mp.get_all_start_methods():
+            return
+        from concurrent.futures import ProcessPoolExecutor
+
+        # imported before the fork (while this process alone computes), not in each worker
+        import matplotlib.backends.backend_agg  # noqa: F401
+        import matplotlib.figure  # noqa: F401
+
+        _JOB["ident"] = ident
+        try:
+            # the workers fork at the first submit, from this thread, and inherit ident
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context("fork"))
+            for stem in _identification_makers(ident):
+                self._futures[stem] = self._pool.submit(_render_identification, stem)
+        except BaseException:
+            self.close()
+            raise
+        finally:
+            _JOB.clear()
+
+    def figures(self, result, twins: bool):
+        """``(stems, collect)`` for the report (see :func:`_start_figures`)."""
+        if self._pool is None:
+            return _start_figures(result, self.workers, twins)
+        stems = list(_figure_makers(result, twins))
+        rest = [s for s in stems if s not in self._futures]
+        # the two result figures are drawn here (collect) while the workers finish; the
+        # interactive figures' twins, when asked for, go to the workers (result pickled)
+        here = [s for s in rest if not _is_twin(s)]
+        away = [s for s in rest if _is_twin(s)]
+        chunks = [away[i::self.workers] for i in range(self.workers) if away[i::self.workers]]
+        try:
+            sent = [(c, self._pool.submit(_render_sent, c, result)) for c in chunks]
+        except BaseException:
+            self.close()
+            raise
+
+        def collect() -> list:
+            try:
+                got = dict(zip(here, _render_sent(here, result), strict=True))
+                got.update({s: f.result() for s, f in self._futures.items()})
+                for c, f in sent:
+                    got.update(zip(c, f.result(), strict=True))
+                return [got[s] for s in stems]
+            finally:
+                self.close()
+
+        return stems, collect
+
+    def close(self) -> None:
+        """Stop the workers (nothing if none was started); pending figures are dropped."""
+        if self._pool is not None:
+            self._pool.shutdown(cancel_futures=True)
+        self._pool = None
+        self._futures = {}
+
+
 def _start_figures(result, workers: int, twins: bool = True):
     """Start drawing the report's PNGs; returns ``(stems, collect)``.
 
@@ -565,7 +686,8 @@ def render_figures(result: TaskResult, workers: int = 2) -> dict:
 def write_pipeline_report(result: TaskResult, summary: dict, out_dir: str | os.PathLike,
                           interactive: bool = True, workers: int = 2,
                           static_figures: bool | None = None,
-                          while_drawing: Callable[[], None] | None = None) -> Path:
+                          while_drawing: Callable[[], None] | None = None,
+                          drawing: FigureDrawing | None = None) -> Path:
     """Write every figure into ``out_dir/figures`` and ``out_dir/report.html``.
 
     Parameters
@@ -589,6 +711,9 @@ def write_pipeline_report(result: TaskResult, summary: dict, out_dir: str | os.P
         Called here once the PNG workers have started (other output the
         caller writes meanwhile: the plan and the log, say); the workers are
         waited for even when it raises.
+    drawing : FigureDrawing, optional
+        Workers started on the identification (:meth:`FigureDrawing.start`):
+        they draw the figures instead of ``workers`` new ones, and are closed.
 
     Returns
     -------
@@ -601,7 +726,10 @@ def write_pipeline_report(result: TaskResult, summary: dict, out_dir: str | os.P
     # the PNGs are drawn in worker processes while this one builds the plotly figures
     if static_figures is None:
         static_figures = not interactive
-    stems, collect = _start_figures(result, workers, twins=static_figures)
+    if drawing is not None:
+        stems, collect = drawing.figures(result, twins=static_figures)
+    else:
+        stems, collect = _start_figures(result, workers, twins=static_figures)
     try:
         if while_drawing is not None:
             while_drawing()
