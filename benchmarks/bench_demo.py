@@ -12,7 +12,10 @@ Three parts, each in fresh processes, so that what a user waits for is measured:
 * **stages**: ``run_task`` stage by stage and the writing of the outputs
   (:func:`impedance_pbd.cli._demo.write_task_outputs`: plan, log, the 10 PNG
   figures drawn in 2 worker processes while the plotly figures are built, and
-  ``report.html``), in this process after a warm-up.
+  ``report.html``), in this process after a warm-up; then both the way the
+  demo runs them: the 8 identification figures drawn in 2 workers forked on
+  the identification (``run_task(on_identified=FigureDrawing.start)``) while
+  the replays run, the other 2 here while the workers finish.
 
 Usage::
 
@@ -126,7 +129,33 @@ def _stages() -> dict:
             "write_outputs": {"wall_s": out_wall, "cpu_s_main": out_cpu,
                               "cpu_s_workers": (after.ru_utime - before.ru_utime)
                               + (after.ru_stime - before.ru_stime),
-                              "png_figures": n_png, "report_html_mb": size / 1e6}}
+                              "png_figures": n_png, "report_html_mb": size / 1e6},
+            "overlapped": _overlapped(task)}
+
+
+def _overlapped(task) -> dict:
+    """``run_task`` + outputs as the demo runs them (figures drawn from the identification)."""
+    from impedance_pbd.cli._demo import write_task_outputs
+    from impedance_pbd.pipeline import run_task
+    from impedance_pbd.report._pipeline_figures import FigureDrawing
+
+    with tempfile.TemporaryDirectory() as tmp:
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        c0 = time.process_time()
+        t0 = time.perf_counter()
+        drawing = FigureDrawing()
+        try:
+            result = run_task(task, on_identified=drawing.start)
+            t1 = time.perf_counter()
+            write_task_outputs(result, Path(tmp), lambda _m: None, drawing=drawing)
+        finally:
+            drawing.close()
+        t2 = time.perf_counter()
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return {"run_task_s": t1 - t0, "outputs_s": t2 - t1, "wall_s": t2 - t0,
+            "cpu_s_main": time.process_time() - c0,
+            "cpu_s_workers": (after.ru_utime - before.ru_utime)
+            + (after.ru_stime - before.ru_stime)}
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -164,6 +193,10 @@ def main(argv: list[str] | None = None) -> dict:
     print(f"  write outputs: {o['wall_s']:.2f} s wall, CPU {o['cpu_s_main']:.2f} s here + "
           f"{o['cpu_s_workers']:.2f} s in the figure workers; {o['png_figures']} PNGs, "
           f"report.html {o['report_html_mb']:.1f} MB")
+    v = s["overlapped"]
+    print(f"  as the demo runs them (figures from the identification on): {v['wall_s']:.2f} s "
+          f"wall (run_task {v['run_task_s']:.2f} s, outputs {v['outputs_s']:.2f} s), CPU "
+          f"{v['cpu_s_main']:.2f} s here + {v['cpu_s_workers']:.2f} s in the workers")
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
     return report
