@@ -359,6 +359,24 @@ def _thin_lines(fig) -> list:
     return saved
 
 
+def _print_png_once(fig, buf) -> None:
+    """``fig.savefig(buf, format="png")`` for a figure with fixed margins, drawn once.
+
+    ``savefig`` draws a figure that has a layout engine twice (once without
+    painting, so that the engine's positions are final); the fixed inch layout
+    (:func:`inch_layout`) needs no such pass, so the Agg canvas prints it
+    directly: the same bytes, in about two thirds of the time.  The figure's
+    own canvas is put back afterwards.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    old = fig.canvas
+    try:
+        FigureCanvasAgg(fig).print_png(buf, metadata={"Software": None})
+    finally:
+        fig.set_canvas(old)
+
+
 @overload
 def figure_to_png(fig: Figure, path: None = None) -> bytes: ...
 @overload
@@ -368,8 +386,9 @@ def figure_to_png(fig: Figure, path: str | os.PathLike | None = None) -> Path | 
 
     Works on a plain :class:`matplotlib.figure.Figure` (no pyplot, no backend
     switch); a figure made with pyplot stays open (closing it is the caller's).
-    A figure with a layout engine (the report's figures: constrained layout) is
-    drawn once; one without is saved with ``bbox_inches="tight"`` (drawn twice).
+    A figure with a layout engine is saved as it is (the report's figures, with
+    fixed inch margins, drawn once: :func:`inch_layout`); one without is saved
+    with ``bbox_inches="tight"`` (drawn twice).
     Long lines are drawn from their envelope at the figure's pixel resolution
     (first, lowest, highest and last point of each pixel column: the same
     pixels, peaks kept); the figure's own data are restored afterwards.
@@ -393,7 +412,11 @@ def figure_to_png(fig: Figure, path: str | os.PathLike | None = None) -> Path | 
     with matplotlib.rc_context(_STYLE):
         saved = _thin_lines(fig)
         try:
-            fig.savefig(buf, format="png", metadata={"Software": None}, **tight)
+            if isinstance(fig.get_layout_engine(), _inch_layout_class()) \
+                    and fig.dpi == matplotlib.rcParams["savefig.dpi"]:
+                _print_png_once(fig, buf)
+            else:
+                fig.savefig(buf, format="png", metadata={"Software": None}, **tight)
         finally:
             for line, xd, yd in saved:
                 line.set_data(xd, yd)
