@@ -19,7 +19,7 @@ def wall_ident():
 
     sc = PlaneContactScenario(surface_point=(0.42426, 0.49497, 0.25980), normal=(0, 1, 0),
                               stiffness=5e4, damping=25.0)
-    t, pos, force = sc.log_arrays(1e-3, None)
+    t, pos, force = sc.log_arrays(1e-3, 4.0)  # approach, contact, discontinuities
     log = SimpleNamespace(t=t, position=pos, force=force, source="synthetic")
     return identify(log, EstimatorParams.simulation())
 
@@ -135,13 +135,16 @@ def test_identification_figures_drawn_in_workers_are_the_same_bytes(wall_ident):
     from impedance_pbd.report._html import figure_to_png
     from impedance_pbd.report._pipeline_figures import FigureDrawing, _identification_makers
 
-    drawing = FigureDrawing(workers=2)
+    assert set(_identification_makers(wall_ident)) == {
+        "force", "speed", "bias", "stiffness", "damping", "mass", "output",
+        "contact_directions"}
+    drawing = FigureDrawing(workers=2, stems=("force", "speed"))
     drawing.start(wall_ident)
     try:
         futures = drawing._futures
         if not futures:
             pytest.skip("no fork start method here: the figures are drawn in-process")
-        assert set(futures) == set(_identification_makers(wall_ident))
+        assert set(futures) == {"force", "speed"}
         makers = _identification_makers(wall_ident)
         for stem in ("force", "speed"):
             assert futures[stem].result(timeout=60) == figure_to_png(makers[stem]())

@@ -541,10 +541,14 @@ class FigureDrawing:
     ----------
     workers : int
         Worker processes.
+    stems : sequence of str, optional
+        The identification figures that :meth:`start` draws (default: all of
+        them; the others are drawn with the rest of the report's figures).
     """
 
-    def __init__(self, workers: int = 2) -> None:
+    def __init__(self, workers: int = 2, stems: tuple[str, ...] | None = None) -> None:
         self.workers = workers
+        self.stems = _IDENTIFICATION_STEMS if stems is None else tuple(stems)
         self._pool: Any = None
         self._futures: dict = {}
 
@@ -573,7 +577,8 @@ class FigureDrawing:
             # the workers fork at the first submit, from this thread, and inherit ident
             self._pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context("fork"))
             for stem in _identification_makers(ident):
-                self._futures[stem] = self._pool.submit(_render_identification, stem)
+                if stem in self.stems:
+                    self._futures[stem] = self._pool.submit(_render_identification, stem)
         except BaseException:
             self.close()
             raise
