@@ -11,9 +11,11 @@ errors.  The progress bar (tqdm) goes to standard error, only on a terminal.
 from __future__ import annotations
 
 import argparse
+import atexit
 import importlib
 import logging
 import os
+import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterable
@@ -26,6 +28,10 @@ LOGGER = "impedance_pbd"
 # Compiled kernels whose on-disk cache (numba ``cache=True``) a long run needs;
 # an empty cache means a first run that compiles them.
 _KERNEL_MODULES = ("impedance_pbd.simulation._kernel", "impedance_pbd.perception._kernel")
+# Kernels that a background process compiles on a cold cache while this one
+# compiles the simulator: cached module -> module run as ``python -m`` (its
+# ``__main__`` reaches them; README, Performance / first run)
+_BACKGROUND = {"impedance_pbd.perception._kernel": "impedance_pbd.perception._warm"}
 # Wall time of that compilation on the reference 2-core machine, s.
 # measured (benchmarks/bench_demo.py, NUMBA_CACHE_DIR empty): 48.5 s CPU for the first demo
 # minus 12.2 s for a warm one, i.e. about 36 s compiling (README, Performance)
@@ -213,8 +219,58 @@ def _uncached_kernels(modules: Iterable[str]) -> list[str]:
     return missing
 
 
+def _usable_cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return os.cpu_count() or 1
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    """End the background compilation this process started, if it still runs."""
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(5)
+        except subprocess.TimeoutExpired:  # pragma: no cover - terminate ignored
+            proc.kill()
+
+
+def background_compile(missing: Iterable[str]) -> list[subprocess.Popen]:
+    """Start one process per :data:`_BACKGROUND` module among the uncached ``missing``.
+
+    Only with at least two usable CPUs (on one, the work would only interleave).
+    Each child compiles into numba's file cache, which writes every entry
+    atomically (data, then index); if this process needs a kernel before its
+    child is done, it compiles the kernel itself, as without a child.  A child
+    still running when this process exits is ended.
+
+    Parameters
+    ----------
+    missing : iterable of str
+        Uncached kernels as ``module.name`` (:func:`_uncached_kernels`).
+
+    Returns
+    -------
+    list of subprocess.Popen
+        The children started (empty when none).
+    """
+    if _usable_cpus() < 2:
+        return []
+    mods = {name.rsplit(".", 1)[0] for name in missing}
+    procs = []
+    for cached, runner in _BACKGROUND.items():
+        if cached not in mods:
+            continue
+        proc = subprocess.Popen([sys.executable, "-m", runner], stdin=subprocess.DEVNULL,
+                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        atexit.register(_stop, proc)
+        procs.append(proc)
+    return procs
+
+
 def compile_notice(say: Callable[[str], None] | None = None,
-                   modules: Iterable[str] = _KERNEL_MODULES) -> bool:
+                   modules: Iterable[str] = _KERNEL_MODULES, background: bool = True) -> bool:
     """One line when the compiled kernels are not cached yet (a first run).
 
     Parameters
@@ -223,6 +279,10 @@ def compile_notice(say: Callable[[str], None] | None = None,
         Receives the line; defaults to the ``impedance_pbd.cli`` logger (INFO).
     modules : iterable of str
         Modules whose entry kernels are checked.
+    background : bool
+        Also start the background compilation of the uncached kernels that
+        :func:`background_compile` knows (the estimator's), so that they
+        compile on a second core while this process compiles the simulator.
 
     Returns
     -------
@@ -232,6 +292,8 @@ def compile_notice(say: Callable[[str], None] | None = None,
     missing = _uncached_kernels(modules)
     if not missing:
         return False
+    if background:
+        background_compile(missing)
     line = (f"first run: numba compiles the simulator and the estimator ({len(missing)} "
             f"kernel(s) not cached yet); expect about {FIRST_RUN_COMPILE_S} s more, once "
             f"(later runs load them from the cache)")

@@ -234,8 +234,18 @@ def parameter_names(axes: tuple[int, ...]) -> list[str]:
     return names
 
 
+def _readonly(a: np.ndarray) -> np.ndarray:
+    """A read-only view of ``a``: the compiled kernel then sees one array type for its
+    inputs, whatever the caller's flags, so it is compiled once (one specialisation,
+    README, Performance / first run)."""
+    v = a.view()
+    v.flags.writeable = False
+    return v
+
+
 def _check_series(name: str, arr: np.ndarray, n: int | None, ncol: int | None) -> np.ndarray:
-    """Shape and finiteness check; returns a C-contiguous float64 view (copy only if needed)."""
+    """Shape and finiteness check; returns a C-contiguous float64 read-only view (copy
+    only if needed)."""
     a = np.ascontiguousarray(arr, dtype=np.float64)
     if ncol is None:
         if a.ndim != 1 or (n is not None and a.shape[0] != n):
@@ -255,7 +265,7 @@ def _check_series(name: str, arr: np.ndarray, n: int | None, ncol: int | None) -
             raise InputError(
                 f"{name}: expected finite values, got {a[tuple(bad)]} at index {tuple(bad)}"
             )
-    return a
+    return _readonly(a)
 
 
 class RecursiveEstimator:
@@ -330,6 +340,7 @@ class RecursiveEstimator:
         self._t_last: float | None = None
         self._step_out = _alloc_outputs(1, n, d)
         self._step_in = (np.zeros(1), np.zeros((1, 3)), np.zeros((1, 3)))
+        self._step_view = tuple(_readonly(a) for a in self._step_in)  # what the kernel reads
         self._ev = np.zeros((8, 5))
 
     # ------------------------------------------------------------ properties
@@ -453,7 +464,8 @@ class RecursiveEstimator:
             )
         buf_t[0] = tf
         out = self._step_out
-        _, o_next, n_ev = self._call(buf_t, buf_p, buf_f, 0, 1, 1, out, 0)
+        view_t, view_p, view_f = self._step_view
+        _, o_next, n_ev = self._call(view_t, view_p, view_f, 0, 1, 1, out, 0)
         self._t_last = tf
         events = self._collect_events(n_ev) if n_ev else ()
         (o_k, o_t, o_theta, o_sigma, o_e, o_du, o_speed, o_phi, o_phihat, o_kappa, o_contact,
