@@ -23,8 +23,10 @@ Per sample ``k`` (``d`` identified components, ``n = 1 + 3d``):
 8. detection (model mismatch or force threshold), reset of ``R, Q, F``.
 
 Each step is a small function inlined (``inline="always"``) into the loop
-:func:`_samples`; the state crosses in named arrays (``C_*`` configuration,
-``S_*``/``I_*`` float/integer state, ``H_*`` history rows) and three named
+:func:`_samples`; the configuration crosses in a vector indexed by the
+``C_*`` constants, the scalar state in one record of the structured dtype
+:data:`STATE` (read and written by field name, ``st.ucum``), the last two
+samples in the named tuple :data:`History`, and the rest in three more named
 tuples (:data:`_Ring`, :data:`_Out`, :data:`_Work`).  The loop is compiled
 without reference counting (it allocates nothing), so the split costs no
 per-sample ``incref``/``decref`` of the arrays the steps take.
@@ -47,18 +49,46 @@ C_EPS, C_SFLOOR, C_DAMP, C_RCOND, C_MARGIN, C_DET, C_W = 11, 12, 13, 14, 15, 16,
 C_SREL, C_FMIN = 18, 19
 N_CFG = 20
 
-# --- float state ---------------------------------------------------------------
-S_UCUM, S_URESET, S_FCOUNT, S_FMEAN, S_FM2 = 0, 1, 2, 3, 4
-S_LASTFLOOR_T, S_PEND_T, S_PENDMIN_V, S_PENDMIN_T, S_LASTB_T, S_TPREV, S_T0 = 5, 6, 7, 8, 9, 10, 11
-N_FS = 12
+# --- the estimator's scalar state: one record, its fields named once ------------
+STATE = np.dtype([
+    # sample counter k; first sample after the last reset, i0 (the ring holds
+    # models from there on); start of the current run of e > 1; kappa pointer
+    ("k", np.int64), ("i0", np.int64), ("krun", np.int64), ("kp", np.int64),
+    # threshold detector: in contact, last sample at the noise floor, release pending
+    # (its detection sample, the sample of the least force since), last boundary
+    ("contact", np.int64), ("lastfloor", np.int64), ("pending", np.int64),
+    ("pend_det", np.int64), ("pendmin", np.int64), ("lastb", np.int64),
+    # path u_k (3.31) now and at the last reset
+    ("ucum", np.float64), ("ureset", np.float64),
+    # Welford statistics of the free-phase force norm: count, mean, sum of squares, N
+    ("fcount", np.float64), ("fmean", np.float64), ("fm2", np.float64),
+    # times, s, of: last floor sample, pending release, its least force (N) and time,
+    # last boundary, previous sample, first sample
+    ("lastfloor_t", np.float64), ("pend_t", np.float64), ("pendmin_v", np.float64),
+    ("pendmin_t", np.float64), ("lastb_t", np.float64), ("tprev", np.float64),
+    ("t0", np.float64),
+])
 
-# --- integer state -------------------------------------------------------------
-I_K, I_I0, I_KRUN, I_KP, I_CONTACT, I_LASTFLOOR = 0, 1, 2, 3, 4, 5
-I_PENDING, I_PEND_DET, I_PENDMIN, I_LASTB = 6, 7, 8, 9
-N_IS = 10
 
-# --- history rows: dp_v, f_{k-1}, f_{k-2}, p_{k-1}, p_{k-2} --------------------
-H_DPV, H_F1, H_F2, H_P1, H_P2 = 0, 1, 2, 3, 4
+def initial_state() -> np.ndarray:
+    """The state before the first sample, a one-element array of :data:`STATE`."""
+    st = np.zeros(1, dtype=STATE)
+    st["i0"] = 2
+    st["kp"] = 2
+    st["krun"] = -1
+    st["lastfloor"] = -1
+    st["lastb"] = -1
+    return st
+
+
+# The last two samples (forces and VSF positions, ``d`` each) and the VSF
+# displacement ``dp_v`` (3.6)-(3.7) that the next sample continues from.
+History = namedtuple("History", "dpv f1 f2 p1 p2")
+
+
+def initial_history(d: int) -> History:
+    """Zero :data:`History` for ``d`` identified components."""
+    return History(np.zeros(d), np.zeros(d), np.zeros(d), np.zeros(d), np.zeros(d))
 
 # --- event kinds ---------------------------------------------------------------
 EV_MODEL, EV_GAIN, EV_LOSS = 0, 1, 2
@@ -109,22 +139,22 @@ def _soft_finger(pos, frc, i, axes, k, K_v, va, vb, hist, f, p):
         f[j] = frc[i, axes[j]]
     if k == 0:
         for j in range(d):
-            hist[H_DPV, j] = f[j] / K_v
+            hist.dpv[j] = f[j] / K_v
     else:
         for j in range(d):
-            hist[H_DPV, j] = (f[j] + hist[H_F1, j] + va * hist[H_DPV, j]) / vb
+            hist.dpv[j] = (f[j] + hist.f1[j] + va * hist.dpv[j]) / vb
     for j in range(d):
-        p[j] = pos[i, axes[j]] + hist[H_DPV, j]
+        p[j] = pos[i, axes[j]] + hist.dpv[j]
 
 
 @njit(cache=True, inline="always")
 def _shift_history(hist, f, p):
     """``f_{k-2} <- f_{k-1} <- f_k`` and the same for ``p``."""
     for j in range(f.shape[0]):
-        hist[H_F2, j] = hist[H_F1, j]
-        hist[H_F1, j] = f[j]
-        hist[H_P2, j] = hist[H_P1, j]
-        hist[H_P1, j] = p[j]
+        hist.f2[j] = hist.f1[j]
+        hist.f1[j] = f[j]
+        hist.p2[j] = hist.p1[j]
+        hist.p1[j] = p[j]
 
 
 # --- step 3: speed-dependent forgetting -------------------------------------------
@@ -133,7 +163,7 @@ def _forgetting_step(p, hist, ts, inv_xh, du_max):
     """Path increment ``du_k = min(|p_k - p_{k-1}| / x_h, T_s / t_h)`` (3.31) and speed, m/s."""
     dist2 = 0.0
     for j in range(p.shape[0]):
-        dd = p[j] - hist[H_P1, j]
+        dd = p[j] - hist.p1[j]
         dist2 += dd * dd
     dist = math.sqrt(dist2)
     du = dist * inv_xh
@@ -149,10 +179,10 @@ def _regression_data(f, p, hist, c2, c4, phi, psi):
     d = f.shape[0]
     psi[0] = 4.0
     for j in range(d):
-        phi[j] = f[j] + 2.0 * hist[H_F1, j] + hist[H_F2, j]
-        psi[1 + j] = p[j] + 2.0 * hist[H_P1, j] + hist[H_P2, j]
-        psi[1 + d + j] = c2 * (p[j] - hist[H_P2, j])
-        psi[1 + 2 * d + j] = c4 * (p[j] - 2.0 * hist[H_P1, j] + hist[H_P2, j])
+        phi[j] = f[j] + 2.0 * hist.f1[j] + hist.f2[j]
+        psi[1 + j] = p[j] + 2.0 * hist.p1[j] + hist.p2[j]
+        psi[1 + d + j] = c2 * (p[j] - hist.p2[j])
+        psi[1 + 2 * d + j] = c4 * (p[j] - 2.0 * hist.p1[j] + hist.p2[j])
 
 
 @njit(cache=True, inline="always")
@@ -316,24 +346,24 @@ def _clear_estimate(theta, sigma, phi, phihat):
 
 # --- step 7: referential instant and mismatch ---------------------------------------
 @njit(cache=True, inline="always")
-def _referential_instant(ist, k, W, ucum, ring_u, U):
+def _referential_instant(st, k, W, ucum, ring_u, U):
     """Latest stored ``kappa < k`` with ``u_k - u_kappa >= U`` (3.36), or -1.
 
-    A monotone pointer ``ist[I_KP]`` into the ring of the last ``W`` models.
+    A monotone pointer ``st.kp`` into the ring of the last ``W`` models.
     """
     kappa = -1
     lo = k - W
-    if lo < ist[I_I0]:
-        lo = ist[I_I0]
+    if lo < st.i0:
+        lo = st.i0
     if k - 1 >= lo:
-        kp = ist[I_KP]
+        kp = st.kp
         if kp < lo:
             kp = lo
         if ucum - ring_u[kp % W] >= U:
             while kp + 1 <= k - 1 and ucum - ring_u[(kp + 1) % W] >= U:
                 kp += 1
             kappa = kp
-        ist[I_KP] = kp
+        st.kp = kp
     return kappa
 
 
@@ -391,15 +421,15 @@ def _norm(f):
 
 
 @njit(cache=True, inline="always")
-def _noise_level(fs, floor_fixed, nsig, level_min, thr):
+def _noise_level(st, floor_fixed, nsig, level_min, thr):
     """No-contact force level, N: fixed, or mean + ``nsig`` std of the free phase.
 
     Clipped to ``[level_min, thr]``.
     """
     if floor_fixed >= 0.0:
         level = floor_fixed
-    elif fs[S_FCOUNT] >= 1.0:
-        level = fs[S_FMEAN] + nsig * math.sqrt(fs[S_FM2] / fs[S_FCOUNT])
+    elif st.fcount >= 1.0:
+        level = st.fmean + nsig * math.sqrt(st.fm2 / st.fcount)
     else:
         level = 0.0
     # a no-contact level of exactly 0 (noise-free data) would place a
@@ -412,73 +442,73 @@ def _noise_level(fs, floor_fixed, nsig, level_min, thr):
 
 
 @njit(cache=True, inline="always")
-def _free_phase(ist, fs, nf, level, k, tk, floor_fixed, warm):
+def _free_phase(st, nf, level, k, tk, floor_fixed, warm):
     """Below the threshold out of contact: last floor instant and Welford noise statistics."""
     if nf <= level:
-        ist[I_LASTFLOOR] = k
-        fs[S_LASTFLOOR_T] = tk
-    if floor_fixed < 0.0 and ist[I_PENDING] == 0 and (fs[S_FCOUNT] < warm or nf <= level):
-        fs[S_FCOUNT] += 1.0
-        delta = nf - fs[S_FMEAN]
-        fs[S_FMEAN] += delta / fs[S_FCOUNT]
-        fs[S_FM2] += delta * (nf - fs[S_FMEAN])
+        st.lastfloor = k
+        st.lastfloor_t = tk
+    if floor_fixed < 0.0 and st.pending == 0 and (st.fcount < warm or nf <= level):
+        st.fcount += 1.0
+        delta = nf - st.fmean
+        st.fmean += delta / st.fcount
+        st.fm2 += delta * (nf - st.fmean)
 
 
 @njit(cache=True, inline="always")
-def _threshold_events(ist, fs, nf, k, tk, thr, level, floor_fixed, warm, ev, n_ev):
+def _threshold_events(st, nf, k, tk, thr, level, floor_fixed, warm, ev, n_ev):
     """Contact gain and loss by ``|f| > thr``, boundaries at the noise floor.
 
     Returns ``(n_ev, reset)``: the event count and whether ``R, Q, F`` are reset.
     """
     detected = False
     if k == 0:
-        ist[I_CONTACT] = 1 if nf > thr else 0
-    elif ist[I_CONTACT] == 1 and not (nf > thr):
+        st.contact = 1 if nf > thr else 0
+    elif st.contact == 1 and not (nf > thr):
         # contact lost: reset now, boundary when the force is back at the floor
-        ist[I_CONTACT] = 0
-        ist[I_PENDING] = 1
-        ist[I_PEND_DET] = k
-        fs[S_PEND_T] = tk
-        fs[S_PENDMIN_V] = nf
-        ist[I_PENDMIN] = k
-        fs[S_PENDMIN_T] = tk
+        st.contact = 0
+        st.pending = 1
+        st.pend_det = k
+        st.pend_t = tk
+        st.pendmin_v = nf
+        st.pendmin = k
+        st.pendmin_t = tk
         detected = True
-    if ist[I_CONTACT] == 0:
-        if ist[I_PENDING] == 1:
+    if st.contact == 0:
+        if st.pending == 1:
             if nf <= level:
                 # release confirmed now (onset k-1, the last sample above the
                 # no-contact level; detection k, always after the onset); the
                 # estimator is reset again so that no contact fit carries
                 # over into the free motion
-                n_ev = _emit(ev, n_ev, EV_LOSS, k - 1, k, fs[S_TPREV], tk)
-                ist[I_PENDING] = 0
-                ist[I_LASTB] = k - 1
-                fs[S_LASTB_T] = fs[S_TPREV]
+                n_ev = _emit(ev, n_ev, EV_LOSS, k - 1, k, st.tprev, tk)
+                st.pending = 0
+                st.lastb = k - 1
+                st.lastb_t = st.tprev
                 detected = True
-            elif nf < fs[S_PENDMIN_V]:
-                fs[S_PENDMIN_V] = nf
-                ist[I_PENDMIN] = k
-                fs[S_PENDMIN_T] = tk
+            elif nf < st.pendmin_v:
+                st.pendmin_v = nf
+                st.pendmin = k
+                st.pendmin_t = tk
         if nf > thr and k > 0:
-            if ist[I_PENDING] == 1:
+            if st.pending == 1:
                 # back above the threshold before the force returned to the
                 # no-contact level: contact was never lost (threshold chatter);
                 # reset as the thesis does, but report no discontinuity
-                ist[I_PENDING] = 0
+                st.pending = 0
             else:
-                onset = ist[I_LASTFLOOR]
-                onset_t = fs[S_LASTFLOOR_T]
-                if ist[I_LASTB] > onset:
-                    onset = ist[I_LASTB]
-                    onset_t = fs[S_LASTB_T]
+                onset = st.lastfloor
+                onset_t = st.lastfloor_t
+                if st.lastb > onset:
+                    onset = st.lastb
+                    onset_t = st.lastb_t
                 if onset < 0:
                     onset = 0
-                    onset_t = fs[S_T0]
+                    onset_t = st.t0
                 n_ev = _emit(ev, n_ev, EV_GAIN, onset, k, onset_t, tk)
-            ist[I_CONTACT] = 1
+            st.contact = 1
             detected = True
         elif not (nf > thr):
-            _free_phase(ist, fs, nf, level, k, tk, floor_fixed, warm)
+            _free_phase(st, nf, level, k, tk, floor_fixed, warm)
     return n_ev, detected
 
 
@@ -528,7 +558,7 @@ def _write_row(out, o, k, tk, theta, sigma, e, du, speed, phi, phihat, p, kappa,
 @njit(cache=True)
 def process(
     t, pos, frc, axes, i_start, i_end, dec,
-    cfg, fs, ist, hist, R, Q, F,
+    cfg, state, hist, R, Q, F,
     ring_u, ring_t, ring_theta, ring_g, ring_ls,
     out_k, out_t, out_theta, out_sigma, out_e, out_du, out_speed,
     out_phi, out_phihat, out_kappa, out_contact, out_pos, o_start,
@@ -536,6 +566,8 @@ def process(
 ):  # pragma: no cover - compiled; tested against the reference
     """Process samples ``i_start..i_end-1`` of the arrays; returns (i_next, o_next, n_events).
 
+    ``state`` is the one-element :data:`STATE` array (:func:`initial_state`),
+    ``hist`` the :data:`History` (:func:`initial_history`), both updated in place.
     ``pos`` and ``frc`` are the full (n, 3) base-frame arrays; ``axes`` selects
     the identified components.  Stops early (after a sample) when the event
     buffer is nearly full.  Allocates the scratch and runs :func:`_samples`.
@@ -543,7 +575,7 @@ def process(
     ring = _Ring(ring_u, ring_t, ring_theta, ring_g, ring_ls)
     out = _Out(out_k, out_t, out_theta, out_sigma, out_e, out_du, out_speed, out_phi,
                out_phihat, out_kappa, out_contact, out_pos)
-    return _samples(t, pos, frc, axes, i_start, i_end, dec, cfg, fs, ist, hist, R, Q, F,
+    return _samples(t, pos, frc, axes, i_start, i_end, dec, cfg, state[0], hist, R, Q, F,
                     ring, out, o_start, ev, ev_cap, _work(axes.shape[0]))
 
 
@@ -551,7 +583,7 @@ def process(
 # arrays are owned by ``process`` and the caller); the steps are inlined into it
 # at the numba-IR level, so the compiled loop is that of one hand-written function.
 @njit(cache=True, _nrt=False)  # type: ignore[call-overload]  # numba's private flag
-def _samples(t, pos, frc, axes, i_start, i_end, dec, cfg, fs, ist, hist, R, Q, F,
+def _samples(t, pos, frc, axes, i_start, i_end, dec, cfg, st, hist, R, Q, F,
              ring, out, o_start, ev, ev_cap, w):  # pragma: no cover - compiled
     """The per-sample loop of :func:`process`, steps numbered as in the module docstring."""
     K_v = cfg[C_KV]
@@ -583,15 +615,15 @@ def _samples(t, pos, frc, axes, i_start, i_end, dec, cfg, fs, ist, hist, R, Q, F
     n_ev = 0
     i = i_start
     while i < i_end:
-        k = ist[I_K]
+        k = st.k
         tk = t[i]
         _soft_finger(pos, frc, i, axes, k, K_v, va, vb, hist, f, p)  # 1.
         du = np.nan
         speed = np.nan
         if k >= 1:  # 3.
             du, speed = _forgetting_step(p, hist, ts, inv_xh, du_max)
-            fs[S_UCUM] += du
-        ucum = fs[S_UCUM]
+            st.ucum += du
+        ucum = st.ucum
         e = np.nan
         kappa = -1
         detected = False
@@ -608,51 +640,51 @@ def _samples(t, pos, frc, axes, i_start, i_end, dec, cfg, fs, ist, hist, R, Q, F
             _gram_factor(Linv, Dsc, G, dR)
             _uncertainty(S, sfloor, A, dR, sigma)  # 6.
             _predict(theta, psi, phihat)
-            kappa = _referential_instant(ist, k, W, ucum, ring.u, U)  # 7.
-            if kappa >= 0 and ring.u[kappa % W] - fs[S_URESET] >= margin:
+            kappa = _referential_instant(st, k, W, ucum, ring.u, U)  # 7.
+            if kappa >= 0 and ring.u[kappa % W] - st.ureset >= margin:
                 e = _mismatch(kappa % W, phi, psi, ring, res, A)
             else:
                 kappa = -1
             if detector == DET_MODEL:  # 8.
                 if e > 1.0:  # False for NaN
-                    if ist[I_KRUN] < 0:
-                        ist[I_KRUN] = k
-                    if ist[I_KRUN] <= kappa + 1:
+                    if st.krun < 0:
+                        st.krun = k
+                    if st.krun <= kappa + 1:
                         # e > 1 at every instant kappa+1..k: discontinuity at kappa
                         n_ev = _emit(ev, n_ev, EV_MODEL, kappa, k, ring.t[kappa % W], tk)
                         detected = True
                 else:
-                    ist[I_KRUN] = -1
+                    st.krun = -1
         else:
             _clear_estimate(theta, sigma, phi, phihat)
         # 8'. Method 1: force-norm threshold, boundaries at the noise floor
         nf = _norm(f)
         if k == 0:
-            fs[S_T0] = tk
+            st.t0 = tk
         if detector == DET_MODEL:
-            ist[I_CONTACT] = 1 if nf > thr else 0
+            st.contact = 1 if nf > thr else 0
         else:
-            level = _noise_level(fs, floor_fixed, nsig, level_min, thr)
+            level = _noise_level(st, floor_fixed, nsig, level_min, thr)
             n_ev, lost_or_gained = _threshold_events(
-                ist, fs, nf, k, tk, thr, level, floor_fixed, warm, ev, n_ev)
+                st, nf, k, tk, thr, level, floor_fixed, warm, ev, n_ev)
             detected = detected or lost_or_gained
         # reset of R, Q, F on a discontinuity (docs/theory.md §2.7 step 5)
         if detected:
             reset_rls(R, Q, F, eps)
-            ist[I_I0] = k + 1
-            ist[I_KP] = k + 1
-            ist[I_KRUN] = -1
-            fs[S_URESET] = ucum
-        elif k >= 2 and k >= ist[I_I0]:
+            st.i0 = k + 1
+            st.kp = k + 1
+            st.krun = -1
+            st.ureset = ucum
+        elif k >= 2 and k >= st.i0:
             _store_model(ring, k % W, ucum, tk, theta, G, Lsinv)
         # per-sample outputs (decimated)
         if k % dec == 0:  # per-sample outputs (decimated)
             _write_row(out, o, k, tk, theta, sigma, e, du, speed, phi, phihat, p, kappa,
-                       ist[I_CONTACT])
+                       st.contact)
             o += 1
         _shift_history(hist, f, p)
-        fs[S_TPREV] = tk
-        ist[I_K] = k + 1
+        st.tprev = tk
+        st.k = k + 1
         i += 1
         if n_ev + 3 > ev_cap:
             break

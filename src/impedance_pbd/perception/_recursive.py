@@ -319,14 +319,8 @@ class RecursiveEstimator:
         self._cfg[kn.C_DET] = kn.DET_MODEL if p.detector == "model" else kn.DET_THRESHOLD
         self._cfg[kn.C_W] = W
         self._cfg[kn.C_FMIN] = p.noise_floor_fraction * p.force_threshold
-        self._fs = np.zeros(kn.N_FS)
-        self._is = np.zeros(kn.N_IS, dtype=np.int64)
-        self._is[kn.I_I0] = 2
-        self._is[kn.I_KP] = 2
-        self._is[kn.I_KRUN] = -1
-        self._is[kn.I_LASTFLOOR] = -1
-        self._is[kn.I_LASTB] = -1
-        self._hist = np.zeros((5, d))
+        self._state = kn.initial_state()
+        self._hist = kn.initial_history(d)
         self._R = np.zeros((n, n))
         self._Q = np.zeros((n, d))
         self._F = np.zeros((d, d))
@@ -347,19 +341,20 @@ class RecursiveEstimator:
     @property
     def n_samples(self) -> int:
         """Number of samples processed so far."""
-        return int(self._is[kn.I_K])
+        return int(self._state["k"][0])
 
     @property
     def discontinuities(self) -> tuple[Discontinuity, ...]:
         """Discontinuities found so far (a pending release last, provisional)."""
         out = list(self._events)
-        if self._is[kn.I_PENDING] == 1:
+        st = self._state[0]
+        if st["pending"] == 1:
             out.append(
                 Discontinuity(
-                    int(self._is[kn.I_PENDMIN]),
-                    int(self._is[kn.I_K]) - 1,
-                    float(self._fs[kn.S_PENDMIN_T]),
-                    float(self._fs[kn.S_TPREV]),
+                    int(st["pendmin"]),
+                    int(st["k"]) - 1,
+                    float(st["pendmin_t"]),
+                    float(st["tprev"]),
                     "release",
                     True,
                 )
@@ -369,8 +364,8 @@ class RecursiveEstimator:
     @property
     def memory_bytes(self) -> int:
         """Bytes held by the estimator's state arrays (independent of log length)."""
-        arrs = (self._R, self._Q, self._F, self._hist, self._ring_u, self._ring_t,
-                self._ring_theta, self._ring_g, self._ring_ls, self._fs, self._is, self._cfg)
+        arrs = (self._R, self._Q, self._F, *self._hist, self._ring_u, self._ring_t,
+                self._ring_theta, self._ring_g, self._ring_ls, self._state, self._cfg)
         return int(sum(a.nbytes for a in arrs))
 
     # ------------------------------------------------------------ internals
@@ -416,7 +411,7 @@ class RecursiveEstimator:
          o_pos) = out
         return kn.process(
             t, pos, frc, self._axes, i_start, i_end, dec,
-            self._cfg, self._fs, self._is, self._hist, self._R, self._Q, self._F,
+            self._cfg, self._state, self._hist, self._R, self._Q, self._F,
             self._ring_u, self._ring_t, self._ring_theta, self._ring_g, self._ring_ls,
             o_k, o_t, o_theta, o_sigma, o_e, o_du, o_speed, o_phi, o_phihat, o_kappa,
             o_contact, o_pos, o_start, self._ev, self._ev.shape[0],
