@@ -9,15 +9,17 @@ compiles it on a second core starts only for an uncached kernel it knows.
 from __future__ import annotations
 
 import sys
+import types
 
+import numba
 import numpy as np
 import pytest
 
 from impedance_pbd.cli import _output
+from impedance_pbd.cli._warm import warm_estimator
 from impedance_pbd.perception import _kernel as kn
 from impedance_pbd.perception._params import EstimatorParams
 from impedance_pbd.perception._recursive import RecursiveEstimator
-from impedance_pbd.perception._warm import warm_up
 
 
 def _log(n, writeable):
@@ -33,7 +35,7 @@ def _log(n, writeable):
 
 
 def test_estimator_compiles_one_specialisation():
-    warm_up()
+    warm_estimator()
     for writeable in (True, False):
         est = RecursiveEstimator()
         est.run(*_log(20, writeable))
@@ -56,7 +58,7 @@ def test_readonly_view_leaves_the_callers_array_writable():
 @pytest.fixture
 def fake_background(monkeypatch):
     # a module that imports and exits 0 stands in for the estimator's warm-up
-    monkeypatch.setattr(_output, "_BACKGROUND", {"ipbd_fake.kernels": "impedance_pbd.defaults"})
+    monkeypatch.setattr(_output, "_BACKGROUND", {"impedance_pbd.defaults": ("ipbd_fake.kernels",)})
 
 
 def test_background_compile_starts_only_for_a_known_uncached_module(fake_background,
@@ -72,3 +74,39 @@ def test_background_compile_starts_only_for_a_known_uncached_module(fake_backgro
 def test_background_compile_needs_two_cpus(fake_background, monkeypatch):
     monkeypatch.setattr(_output, "_usable_cpus", lambda: 1)
     assert _output.background_compile(["ipbd_fake.kernels.process"]) == []
+
+
+def test_simulator_signature_is_what_a_run_passes():
+    from impedance_pbd.scenarios import build_simulation, load_scenario
+    from impedance_pbd.simulation._kernel import SIGNATURE
+    from impedance_pbd.simulation._runner import pack_inputs
+
+    p = pack_inputs(*build_simulation(load_scenario("thesis-5.1")))
+    args = [p[k] for k in ("arm", "prm", "plant", "env", "ctrl", "gains", "refs", "y0", "dt", "n")]
+    assert tuple(numba.typeof(a) for a in args) == SIGNATURE
+
+
+def test_compile_ahead_compiles_only_an_uncached_kernel(monkeypatch):
+    calls = []
+    mod = types.ModuleType("ipbd_fake_ahead")
+    mod.SIGNATURE = ("sig",)
+    mod.kern = types.SimpleNamespace(compile=calls.append)
+    monkeypatch.setitem(sys.modules, "ipbd_fake_ahead", mod)
+    monkeypatch.setattr(_output, "_AHEAD", {"ipbd_fake_ahead": "kern"})
+    _output.compile_ahead(["ipbd_fake_ahead.other"])
+    assert calls == []
+    _output.compile_ahead(["ipbd_fake_ahead.kern"])
+    assert calls == [("sig",)]
+
+
+def test_named_state_holds_the_count_the_path_and_the_last_time():
+    t, pos, frc = _log(200, True)
+    est = RecursiveEstimator(EstimatorParams(axes="z"))
+    res = est.run(t, pos, frc)
+    st = est._state[0]
+    assert st["k"] == 200
+    assert st["tprev"] == t[-1] and st["t0"] == t[0]
+    # the path u_k is the sum of the increments du_k (3.31), du undefined at k = 0
+    np.testing.assert_allclose(st["ucum"], np.sum(res.du[1:]), rtol=1e-13)
+    np.testing.assert_array_equal(est._hist.f1, frc[-1, [2]])
+    np.testing.assert_array_equal(est._hist.f2, frc[-2, [2]])

@@ -27,11 +27,16 @@ LOGGER = "impedance_pbd"
 
 # Compiled kernels whose on-disk cache (numba ``cache=True``) a long run needs;
 # an empty cache means a first run that compiles them.
-_KERNEL_MODULES = ("impedance_pbd.simulation._kernel", "impedance_pbd.perception._kernel")
-# Kernels that a background process compiles on a cold cache while this one
-# compiles the simulator: cached module -> module run as ``python -m`` (its
-# ``__main__`` reaches them; README, Performance / first run)
-_BACKGROUND = {"impedance_pbd.perception._kernel": "impedance_pbd.perception._warm"}
+_KERNEL_MODULES = ("impedance_pbd.simulation._kernel", "impedance_pbd.simulation._references",
+                   "impedance_pbd.perception._kernel")
+# On a cold cache a background process compiles what a run needs after the
+# simulator while this one compiles the simulator (README, Performance / first
+# run): module run as ``python -m`` -> the cached modules it fills
+_BACKGROUND = {"impedance_pbd.cli._warm": ("impedance_pbd.simulation._references",
+                                           "impedance_pbd.perception._kernel")}
+# ... and what this process compiles meanwhile: module -> its kernel, compiled by the
+# module's ``SIGNATURE`` (the one specialisation a run uses)
+_AHEAD = {"impedance_pbd.simulation._kernel": "simulate_kernel"}
 # Wall time of that compilation on the reference 2-core machine, s.
 # measured (benchmarks/bench_demo.py, NUMBA_CACHE_DIR empty): 48.5 s CPU for the first demo
 # minus 12.2 s for a warm one, i.e. about 36 s compiling (README, Performance)
@@ -259,8 +264,8 @@ def background_compile(missing: Iterable[str]) -> list[subprocess.Popen]:
         return []
     mods = {name.rsplit(".", 1)[0] for name in missing}
     procs = []
-    for cached, runner in _BACKGROUND.items():
-        if cached not in mods:
+    for runner, cached in _BACKGROUND.items():
+        if not mods.intersection(cached):
             continue
         proc = subprocess.Popen([sys.executable, "-m", runner], stdin=subprocess.DEVNULL,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -281,8 +286,10 @@ def compile_notice(say: Callable[[str], None] | None = None,
         Modules whose entry kernels are checked.
     background : bool
         Also start the background compilation of the uncached kernels that
-        :func:`background_compile` knows (the estimator's), so that they
-        compile on a second core while this process compiles the simulator.
+        :func:`background_compile` knows (the references' and the
+        estimator's) and, if it started, compile the simulator in this
+        process meanwhile (:func:`compile_ahead`), so that the two compile on
+        two cores.
 
     Returns
     -------
@@ -292,10 +299,32 @@ def compile_notice(say: Callable[[str], None] | None = None,
     missing = _uncached_kernels(modules)
     if not missing:
         return False
-    if background:
-        background_compile(missing)
+    _notice(missing, say)
+    if background and background_compile(missing):
+        compile_ahead(missing)
+    return True
+
+
+def compile_ahead(missing: Iterable[str]) -> None:
+    """Compile the uncached :data:`_AHEAD` kernels among ``missing`` in this process now.
+
+    By their module's ``SIGNATURE``, so that a background process started by
+    :func:`background_compile` meanwhile compiles what the run needs next.
+
+    Parameters
+    ----------
+    missing : iterable of str
+        Uncached kernels as ``module.name`` (:func:`_uncached_kernels`).
+    """
+    missing = set(missing)
+    for name, kernel in _AHEAD.items():
+        if f"{name}.{kernel}" in missing:
+            mod = importlib.import_module(name)
+            getattr(mod, kernel).compile(mod.SIGNATURE)
+
+
+def _notice(missing: list[str], say: Callable[[str], None] | None) -> None:
     line = (f"first run: numba compiles the simulator and the estimator ({len(missing)} "
             f"kernel(s) not cached yet); expect about {FIRST_RUN_COMPILE_S} s more, once "
             f"(later runs load them from the cache)")
     (say or logging.getLogger(f"{LOGGER}.cli").info)(line)
-    return True

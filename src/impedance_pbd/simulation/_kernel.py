@@ -55,6 +55,7 @@ import math
 
 import numpy as np
 from numba import njit
+from numba import types as nbt
 from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from impedance_pbd.contact._kernels import contact_force
@@ -106,6 +107,14 @@ from impedance_pbd.simulation._plant import (
 
 NSTATE = 10
 NOUT = 28
+
+_V = nbt.Array(nbt.float64, 1, "C")
+# The argument types of :func:`simulate_kernel` that ``simulation._runner.pack_inputs``
+# produces (C-contiguous writable float64 arrays): the one specialisation a run
+# compiles, which a first run may compile ahead (``simulate_kernel.compile(SIGNATURE)``,
+# README, Performance / first run).
+SIGNATURE = (nbt.int64, _V, _V, _V, _V, nbt.Array(nbt.float64, 3, "C"),
+             nbt.Array(nbt.float64, 2, "C"), _V, nbt.float64, nbt.int64)
 # the robot parameters are padded to the longest arm layout (one tuple type)
 ARM_NPARAM = max(SIM_ARM_NPARAM, LAB_ARM_NPARAM)
 
