@@ -67,7 +67,7 @@ def test_background_compile_starts_only_for_a_known_uncached_module(fake_backgro
     assert _output.background_compile(["other.module.kernel"]) == []
     procs = _output.background_compile(["ipbd_fake.kernels.process"])
     assert len(procs) == 1
-    assert procs[0].args == [sys.executable, "-m", "impedance_pbd.defaults"]
+    assert procs[0].args == [sys.executable, "-m", "impedance_pbd.defaults", "ipbd_fake.kernels"]
     assert procs[0].wait(60) == 0
 
 

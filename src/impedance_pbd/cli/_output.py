@@ -31,7 +31,8 @@ _KERNEL_MODULES = ("impedance_pbd.simulation._kernel", "impedance_pbd.simulation
                    "impedance_pbd.perception._kernel")
 # On a cold cache a background process compiles what a run needs after the
 # simulator while this one compiles the simulator (README, Performance / first
-# run): module run as ``python -m`` -> the cached modules it fills
+# run): module run as ``python -m MODULE CACHED...`` -> the cached modules it can fill
+# (it is given those among them that are not cached yet)
 _BACKGROUND = {"impedance_pbd.cli._warm": ("impedance_pbd.simulation._references",
                                            "impedance_pbd.perception._kernel")}
 # ... and what this process compiles meanwhile: module -> its kernel, compiled by the
@@ -265,9 +266,10 @@ def background_compile(missing: Iterable[str]) -> list[subprocess.Popen]:
     mods = {name.rsplit(".", 1)[0] for name in missing}
     procs = []
     for runner, cached in _BACKGROUND.items():
-        if not mods.intersection(cached):
+        todo = [m for m in cached if m in mods]
+        if not todo:
             continue
-        proc = subprocess.Popen([sys.executable, "-m", runner], stdin=subprocess.DEVNULL,
+        proc = subprocess.Popen([sys.executable, "-m", runner, *todo], stdin=subprocess.DEVNULL,
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         atexit.register(_stop, proc)
         procs.append(proc)

@@ -19,6 +19,9 @@ matters.
 
 from __future__ import annotations
 
+import sys
+from collections.abc import Sequence
+
 import numpy as np
 
 
@@ -68,11 +71,24 @@ def warm_estimator(n_samples: int = 8) -> None:
     virtual_soft_finger(zeros[:, list(params.axes)], params.K_v, params.B_v, params.sample_time)
 
 
-def main() -> None:
-    """The background job: the references first (a run needs them first), then the estimator."""
-    warm_references()
-    warm_estimator()
+# cached module -> what compiles its kernels, in the order a run needs them
+_WARM = {"impedance_pbd.simulation._references": warm_references,
+         "impedance_pbd.perception._kernel": warm_estimator}
+
+
+def main(modules: Sequence[str] = tuple(_WARM)) -> None:
+    """The background job: compile the kernels of ``modules`` (keys of ``_WARM``).
+
+    Parameters
+    ----------
+    modules : sequence of str
+        Cached modules to fill; the references first (a run needs them
+        first), then the estimator, whatever the order given.
+    """
+    for name, warm in _WARM.items():
+        if name in modules:
+            warm()
 
 
 if __name__ == "__main__":  # pragma: no cover - run as a background process
-    main()
+    main(sys.argv[1:])
