@@ -38,10 +38,10 @@ _BACKGROUND = {"impedance_pbd.cli._warm": ("impedance_pbd.simulation._references
 # ... and what this process compiles meanwhile: module -> its kernel, compiled by the
 # module's ``SIGNATURE`` (the one specialisation a run uses)
 _AHEAD = {"impedance_pbd.simulation._kernel": "simulate_kernel"}
-# Wall time of that compilation on the reference 2-core machine, s.
-# measured (benchmarks/bench_demo.py, NUMBA_CACHE_DIR empty): 48.5 s CPU for the first demo
-# minus 12.2 s for a warm one, i.e. about 36 s compiling (README, Performance)
-FIRST_RUN_COMPILE_S = 40
+# Wall time of that compilation on the reference 2-core machine, s: the simulator
+# (18.1 s CPU) in this process beside the background job (17.3 s CPU: tracker, motor
+# side, estimator), benchmarks/bench_compile.py (README, Performance / first run)
+FIRST_RUN_COMPILE_S = 20
 
 
 def add_output_options(parser: argparse.ArgumentParser) -> None:
