@@ -110,3 +110,15 @@ def test_named_state_holds_the_count_the_path_and_the_last_time():
     np.testing.assert_allclose(st["ucum"], np.sum(res.du[1:]), rtol=1e-13)
     np.testing.assert_array_equal(est._hist.f1, frc[-1, [2]])
     np.testing.assert_array_equal(est._hist.f2, frc[-2, [2]])
+
+
+def test_background_job_warms_the_modules_it_is_given_in_run_order(monkeypatch):
+    from impedance_pbd.cli import _warm
+
+    calls = []
+    monkeypatch.setattr(_warm, "_WARM", {"refs": lambda: calls.append("refs"),
+                                         "est": lambda: calls.append("est")})
+    _warm.main(["est"])
+    assert calls == ["est"]
+    _warm.main(["est", "refs"])  # the references first, whatever the order given
+    assert calls == ["est", "refs", "est"]
