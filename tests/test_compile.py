@@ -122,3 +122,12 @@ def test_background_job_warms_the_modules_it_is_given_in_run_order(monkeypatch):
     assert calls == ["est"]
     _warm.main(["est", "refs"])  # the references first, whatever the order given
     assert calls == ["est", "refs", "est"]
+
+
+def test_background_compile_without_an_interpreter_starts_nothing(fake_background, monkeypatch):
+    def no_start(*args, **kwargs):
+        raise OSError("no interpreter")
+
+    monkeypatch.setattr(_output, "_usable_cpus", lambda: 2)
+    monkeypatch.setattr(_output.subprocess, "Popen", no_start)
+    assert _output.background_compile(["ipbd_fake.kernels.process"]) == []

@@ -269,8 +269,12 @@ def background_compile(missing: Iterable[str]) -> list[subprocess.Popen]:
         todo = [m for m in cached if m in mods]
         if not todo:
             continue
-        proc = subprocess.Popen([sys.executable, "-m", runner, *todo], stdin=subprocess.DEVNULL,
-                                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            proc = subprocess.Popen([sys.executable, "-m", runner, *todo],
+                                    stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                    stderr=subprocess.DEVNULL)
+        except OSError:  # no interpreter to start: this process compiles everything
+            continue
         atexit.register(_stop, proc)
         procs.append(proc)
     return procs
