@@ -4,9 +4,9 @@ Every measurement runs in a fresh process with an empty ``NUMBA_CACHE_DIR``:
 
 * **per kernel**: the demo's compiled entry kernels compiled one at a time, by
   the signature a demo run uses (the simulator, the Cartesian tracker, the
-  motor-side reference) or through the estimator's warm-up
-  (:func:`impedance_pbd.perception._warm.warm_up`, what the background process
-  of a first demo runs); CPU seconds (``time.process_time``) and wall seconds,
+  motor-side reference) or through the warm-up calls of
+  :mod:`impedance_pbd.cli._warm` (the estimator's, and the whole background
+  job of a first demo); CPU seconds (``time.process_time``) and wall seconds,
   nested compilations (the laboratory arm's helpers, ``_gains``) included;
 * **first demo**: ``impedance-pbd demo -q`` on an empty cache, wall and CPU
   seconds (user + sys of the command and its child processes: the background
@@ -49,10 +49,17 @@ from impedance_pbd.simulation._kernel import simulate_kernel as f
 sig = (I, A(1), A(1), A(1), A(1), A(3), A(2), A(1), F, I)
 """,
     "estimator (perception._kernel.process, warm-up)": r"""
-from impedance_pbd.perception import _warm
+from impedance_pbd.cli import _warm
 class _F:
     def compile(self, sig):
-        _warm.warm_up()
+        _warm.warm_estimator()
+f, sig = _F(), None
+""",
+    "background job (cli._warm: tracker, motor side, estimator)": r"""
+from impedance_pbd.cli import _warm
+class _F:
+    def compile(self, sig):
+        _warm.main()
 f, sig = _F(), None
 """,
     "Cartesian tracker (simulation._references._track)": _SIGS + r"""
@@ -118,8 +125,6 @@ def main() -> None:
     res: dict = {"cpus": len(os.sched_getaffinity(0)), "kernels": kernel_times()}
     for name, r in res["kernels"].items():
         print(f"{name:58s} {r['cpu_s']:6.1f} s CPU  {r['wall_s']:6.1f} s wall")
-    total = sum(r["cpu_s"] for r in res["kernels"].values())
-    print(f"{'sum':58s} {total:6.1f} s CPU")
     if not args.skip_demo:
         res["demo"] = demo_times()
         for name, r in res["demo"].items():
