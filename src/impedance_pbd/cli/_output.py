@@ -11,9 +11,11 @@ errors.  The progress bar (tqdm) goes to standard error, only on a terminal.
 from __future__ import annotations
 
 import argparse
+import atexit
 import importlib
 import logging
 import os
+import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterable
@@ -25,11 +27,21 @@ LOGGER = "impedance_pbd"
 
 # Compiled kernels whose on-disk cache (numba ``cache=True``) a long run needs;
 # an empty cache means a first run that compiles them.
-_KERNEL_MODULES = ("impedance_pbd.simulation._kernel", "impedance_pbd.perception._kernel")
-# Wall time of that compilation on the reference 2-core machine, s.
-# measured (benchmarks/bench_demo.py, NUMBA_CACHE_DIR empty): 48.5 s CPU for the first demo
-# minus 12.2 s for a warm one, i.e. about 36 s compiling (README, Performance)
-FIRST_RUN_COMPILE_S = 40
+_KERNEL_MODULES = ("impedance_pbd.simulation._kernel", "impedance_pbd.simulation._references",
+                   "impedance_pbd.perception._kernel")
+# On a cold cache a background process compiles what a run needs after the
+# simulator while this one compiles the simulator (README, Performance / first
+# run): module run as ``python -m MODULE CACHED...`` -> the cached modules it can fill
+# (it is given those among them that are not cached yet)
+_BACKGROUND = {"impedance_pbd.cli._warm": ("impedance_pbd.simulation._references",
+                                           "impedance_pbd.perception._kernel")}
+# ... and what this process compiles meanwhile: module -> its kernel, compiled by the
+# module's ``SIGNATURE`` (the one specialisation a run uses)
+_AHEAD = {"impedance_pbd.simulation._kernel": "simulate_kernel"}
+# Wall time of that compilation on the reference 2-core machine, s: the simulator
+# (18.1 s CPU) in this process beside the background job (17.3 s CPU: tracker, motor
+# side, estimator), benchmarks/bench_compile.py (README, Performance / first run)
+FIRST_RUN_COMPILE_S = 20
 
 
 def add_output_options(parser: argparse.ArgumentParser) -> None:
@@ -213,8 +225,63 @@ def _uncached_kernels(modules: Iterable[str]) -> list[str]:
     return missing
 
 
+def _usable_cpus() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not on Linux
+        return os.cpu_count() or 1
+
+
+def _stop(proc: subprocess.Popen) -> None:
+    """End the background compilation this process started, if it still runs."""
+    if proc.poll() is None:
+        proc.terminate()
+        try:
+            proc.wait(5)
+        except subprocess.TimeoutExpired:  # pragma: no cover - terminate ignored
+            proc.kill()
+
+
+def background_compile(missing: Iterable[str]) -> list[subprocess.Popen]:
+    """Start one process per :data:`_BACKGROUND` module among the uncached ``missing``.
+
+    Only with at least two usable CPUs (on one, the work would only interleave).
+    Each child compiles into numba's file cache, which writes every entry
+    atomically (data, then index); if this process needs a kernel before its
+    child is done, it compiles the kernel itself, as without a child.  A child
+    still running when this process exits is ended.
+
+    Parameters
+    ----------
+    missing : iterable of str
+        Uncached kernels as ``module.name`` (:func:`_uncached_kernels`).
+
+    Returns
+    -------
+    list of subprocess.Popen
+        The children started (empty when none).
+    """
+    if _usable_cpus() < 2:
+        return []
+    mods = {name.rsplit(".", 1)[0] for name in missing}
+    procs = []
+    for runner, cached in _BACKGROUND.items():
+        todo = [m for m in cached if m in mods]
+        if not todo:
+            continue
+        try:
+            proc = subprocess.Popen([sys.executable, "-m", runner, *todo],
+                                    stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                                    stderr=subprocess.DEVNULL)
+        except OSError:  # no interpreter to start: this process compiles everything
+            continue
+        atexit.register(_stop, proc)
+        procs.append(proc)
+    return procs
+
+
 def compile_notice(say: Callable[[str], None] | None = None,
-                   modules: Iterable[str] = _KERNEL_MODULES) -> bool:
+                   modules: Iterable[str] = _KERNEL_MODULES, background: bool = True) -> bool:
     """One line when the compiled kernels are not cached yet (a first run).
 
     Parameters
@@ -223,6 +290,12 @@ def compile_notice(say: Callable[[str], None] | None = None,
         Receives the line; defaults to the ``impedance_pbd.cli`` logger (INFO).
     modules : iterable of str
         Modules whose entry kernels are checked.
+    background : bool
+        Also start the background compilation of the uncached kernels that
+        :func:`background_compile` knows (the references' and the
+        estimator's) and, if it started, compile the simulator in this
+        process meanwhile (:func:`compile_ahead`), so that the two compile on
+        two cores.
 
     Returns
     -------
@@ -232,8 +305,32 @@ def compile_notice(say: Callable[[str], None] | None = None,
     missing = _uncached_kernels(modules)
     if not missing:
         return False
+    _notice(missing, say)
+    if background and background_compile(missing):
+        compile_ahead(missing)
+    return True
+
+
+def compile_ahead(missing: Iterable[str]) -> None:
+    """Compile the uncached :data:`_AHEAD` kernels among ``missing`` in this process now.
+
+    By their module's ``SIGNATURE``, so that a background process started by
+    :func:`background_compile` meanwhile compiles what the run needs next.
+
+    Parameters
+    ----------
+    missing : iterable of str
+        Uncached kernels as ``module.name`` (:func:`_uncached_kernels`).
+    """
+    missing = set(missing)
+    for name, kernel in _AHEAD.items():
+        if f"{name}.{kernel}" in missing:
+            mod = importlib.import_module(name)
+            getattr(mod, kernel).compile(mod.SIGNATURE)
+
+
+def _notice(missing: list[str], say: Callable[[str], None] | None) -> None:
     line = (f"first run: numba compiles the simulator and the estimator ({len(missing)} "
             f"kernel(s) not cached yet); expect about {FIRST_RUN_COMPILE_S} s more, once "
             f"(later runs load them from the cache)")
     (say or logging.getLogger(f"{LOGGER}.cli").info)(line)
-    return True
