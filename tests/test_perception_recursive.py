@@ -154,7 +154,7 @@ def test_compiled_kernel_matches_plain_reference(detector, noise, rel):
     # resets: every detection, and (threshold detector) every threshold crossing
     crossings = (np.flatnonzero(np.diff(np.asarray(res.contact, int)) != 0) + 1).tolist()
     for k0 in [0] + [d.detection_index for d in res.discontinuities] + crossings:
-        ok[k0 : k0 + 500] = False  # post-reset transient, R ill-conditioned (SPEC 2.7)
+        ok[k0 : k0 + 500] = False  # post-reset transient, R ill-conditioned (docs/theory.md §2.7)
     # sigma depends on S = F - Q^T R^-1 Q, a difference of nearly equal numbers on noise-free
     # data, so it agrees to fewer digits than Theta
     for key, tol in (("theta_I", 1e-6), ("sigma_I", 1e-3)):
@@ -210,7 +210,7 @@ def test_memory_is_bounded_by_the_kappa_window():
 
 
 def test_non_persistent_excitation_stays_finite_with_growing_uncertainty():
-    # single-frequency motion: acceleration collinear with position (SPEC 2.3 NOTE)
+    # single-frequency motion: acceleration collinear with position (docs/theory.md §2.3 NOTE)
     n = 6000
     t = np.arange(n) * TS
     pos = np.zeros((n, 3))
@@ -232,7 +232,7 @@ def test_non_persistent_excitation_stays_finite_with_growing_uncertainty():
     rich = run_recursive(t, pos2, force2, prm)
     ratio = single.sigma_I[-1] / rich.sigma_I[-1]
     assert np.max(ratio) > 1e3  # unexcited directions: very large uncertainty
-    # damped least squares (SPEC 7 item 4) also stays finite
+    # damped least squares (docs/theory.md §7 item 4) also stays finite
     damped = run_recursive(t, pos, force, prm.replace(damping=1e-6))
     assert np.all(np.isfinite(damped.theta_I[2:]))
 

@@ -14,7 +14,7 @@ import pytest
 
 @pytest.fixture(scope="module")
 def wall_ident():
-    # SPEC 6.1 wall (k_E = 5e4 N/m, b_E = 25 N s/m), as tests/test_perception_identify.py
+    # docs/theory.md §6.1 wall (k_E = 5e4 N/m, b_E = 25 N s/m), as tests/test_perception_identify.py
     from impedance_pbd.perception import EstimatorParams, PlaneContactScenario, identify
 
     sc = PlaneContactScenario(surface_point=(0.42426, 0.49497, 0.25980), normal=(0, 1, 0),

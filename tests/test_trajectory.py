@@ -1,4 +1,4 @@
-"""Reference trajectories: filter (5.4), trapezoid (SPEC 5.2), setpoint design (6.5)-(6.9)."""
+"""Reference trajectories: filter (5.4), trapezoid (docs/theory.md §5.2), setpoint design (6.5)-(6.9)."""
 
 import math
 
@@ -18,7 +18,7 @@ from impedance_pbd.trajectory import (
     trapezoid_waypoints,
 )
 
-DT = 1e-3  # SPEC 0: T_s = 1 ms
+DT = 1e-3  # docs/theory.md §0: T_s = 1 ms
 
 
 def four_lag_step(tau, w):
@@ -65,7 +65,7 @@ def test_filter_matches_transfer_function_for_other_damping():
 
 
 def test_filter_velocity_and_acceleration_are_derivatives():
-    # SPEC 5.1 NOTE: xd = y2d and xdd = wn^2 (y1 - y2) - 2 zeta wn y2d are the exact derivatives
+    # docs/theory.md §5.1 NOTE: xd = y2d and xdd = wn^2 (y1 - y2) - 2 zeta wn y2d are the exact derivatives
     t = np.arange(6001) * DT
     ref = point_to_point(t, [0.5, 2.5, 4.0], [[0.2, -0.1], [-0.3, 0.4], [0.0, 0.0]],
                          [0.1, 0.0], omega_n=5.0, zeta=0.8)
@@ -156,13 +156,13 @@ def test_reference_trajectory_is_immutable_and_checked():
 
 
 # ---------------------------------------------------------------------------
-# trapezoid (SPEC 5.2)
+# trapezoid (docs/theory.md §5.2)
 # ---------------------------------------------------------------------------
 
 
 def test_trapezoid_long_move_peak_values_and_duration():
     D, v, a = 0.8, 0.5, 2.0  # D >= v^2/a: cruise phase exists
-    t_f = D / v + v / a  # SPEC 5.2 NOTE
+    t_f = D / v + v / a  # docs/theory.md §5.2 NOTE
     assert trapezoid_duration(D, v, a) == pytest.approx(t_f, rel=1e-15)
     t = np.arange(4001) * DT
     ref = trapezoid(t, [0.1], [0.1 + D], v, a, t_start=0.5)
@@ -283,13 +283,13 @@ def test_setpoint_inverts_the_steady_state_exactly():
 
 def test_setpoint_stiff_environment_approximation():
     # (6.8)-(6.9): x_ref = x_E + f/k_f along n; the realised force is f k_E/(k_E + k_f)
-    normal = np.array([0.0, 1.0, 0.0])  # SPEC 1.3: simulation surface normal along Y0
+    normal = np.array([0.0, 1.0, 0.0])  # docs/theory.md §1.3: simulation surface normal along Y0
     x_E = np.array([0.2, 0.35, -0.1])
     x_des = np.array([0.5, 0.9, 0.2])
     x_ref = constrained_setpoint(x_des, 10.0, normal, x_E, k_f=100.0)
     np.testing.assert_allclose(x_ref, [0.5, 0.35 - 0.1, 0.2], atol=1e-15)  # 0.1 m through
     _, f_eq = steady_state_directional(x_ref, x_E, normal, k_E=1e5, k_f=100.0, k_p=2000.0)
-    # SPEC 4.5: k_f = 100 N/m, 0.1 m through the surface, k_E = 1e5 N/m: 9.99001 N
+    # docs/theory.md §4.5: k_f = 100 N/m, 0.1 m through the surface, k_E = 1e5 N/m: 9.99001 N
     assert -f_eq[1] == pytest.approx(9.99001, abs=5e-6)
     assert -f_eq[1] == pytest.approx(10.0 * 1e5 / (1e5 + 100.0), rel=1e-14)
     # a rigid surface (k_E = inf) in the exact design gives the approximation

@@ -3,7 +3,7 @@
 One call processes a run of samples and is used both by the streaming
 ``RecursiveEstimator.step`` (one sample) and by ``RecursiveEstimator.run``
 (whole arrays or chunks), so the two give bit-identical results.  The plain
-numpy oracle is :mod:`impedance_pbd.perception._reference`.
+numpy oracle is :mod:`impedance_pbd.perception._oracle`.
 
 Per sample ``k`` (``d`` identified components, ``n = 1 + 3d``):
 
