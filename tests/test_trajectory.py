@@ -1,4 +1,4 @@
-"""Reference trajectories: filter (5.4), trapezoid (docs/theory.md §5.2), setpoint design (6.5)-(6.9)."""
+"""Reference trajectories: filter (5.4), trapezoid (docs/theory.md §5.2), setpoints (6.5)-(6.9)."""
 
 import math
 
@@ -65,7 +65,8 @@ def test_filter_matches_transfer_function_for_other_damping():
 
 
 def test_filter_velocity_and_acceleration_are_derivatives():
-    # docs/theory.md §5.1 NOTE: xd = y2d and xdd = wn^2 (y1 - y2) - 2 zeta wn y2d are the exact derivatives
+    # docs/theory.md §5.1: xd = y2d and xdd = wn^2 (y1 - y2) - 2 zeta wn y2d are the exact
+    # derivatives
     t = np.arange(6001) * DT
     ref = point_to_point(t, [0.5, 2.5, 4.0], [[0.2, -0.1], [-0.3, 0.4], [0.0, 0.0]],
                          [0.1, 0.0], omega_n=5.0, zeta=0.8)

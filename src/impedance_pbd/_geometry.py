@@ -15,7 +15,7 @@ from numpy.typing import ArrayLike
 from impedance_pbd.errors import InputError
 
 __all__ = ["AXIS_NAMES", "unit_vector", "directional_matrix", "vectors3", "unit_vectors",
-           "positive_stiffness"]
+           "positive_stiffness", "psd_matrix"]
 
 AXIS_NAMES = "xyz"
 
@@ -113,3 +113,44 @@ def directional_matrix(normal: np.ndarray, along: float, across: float) -> np.nd
             raise InputError(f"{nm}: expected a finite non-negative value, got {v!r}")
     P = np.outer(n, n)
     return float(along) * P + float(across) * (np.eye(3) - P)
+
+
+def psd_matrix(name: str, value: ArrayLike, n: int) -> np.ndarray:
+    """A gain matrix from a scalar (isotropic), ``n`` diagonal values or an n x n matrix.
+
+    Parameters
+    ----------
+    name : str
+        What ``value`` is, for the error message.
+    value : float, array of shape (n,) or (n, n)
+        The gain (e.g. N/m or N s/m).
+    n : int
+        Size of the matrix.
+
+    Returns
+    -------
+    ndarray, shape (n, n)
+        The symmetric positive semidefinite matrix (symmetrised to round-off).
+
+    Raises
+    ------
+    InputError
+        For another shape, non-finite values, an asymmetric matrix or a
+        negative eigenvalue (beyond round-off).
+    """
+    a = np.asarray(value, dtype=np.float64)
+    if a.ndim == 0:
+        a = a * np.eye(n)
+    elif a.shape == (n,):
+        a = np.diag(a)
+    if a.shape != (n, n):
+        raise InputError(f"{name}: expected a number, {n} numbers or a {n}x{n} matrix, "
+                         f"got shape {np.shape(value)}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{name}: expected finite values, got {value!r}")
+    if not np.allclose(a, a.T, rtol=1e-12, atol=1e-12 * max(1.0, float(np.abs(a).max()))):
+        raise InputError(f"{name}: expected a symmetric matrix, got {a.tolist()}")
+    a = 0.5 * (a + a.T)
+    if np.linalg.eigvalsh(a).min() < -1e-9 * max(1.0, float(np.abs(a).max())):
+        raise InputError(f"{name}: expected a positive semidefinite matrix, got {a.tolist()}")
+    return a

@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from impedance_pbd._geometry import AXIS_NAMES, directional_matrix
+from impedance_pbd import defaults as D
+from impedance_pbd._geometry import AXIS_NAMES, directional_matrix, psd_matrix
 from impedance_pbd.control._layouts import CTRL, CTRL_NPARAM, GAIN, GAIN_NPARAM
 from impedance_pbd.errors import InputError
 
@@ -45,26 +46,6 @@ ERROR_MODES = {"motor": 0, "link": 1, "link-plain": 2}
 AXES = tuple(AXIS_NAMES)  # ("x", "y", "z")
 
 SOLVERS = {"fixed-point": 0, "newton": 1}
-
-
-def _matrix(name: str, value, n: int) -> np.ndarray:
-    """A scalar (isotropic), a length-n diagonal or an n x n matrix -> (n, n)."""
-    a = np.asarray(value, dtype=np.float64)
-    if a.ndim == 0:
-        a = a * np.eye(n)
-    elif a.shape == (n,):
-        a = np.diag(a)
-    if a.shape != (n, n):
-        raise InputError(f"{name}: expected a number, {n} numbers or a {n}x{n} matrix, "
-                         f"got shape {np.shape(value)}")
-    if not np.all(np.isfinite(a)):
-        raise InputError(f"{name}: expected finite values, got {value!r}")
-    if not np.allclose(a, a.T, rtol=1e-12, atol=1e-12 * max(1.0, float(np.abs(a).max()))):
-        raise InputError(f"{name}: expected a symmetric matrix, got {a.tolist()}")
-    a = 0.5 * (a + a.T)
-    if np.linalg.eigvalsh(a).min() < -1e-9 * max(1.0, float(np.abs(a).max())):
-        raise InputError(f"{name}: expected a positive semidefinite matrix, got {a.tolist()}")
-    return a
 
 
 def axis_mask(axes: Iterable[str]) -> np.ndarray:
@@ -112,11 +93,12 @@ class ImpedanceGains:
         default_factory=lambda: np.array([0.1592, 0.1592]))  # kg m^2, B_theta
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "stiffness_x", _matrix("stiffness_x", self.stiffness_x, 3))
-        object.__setattr__(self, "damping_x", _matrix("damping_x", self.damping_x, 3))
+        object.__setattr__(self, "stiffness_x", psd_matrix("stiffness_x", self.stiffness_x, 3))
+        object.__setattr__(self, "damping_x", psd_matrix("damping_x", self.damping_x, 3))
         object.__setattr__(self, "stiffness_theta",
-                           _matrix("stiffness_theta", self.stiffness_theta, 2))
-        object.__setattr__(self, "damping_theta", _matrix("damping_theta", self.damping_theta, 2))
+                           psd_matrix("stiffness_theta", self.stiffness_theta, 2))
+        object.__setattr__(self, "damping_theta",
+                           psd_matrix("damping_theta", self.damping_theta, 2))
         b = np.asarray(self.inertia_scaling, dtype=np.float64)
         if b.ndim == 0:
             b = np.full(2, float(b))
@@ -155,7 +137,7 @@ class Transition:
     docs/theory.md §4.6: with ``force_low = 0`` a strict test never fires).
     """
 
-    force_high: float = 2.5  # N, f_thres,high
+    force_high: float = D.HYSTERESIS_HIGH  # N, f_thres,high
     force_low: float = 0.0  # N, f_thres,low
     omega_n: float = 30.0  # rad/s, (5.1)
     zeta: float = 1.0  # damping ratio of (5.1)
@@ -213,7 +195,7 @@ class ControllerConfig:
 
     law: str = "cartesian"
     gravity: str = "motor"
-    gravity_iterations: int = 5
+    gravity_iterations: int = D.GRAVITY_ITERATIONS
     gravity_solver: str = "fixed-point"
     error_at: str = "link"
     axes: tuple[str, ...] = AXES
@@ -221,7 +203,7 @@ class ControllerConfig:
     constrained: ImpedanceGains | None = None
     transition: Transition | None = None
     timing: str = "continuous"
-    sample_time: float = 1e-3  # s
+    sample_time: float = D.SAMPLE_TIME  # s
 
     def __post_init__(self) -> None:
         for name, table in (("law", LAWS), ("gravity", GRAVITY_MODES),

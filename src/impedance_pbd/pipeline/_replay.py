@@ -151,8 +151,8 @@ def check_torque_limits(robot: Robot, plant: FlexibleJointPlant, plan: ReplayPla
 
 def replay_inputs(plan: ReplayPlan, robot: Robot, environment: Environment,
                   plant: FlexibleJointPlant | None = None, time_step: float = SAMPLE_TIME,
-                  timing: str = "sampled", omega_n: float = Transition.omega_n, zeta: float = 1.0,
-                  tail: float = 1.0
+                  timing: str = "sampled", omega_n: float = Transition.omega_n,
+                  zeta: float = Transition.zeta, tail: float = 1.0
                   ) -> tuple[SimulationSetup, InitialState, ReferenceInputs]:
     """The simulation inputs of :func:`replay` (arguments as there).
 
@@ -209,7 +209,7 @@ def replay(
     time_step: float = SAMPLE_TIME,
     timing: str = "sampled",
     omega_n: float = Transition.omega_n,
-    zeta: float = 1.0,
+    zeta: float = Transition.zeta,
     tail: float = 1.0,
     metadata: dict | None = None,
 ) -> SimResult:

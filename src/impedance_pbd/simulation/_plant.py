@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from impedance_pbd._flat import FlatLayout
+from impedance_pbd._geometry import psd_matrix
 from impedance_pbd.errors import InputError
 from impedance_pbd.robots._flexible import per_joint
 
@@ -100,10 +101,8 @@ class HandGuide:
     damping: np.ndarray = field(default_factory=lambda: 20.0 * np.eye(3))  # N s/m, D_h
 
     def __post_init__(self) -> None:
-        from impedance_pbd.control._gains import _matrix
-
-        object.__setattr__(self, "stiffness", _matrix("hand stiffness", self.stiffness, 3))
-        object.__setattr__(self, "damping", _matrix("hand damping", self.damping, 3))
+        object.__setattr__(self, "stiffness", psd_matrix("hand stiffness", self.stiffness, 3))
+        object.__setattr__(self, "damping", psd_matrix("hand damping", self.damping, 3))
 
 
 @dataclass(frozen=True)
