@@ -48,7 +48,7 @@ _JOBS = {
 from impedance_pbd.simulation._kernel import simulate_kernel as f
 sig = (I, A(1), A(1), A(1), A(1), A(3), A(2), A(1), F, I)
 """,
-    "estimator (perception._kernel.process, warm-up)": r"""
+    "estimator (perception._kernel.run_estimator, warm-up)": r"""
 from impedance_pbd.cli import _warm
 class _F:
     def compile(self, sig):

@@ -41,7 +41,7 @@ def test_estimator_compiles_one_specialisation():
         est.run(*_log(20, writeable))
     t, pos, frc = _log(1, True)
     est.step(float(est.n_samples * est.params.sample_time), pos[0], frc[0])
-    sigs = kn.process.signatures
+    sigs = kn.run_estimator.signatures
     assert len(sigs) == 1, sigs
     assert all(sigs[0][i].mutable is False for i in range(3))  # t, pos, frc read-only
 

@@ -556,7 +556,7 @@ def _write_row(out, o, k, tk, theta, sigma, e, du, speed, phi, phihat, p, kappa,
 
 
 @njit(cache=True)
-def process(
+def run_estimator(
     t, pos, frc, axes, i_start, i_end, dec,
     cfg, state, hist, R, Q, F,
     ring_u, ring_t, ring_theta, ring_g, ring_ls,
@@ -580,12 +580,12 @@ def process(
 
 
 # The loop holds no reference counts (``_nrt=False``: it allocates nothing; the
-# arrays are owned by ``process`` and the caller); the steps are inlined into it
+# arrays are owned by ``run_estimator`` and the caller); the steps are inlined into it
 # at the numba-IR level, so the compiled loop is that of one hand-written function.
 @njit(cache=True, _nrt=False)  # type: ignore[call-overload]  # numba's private flag
 def _samples(t, pos, frc, axes, i_start, i_end, dec, cfg, st, hist, R, Q, F,
              ring, out, o_start, ev, ev_cap, w):  # pragma: no cover - compiled
-    """The per-sample loop of :func:`process`, steps numbered as in the module docstring."""
+    """The per-sample loop of :func:`run_estimator`, steps numbered as in the module docstring."""
     K_v = cfg[C_KV]
     ts = cfg[C_TS]
     va, vb = vsf_coefficients(K_v, cfg[C_BV], ts)

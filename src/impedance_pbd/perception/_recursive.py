@@ -1,7 +1,7 @@
 """Recursive impedance estimator: streaming ``step`` and array ``run``.
 
 Both call the same compiled per-sample kernel
-(:func:`impedance_pbd.perception._kernel.process`), so a 1 kHz control loop
+(:func:`impedance_pbd.perception._kernel.run_estimator`), so a 1 kHz control loop
 calling :meth:`RecursiveEstimator.step` and an offline call of
 :meth:`RecursiveEstimator.run` (on the whole log or on chunks of it) give
 bit-identical estimates.  Memory is bounded by the kappa window
@@ -409,7 +409,7 @@ class RecursiveEstimator:
     def _call(self, t, pos, frc, i_start, i_end, dec, out, o_start):
         (o_k, o_t, o_theta, o_sigma, o_e, o_du, o_speed, o_phi, o_phihat, o_kappa, o_contact,
          o_pos) = out
-        return kn.process(
+        return kn.run_estimator(
             t, pos, frc, self._axes, i_start, i_end, dec,
             self._cfg, self._state, self._hist, self._R, self._Q, self._F,
             self._ring_u, self._ring_t, self._ring_theta, self._ring_g, self._ring_ls,

@@ -106,9 +106,9 @@ def plot_parameter_block(ident: Identification, block: str, fig: Figure | None =
     matplotlib.figure.Figure
     """
     rec = ident.recursive
-    prm = ident.params
-    d = prm.n_axes
-    letters = _letters(prm.axes)
+    est_params = ident.params
+    d = est_params.n_axes
+    letters = _letters(est_params.axes)
     name, unit = _BLOCKS[block]
     b0 = {"c": 0, "K": 1, "B": 1 + d, "M": 1 + 2 * d}[block]
     rows = [0] if block == "c" else list(range(d))
@@ -143,7 +143,7 @@ def plot_parameter_block(ident: Identification, block: str, fig: Figure | None =
                 ax.set_xlabel("t [s]")
     handles, labels = axs[0][0].get_legend_handles_labels()
     legend_below(fig, handles, labels, ncol=3)
-    fig.suptitle(f"Estimated {name} (K_ab = dF_b/dp_a), A = {prm.A:g}")
+    fig.suptitle(f"Estimated {name} (K_ab = dF_b/dp_a), A = {est_params.A:g}")
     inch_layout(fig, left=0.6, right=0.2, bottom=0.75, top=0.55, hspace=0.5, wspace=0.6)
     return fig
 
@@ -208,15 +208,15 @@ def plot_speed(ident: Identification, ax: Axes | None = None) -> Figure:
     matplotlib.figure.Figure
     """
     rec = ident.recursive
-    prm = ident.params
+    est_params = ident.params
     st = _stride(len(rec.t))
     fig, ax = axes_in(ax, (8, 3), constrained=False)
     ax.plot(rec.t[::st], rec.speed[::st], color="C0", linewidth=1.0, label="|dp/dt| (VSF)")
-    ax.axhline(prm.X_H / prm.T_H, color="C3", linestyle="--", label="X_H / T_H")
+    ax.axhline(est_params.X_H / est_params.T_H, color="C3", linestyle="--", label="X_H / T_H")
     _discontinuity_lines(ax, ident)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("m/s")
-    ax.set_title(f"End-effector speed ({prm.axis_names})")
+    ax.set_title(f"End-effector speed ({est_params.axis_names})")
     legend_right(ax, fontsize=7)
     inch_layout(fig, left=0.8, right=1.3, bottom=0.5, top=0.3)
     return fig
@@ -236,15 +236,15 @@ def plot_force(ident: Identification, ax: Axes | None = None) -> Figure:
     -------
     matplotlib.figure.Figure
     """
-    prm = ident.params
+    est_params = ident.params
     st = _stride(len(ident.time))
     fig, ax = axes_in(ax, (8, 3), constrained=False)
-    for b, lb in enumerate(_letters(prm.axes)):
+    for b, lb in enumerate(_letters(est_params.axes)):
         ax.plot(ident.time[::st], ident.force[::st, b], linewidth=1.0, label=f"f_{lb}")
     nf = np.linalg.norm(ident.force[::st], axis=1)
     ax.plot(ident.time[::st], nf, color="0.4", linewidth=0.8, label="|f|")
-    if prm.detector == "threshold":
-        ax.axhline(prm.force_threshold, color="C3", linestyle="--", linewidth=0.8,
+    if est_params.detector == "threshold":
+        ax.axhline(est_params.force_threshold, color="C3", linestyle="--", linewidth=0.8,
                    label="threshold")
     _discontinuity_lines(ax, ident)
     ax.set_xlabel("t [s]")
@@ -318,7 +318,7 @@ def plot_contact_directions(ident: Identification,
     from impedance_pbd.perception._design import contact_directions, recursive_stiffness_design
 
     rec = ident.recursive
-    prm = ident.params
+    est_params = ident.params
     if not np.any(rec.contact):
         return None
     st = _stride(len(rec.t))
@@ -328,8 +328,8 @@ def plot_contact_directions(ident: Identification,
     K[~inc] = np.nan
     U, s, _ = contact_directions(K)
     ang = direction_angles(U)
-    letters = _letters(prm.axes)
-    d = prm.n_axes
+    letters = _letters(est_params.axes)
+    d = est_params.n_axes
     fig, axs = subplots_in(fig, (8.5, 7.5), 3, 1, sharex=True, constrained=False)
     axs = axs[:, 0]
     for i in range(d):
@@ -342,10 +342,10 @@ def plot_contact_directions(ident: Identification,
     axs[1].set_ylabel("N/m")
     axs[1].set_title("singular values of K")
     # designed controller stiffness K_x (F.3) along the recursive normal (Fig. F.27)
-    kx = recursive_stiffness_design(U[:, :, 0], prm.axes, ident.k_f, ident.k_p)
+    kx = recursive_stiffness_design(U[:, :, 0], est_params.axes, ident.k_f, ident.k_p)
     for a in range(d):
         for b in range(a, d):
-            ia, ib = prm.axes[a], prm.axes[b]
+            ia, ib = est_params.axes[a], est_params.axes[b]
             axs[2].plot(tt, kx[:, ia, ib], linewidth=1.0,
                         label=f"K_x,{letters[a]}{letters[b]}")
     axs[2].set_ylabel("N/m")

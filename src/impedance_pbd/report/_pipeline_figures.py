@@ -328,17 +328,17 @@ def _band_traces(rec, a: int, b: int, row: int, first: bool) -> list[dict]:
 def identification_spec(result: TaskResult) -> dict:
     """The spec of :func:`interactive_identification`."""
     ident = result.identification
-    rec, prm = ident.recursive, ident.params
-    d = prm.n_axes
-    letters = [AXIS_NAMES[a] for a in prm.axes]
+    rec, est_params = ident.recursive, ident.params
+    d = est_params.n_axes
+    letters = [AXIS_NAMES[a] for a in est_params.axes]
     pairs = [(a, b) for a in range(d) for b in range(d)]
     rows = 1 + len(pairs)
     layout = subplot_grid(rows, 0.03)
     data = [line_trace(ident.time, ident.force[:, b], f"f_{letters[b]}", _PALETTE[b + 1],
                        width=1) for b in range(d)]
     shapes = []
-    if prm.detector == "threshold":
-        shapes.append(hline(prm.force_threshold, line={"color": "#d62728", "dash": "dash",
+    if est_params.detector == "threshold":
+        shapes.append(hline(est_params.force_threshold, line={"color": "#d62728", "dash": "dash",
                                                        "width": 1}))
     layout["yaxis"]["title"] = {"text": "force [N]"}
     # every one of segs has a batch estimate (s.batch below is not None)
@@ -361,7 +361,7 @@ def identification_spec(result: TaskResult) -> dict:
                                    line={"color": "black", "dash": "dot", "width": 1})]
     layout[_xaxis(rows)]["title"] = {"text": "time [s]"}
     return finish(data, layout, f"Identification: recursive stiffness estimates (K_ab = "
-                                f"dF_b/dp_a, A = {prm.A:g}); dotted: discontinuities",
+                                f"dF_b/dp_a, A = {est_params.A:g}); dotted: discontinuities",
                   200 * rows + 60, shapes)
 
 

@@ -10,7 +10,8 @@ Adding a third 2-DOF arm means adding its kernels here and one ``elif`` branch
 to each dispatcher; the controllers and the simulator call only the
 dispatchers.
 
-Kernel contract (all SI):
+Kernel contract (all SI; ``arm`` is the arm id and ``prm`` the arm's parameter vector,
+in this package and in the controller and simulator kernels that pass them on):
 
 ``kinematics(arm, prm, q1, q2) -> (x, y, z, J00, J01, J10, J11, J20, J21)``
     end-effector position (m) and translational Jacobian ``J[i, j] = dx_i/dq_j``.

@@ -25,7 +25,7 @@ none is passed one.  Scalar-style 2x2 algebra, no allocation inside the loop.
 Per step: six closed-loop evaluations, each with the controller's fixed-point
 iteration (five sequential gravity evaluations).  Sines and cosines: libm is
 called four times per step, for the link and motor angles at the start of the
-step (``_base``); every other angle of the step (the stage angles, the
+step (``_angles``); every other angle of the step (the stage angles, the
 fixed-point iterates, ``q_bar``) lies within milliradians of those, and its
 sine and cosine follow by angle addition with a Taylor series of the small
 difference (``robots._kernels.sincos_near``, exact to round-off; libm again
@@ -218,7 +218,7 @@ def _friction(plant, i, w):
 
 
 @njit(cache=True, fastmath=False, error_model="numpy", inline="always")
-def _rhs(arm, prm, plant, env, ctrl, gn, r, y, Q, held, tmh1, tmh2, base):
+def _derivative(arm, prm, plant, env, ctrl, gn, r, y, Q, held, tmh1, tmh2, base):
     """Closed-loop derivative of the state tuple ``y`` and the observed signals.
 
     ``base`` = ``(q1, q2, theta1, theta2)`` at the start of the step and their
@@ -318,8 +318,8 @@ def _rhs(arm, prm, plant, env, ctrl, gn, r, y, Q, held, tmh1, tmh2, base):
 
 
 @njit(cache=True, fastmath=False, error_model="numpy", inline="always")
-def _base(y):
-    """Angles of the state ``y`` and their cosines and sines (see :func:`_rhs`)."""
+def _angles(y):
+    """Angles of the state ``y`` and their cosines and sines (see :func:`_derivative`)."""
     return (y[0], y[1], y[4], y[5], math.cos(y[0]), math.sin(y[0]), math.cos(y[1]),
             math.sin(y[1]), math.cos(y[4]), math.sin(y[4]), math.cos(y[5]), math.sin(y[5]))
 
@@ -434,7 +434,7 @@ def simulate_kernel(arm, prm, plant_a, env_a, ctrl_a, gains, refs, y0, dt, n):
     gn = _gains(gains, n * 0, 0.0, 0.0)  # n * 0: no Literal[int](0) specialisation
     for k in range(n):
         sample = k % ratio == 0
-        base = _base(y)
+        base = _angles(y)
         if transition and sample:
             fn = _normal_force(arm, prm, env, y, base)
             if Q == 0.0 and fn > fhi:
@@ -447,7 +447,7 @@ def simulate_kernel(arm, prm, plant_a, env_a, ctrl_a, gains, refs, y0, dt, n):
             if vary_gains:
                 gn = _gains(gains, k, c[st], yt[8])
             held = sampled and (st > 0 or not sample)
-            dy, obs = _rhs(arm, prm, plant, env, ctrl, gn, r, yt, Q, held, tmh1, tmh2, base)
+            dy, obs = _derivative(arm, prm, plant, env, ctrl, gn, r, yt, Q, held, tmh1, tmh2, base)
             for j in range(NSTATE):
                 kk[st, j] = dy[j]
             if st == 0:
