@@ -49,6 +49,10 @@ from impedance_pbd.robots._chain import (
 __all__ = ["run_nlink_kernel", "FLAG_INDEX"]
 
 _jit = njit(**JIT_OPTIONS)
+#: the named steps of the controller and the step loop: inlined into their caller at
+#: numba's IR level (as if written there; a call with its dozens of array arguments
+#: would cost ~14 % of the step, measured)
+_inline = njit(inline="always", **JIT_OPTIONS)
 
 #: Positions of the integer options in the kernel's flag array.
 FLAG_INDEX = {name: i for i, name in enumerate((
@@ -199,16 +203,28 @@ def _quat_error(R, Rr):
     return eta, x, y, zq
 
 
-@_jit
-def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, qr, sr, cr, sq, cq, tau, xr_all, xdr_all, Ks,
-             Ds, Rr, tau_m, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, W6, u, qb, qn, wv,
-             P, Y, S):
-    """Motor torque of the law at step ``k`` + fraction ``c`` (cartesian_input_n and
-    motor_torque_n, clipped to the torque limit), into ``tau_m``."""
-    N = xr_all.shape[0]
-    # q_bar(theta): fixed point q = theta - K^{-1} g(q) (5.10)-(5.11); the convergent
-    # iteration starts from the previous call's q_bar (qb holds it; same fixed point)
-    # (qb[n:] the theta of that call: the guess q_bar + theta - theta_prev)
+@_inline
+def _gravity_at(ch, n, qr, sr, cr, qb, sq, cq, R, o, z, xe, Re, I6, gq, w):
+    """Kinematics and gravity torque ``gq = g(q)`` (n,) N m at ``q = qb[:n]``, the sines
+    and cosines by angle addition from those (``sr``, ``cr``) of the step's link angles
+    ``qr``, which q_bar is near (K^{-1} tau away); no array views (each would cost
+    reference counting)."""
+    shifted_sin_cos(n, sr, cr, qr, qb, sq, cq)
+    chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
+    _body_masses(ch, n, R, o, I6)
+    chain_gravity(ch, n, o, z, I6, gq, w)
+
+
+@_inline
+def _q_bar(ch, n, fl, jp, th, qr, sr, cr, sq, cq, R, o, z, xe, Re, I6, gq, w, Af, piv, u, qb,
+           qn):
+    """q_bar(theta) (5.10)-(5.11) into ``qb[:n]`` (docs/theory.md §4.8), leaving the
+    kinematics and ``gq = g(q_bar)`` of the last evaluation in the work arrays.
+
+    The fixed point ``q = theta - K^{-1} g(q)``; the convergent iteration starts from the
+    previous call's q_bar (``qb[n:]`` holds that call's theta: the guess is
+    ``q_bar + theta - theta_prev``; the same fixed point).
+    """
     if fl[3] >= 0 or not np.isfinite(qb[0]):
         for i in range(n):
             qb[i] = th[i]
@@ -217,20 +233,13 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, qr, sr, cr, sq, cq, tau, xr_
             qb[i] += th[i] - qb[n + i]
     for i in range(n):
         qb[n + i] = th[i]
-    # sines and cosines (sq, cq) of the iterates by angle addition from those of the
-    # step's link angles ``qr`` (``sr``, ``cr``), which q_bar is near (K^{-1} tau away);
-    # no array views in the loop (each would cost reference counting)
     if fl[3] < 0:
         # to convergence: a chord-Newton step q -= A_prev^{-1} (q - theta + K^{-1} g(q))
         # with the previous call's A = I + K^{-1} dg/dq (LU in Af, piv; plain fixed point
         # before the first); stop when the step is below 1e-14 rad (the reference's test)
         # with the kinematics of the last evaluation (q_bar to 1e-14)
-        done = False
         for _ in range(100):
-            shifted_sin_cos(n, sr, cr, qr, qb, sq, cq)
-            chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
-            _body_masses(ch, n, R, o, I6)
-            chain_gravity(ch, n, o, z, I6, gq, w)
+            _gravity_at(ch, n, qr, sr, cr, qb, sq, cq, R, o, z, xe, Re, I6, gq, w)
             for i in range(n):
                 u[i] = qb[i] - th[i] + gq[i] * jp[8, i]
             if piv[0] >= 0:
@@ -242,100 +251,119 @@ def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, qr, sr, cr, sq, cq, tau, xr_
             for i in range(n):
                 big = max(big, abs(qn[i]))
             if big < 1e-14:
-                done = True
-                break
+                return
             for i in range(n):
                 qb[i] -= qn[i]
-        if not done:
-            shifted_sin_cos(n, sr, cr, qr, qb, sq, cq)
-            chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
-            _body_masses(ch, n, R, o, I6)
-            chain_gravity(ch, n, o, z, I6, gq, w)
     else:
         # a fixed number of plain fixed-point iterations (gravity_iterations), as the
         # reference
         for _ in range(fl[3]):
-            shifted_sin_cos(n, sr, cr, qr, qb, sq, cq)
-            chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
-            _body_masses(ch, n, R, o, I6)
-            chain_gravity(ch, n, o, z, I6, gq, w)
+            _gravity_at(ch, n, qr, sr, cr, qb, sq, cq, R, o, z, xe, Re, I6, gq, w)
             for i in range(n):
                 qb[i] = th[i] - gq[i] / jp[0, i]
-        shifted_sin_cos(n, sr, cr, qr, qb, sq, cq)
-        chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
-        _body_masses(ch, n, R, o, I6)
-        chain_gravity(ch, n, o, z, I6, gq, w)
+    _gravity_at(ch, n, qr, sr, cr, qb, sq, cq, R, o, z, xe, Re, I6, gq, w)
+
+
+@_inline
+def _task_wrench(fl, g33, k, c, xe, Re, wv, xr_all, xdr_all, Ks, Ds, Rr, S):
+    """The Cartesian impedance wrench ``S[2] = [F; m]`` (6,) N, N m at step ``k`` +
+    fraction ``c`` from the task velocity ``wv`` (6,) (cartesian_input_n); ``S[0]``,
+    ``S[1]``, ``S[3]`` receive the position error, the velocity error and ``K_o eps``."""
+    N = xr_all.shape[0]
+    kk = min(k + 1, N - 1)
+    S[2, 3] = S[2, 4] = S[2, 5] = 0.0
+    for a in range(3):
+        S[0, a] = xe[a] - (xr_all[k, a] + c * (xr_all[kk, a] - xr_all[k, a]))
+        xd_a = 0.0
+        if fl[11] == 1:
+            xd_a = xdr_all[k, a] + c * (xdr_all[kk, a] - xdr_all[k, a])
+        S[1, a] = wv[a] - xd_a
+    for a in range(3):
+        s = 0.0
+        for b in range(3):
+            if fl[12] == 1:
+                kx = Ks[k, a, b] + c * (Ks[kk, a, b] - Ks[k, a, b])
+            else:
+                kx = g33[0, a, b]
+            if fl[13] == 1:
+                dx = Ds[k, a, b] + c * (Ds[kk, a, b] - Ds[k, a, b])
+            else:
+                dx = g33[1, a, b]
+            s += -kx * S[0, b] - dx * S[1, b]
+        S[2, a] = s
+    if fl[4] == 1:
+        eta, ex, ey, ez = _quat_error(Re, Rr)
+        for a in range(3):
+            S[3, a] = g33[2, a, 0] * ex + g33[2, a, 1] * ey + g33[2, a, 2] * ez
+        # t = 2 (eta I - [eps]) K_o eps
+        k0, k1, k2 = S[3, 0], S[3, 1], S[3, 2]
+        t0 = 2.0 * (eta * k0 - (ey * k2 - ez * k1))
+        t1 = 2.0 * (eta * k1 - (ez * k0 - ex * k2))
+        t2 = 2.0 * (eta * k2 - (ex * k1 - ey * k0))
+        for a in range(3):
+            S[2, 3 + a] = (-(Re[a, 0] * t0 + Re[a, 1] * t1 + Re[a, 2] * t2)
+                        - (g33[3, a, 0] * wv[3] + g33[3, a, 1] * wv[4]
+                           + g33[3, a, 2] * wv[5]))
+
+
+@_inline
+def _j_bar_transpose(ch, n, jp, o, z, xe, w, G, J, Af, piv, Bm, W6):
+    """``Bm = J_bar^T = A^{-T} J^T`` (n, 6) at q_bar, ``A = I + K^{-1} dg/dq`` (5.11), after
+    :func:`_q_bar`; A's LU is kept in ``Af``, ``piv`` for the next call's chord steps."""
+    chain_gravity_jacobian(ch, n, z, w, G)
+    chain_jacobian(n, o, z, xe, J)
+    for i in range(n):
+        for j in range(n):
+            Af[i, j] = G[i, j] * jp[8, i] + (1.0 if i == j else 0.0)
+        for r in range(6):
+            Bm[i, r] = J[r, i]
+    _lu_factor(n, Af, piv)
+    _lu_solve_t(n, Af, piv, Bm, 6, W6)
+
+
+@_inline
+def _nullspace_torque(n, fl, gn, th, thd, Bm, Y, qn, wv, P, u):
+    """Add the null-space term ``P (-D_n thetad - K_n (theta - theta_n))`` to ``u`` (n,)
+    N m, ``P v = v - Jt^T (Jt Jt^T)^{-1} Jt v`` with ``Jt = J_bar[:m]`` (never formed; one
+    Cholesky factor of ``Jt Jt^T``); ``wv[:m]`` is work space."""
+    m = 6 if fl[4] == 1 else 3
+    _gram_cholesky(n, m, Bm, Y)
+    _project_chol(n, m, Bm, Y, thd, qn, wv)
+    for i in range(n):
+        qn[i] = -gn[1, i] * qn[i]
+        if fl[6] == 1:
+            qn[i] -= gn[0, i] * (th[i] - gn[2, i])
+    _project_chol(n, m, Bm, Y, qn, P, wv)
+    for i in range(n):
+        u[i] += P[i]
+
+
+@_jit
+def _control(ch, n, fl, jp, g33, gn, k, c, th, thd, qr, sr, cr, sq, cq, tau, xr_all, xdr_all, Ks,
+             Ds, Rr, tau_m, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, W6, u, qb, qn, wv,
+             P, Y, S):
+    """Motor torque of the law at step ``k`` + fraction ``c`` (cartesian_input_n and
+    motor_torque_n, clipped to the torque limit), into ``tau_m``: gravity compensation
+    at q_bar(theta) (:func:`_q_bar`), the 6-D law ``J_bar^T [F; m]`` (:func:`_task_wrench`)
+    with the null-space term, and the joint-torque feedback (4.9)."""
+    _q_bar(ch, n, fl, jp, th, qr, sr, cr, sq, cq, R, o, z, xe, Re, I6, gq, w, Af, piv, u, qb, qn)
     for i in range(n):
         u[i] = gq[i]
     if fl[0] == 1:
-        chain_gravity_jacobian(ch, n, z, w, G)
-        chain_jacobian(n, o, z, xe, J)
-        # J_bar = J A^{-1}, A = I + K^{-1} G: J_bar^T = A^{-T} J^T; A's LU is kept for
-        # the next call's chord steps
-        for i in range(n):
-            for j in range(n):
-                Af[i, j] = G[i, j] * jp[8, i] + (1.0 if i == j else 0.0)
-            for r in range(6):
-                Bm[i, r] = J[r, i]
-        _lu_factor(n, Af, piv)
-        _lu_solve_t(n, Af, piv, Bm, 6, W6)  # Bm = J_bar^T (n, 6)
-        for r in range(6):
+        _j_bar_transpose(ch, n, jp, o, z, xe, w, G, J, Af, piv, Bm, W6)
+        for r in range(6):  # the task velocity J_bar thetad
             s = 0.0
             for i in range(n):
                 s += Bm[i, r] * thd[i]
             wv[r] = s
-        kk = min(k + 1, N - 1)
-        # S[2]: the wrench [F; m] (6,)
-        S[2, 3] = S[2, 4] = S[2, 5] = 0.0
-        for a in range(3):
-            S[0, a] = xe[a] - (xr_all[k, a] + c * (xr_all[kk, a] - xr_all[k, a]))
-            xd_a = 0.0
-            if fl[11] == 1:
-                xd_a = xdr_all[k, a] + c * (xdr_all[kk, a] - xdr_all[k, a])
-            S[1, a] = wv[a] - xd_a
-        for a in range(3):
-            s = 0.0
-            for b in range(3):
-                if fl[12] == 1:
-                    kx = Ks[k, a, b] + c * (Ks[kk, a, b] - Ks[k, a, b])
-                else:
-                    kx = g33[0, a, b]
-                if fl[13] == 1:
-                    dx = Ds[k, a, b] + c * (Ds[kk, a, b] - Ds[k, a, b])
-                else:
-                    dx = g33[1, a, b]
-                s += -kx * S[0, b] - dx * S[1, b]
-            S[2, a] = s
-        if fl[4] == 1:
-            eta, ex, ey, ez = _quat_error(Re, Rr)
-            for a in range(3):
-                S[3, a] = g33[2, a, 0] * ex + g33[2, a, 1] * ey + g33[2, a, 2] * ez
-            # t = 2 (eta I - [eps]) K_o eps
-            k0, k1, k2 = S[3, 0], S[3, 1], S[3, 2]
-            t0 = 2.0 * (eta * k0 - (ey * k2 - ez * k1))
-            t1 = 2.0 * (eta * k1 - (ez * k0 - ex * k2))
-            t2 = 2.0 * (eta * k2 - (ex * k1 - ey * k0))
-            for a in range(3):
-                S[2, 3 + a] = (-(Re[a, 0] * t0 + Re[a, 1] * t1 + Re[a, 2] * t2)
-                            - (g33[3, a, 0] * wv[3] + g33[3, a, 1] * wv[4]
-                               + g33[3, a, 2] * wv[5]))
+        _task_wrench(fl, g33, k, c, xe, Re, wv, xr_all, xdr_all, Ks, Ds, Rr, S)
         for i in range(n):
             s = 0.0
             for r in range(6):
                 s += Bm[i, r] * S[2, r]
             u[i] += s
         if fl[5] == 1:
-            # P v = v - Jt^T (Jt Jt^T)^{-1} Jt v with Jt = J_bar[:m] (never formed)
-            m = 6 if fl[4] == 1 else 3
-            _gram_cholesky(n, m, Bm, Y)
-            _project_chol(n, m, Bm, Y, thd, qn, wv)  # wv[:m] work (task velocity used)
-            for i in range(n):
-                qn[i] = -gn[1, i] * qn[i]
-                if fl[6] == 1:
-                    qn[i] -= gn[0, i] * (th[i] - gn[2, i])
-            _project_chol(n, m, Bm, Y, qn, P, wv)
-            for i in range(n):
-                u[i] += P[i]
+            _nullspace_torque(n, fl, gn, th, thd, Bm, Y, qn, wv, P, u)
     for i in range(n):
         r = jp[3, i]
         v = r * u[i] + (1.0 - r) * tau[i]
@@ -405,6 +433,110 @@ def run_nlink_kernel(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, y0
                   xd, fc, fh, ks, yi, tau, tau_m, held, qdd)
 
 
+@_inline
+def _stage_state(n, st, y, dt, ca, ks, yi, jp, q, qd, th, thd, tau):
+    """Dormand-Prince stage ``st``'s state ``yi = y + dt sum_m a_sm k_m`` (4n,) (the sum over
+    contiguous rows, vectorised), split into ``q``, ``qd``, ``th``, ``thd`` (n,) with the
+    joint torque ``tau = K (theta - q) + D (thetad - qd)`` (4.2)."""
+    ny = 4 * n
+    if st == 0:
+        for j in range(ny):
+            yi[j] = y[j]
+    else:
+        for j in range(ny):
+            yi[j] = 0.0
+        for m in range(st):
+            a_sm = ca[st, m]
+            for j in range(ny):
+                yi[j] += a_sm * ks[m, j]
+        for j in range(ny):
+            yi[j] = y[j] + dt * yi[j]
+    for i in range(n):
+        q[i], qd[i], th[i], thd[i] = yi[i], yi[n + i], yi[2 * n + i], yi[3 * n + i]
+        tau[i] = jp[0, i] * (th[i] - q[i]) + jp[1, i] * (thd[i] - qd[i])
+
+
+@_inline
+def _hand_force(fl, g33, hp, hv, k, c, xe, xd, S, fh):
+    """The virtual hand's spring-damper force on the end-effector into ``fh`` (3,) N at
+    step ``k`` + fraction ``c`` (HandGuide)."""
+    N = hp.shape[0]
+    for a in range(3):
+        if c == 0.0 or k + 1 >= N:
+            p = hp[k, a]
+        else:
+            p = hp[k, a] + c * (hp[k + 1, a] - hp[k, a])
+        S[0, a] = p - xe[a]
+        S[1, a] = (hv[k, a] if fl[14] == 1 else 0.0) - xd[a]
+    for a in range(3):
+        fh[a] = (g33[4, a, 0] * S[0, 0] + g33[4, a, 1] * S[0, 1] + g33[4, a, 2] * S[0, 2]
+                 + g33[5, a, 0] * S[1, 0] + g33[5, a, 1] * S[1, 1] + g33[5, a, 2] * S[1, 2])
+
+
+@_inline
+def _stage_kinematics(ch, n, s0, c0, q0, q, qd, sq, cq, R, o, z, xe, Re, I6, J, xd):
+    """Kinematics, body inertias, Jacobian ``J`` (6, n) and end-effector velocity ``xd``
+    (3,) m/s at the stage's ``q``, ``qd`` (the sines and cosines by angle addition from
+    the step's ``s0``, ``c0`` at ``q0``)."""
+    shifted_sin_cos(n, s0, c0, q0, q, sq, cq)
+    chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
+    _body_inertias(ch, n, R, o, I6)
+    chain_jacobian(n, o, z, xe, J)
+    for a in range(3):
+        s = 0.0
+        for i in range(n):
+            s += J[a, i] * qd[i]
+        xd[a] = s
+
+
+@_inline
+def _external_force(fl, g33, ep, hp, hv, k, c, xe, xd, S, fc, fh):
+    """The plane's reaction ``fc`` and the hand's force ``fh`` (3,) N on the end-effector;
+    returns the normal force, N."""
+    fn = 0.0
+    fc[0] = fc[1] = fc[2] = 0.0
+    fh[0] = fh[1] = fh[2] = 0.0
+    if fl[7] == 1:
+        fn = _contact(ep, fl, xe, xd, fc)
+    if fl[10] == 1:
+        _hand_force(fl, g33, hp, hv, k, c, xe, xd, S, fh)
+    return fn
+
+
+@_inline
+def _derivative_row(n, fl, jp, st, qd, qdd, thd, tau, tau_m, ks):
+    """``ks[st] = [qd; qdd; thetad; thetadd]`` (4n,), the motor equation
+    ``thetadd = (tau_m - tau_f(thetad) - tau) / B`` (4.3) with motor friction."""
+    for i in range(n):
+        ks[st, i] = qd[i]
+        ks[st, n + i] = qdd[i]
+        ks[st, 2 * n + i] = thd[i]
+        fr = 0.0
+        if fl[15] == 1:
+            fr = jp[5, i] * thd[i] + jp[6, i] * np.tanh(thd[i] / jp[7, i])
+        ks[st, 3 * n + i] = (tau_m[i] - fr - tau[i]) / jp[2, i]
+
+
+@_inline
+def _record(n, k, q, qd, th, thd, tau, tau_m, xe, xd, fc, fh, Re, fn, out_n, out_3, rot, f_n):
+    """Step ``k``'s outputs (its first stage's state, torques, pose and forces)."""
+    for i in range(n):
+        out_n[0, k, i] = q[i]
+        out_n[1, k, i] = qd[i]
+        out_n[2, k, i] = th[i]
+        out_n[3, k, i] = thd[i]
+        out_n[4, k, i] = tau[i]
+        out_n[5, k, i] = tau_m[i]
+    for a in range(3):
+        out_3[0, k, a] = xe[a]
+        out_3[1, k, a] = xd[a]
+        out_3[2, k, a] = -fc[a]
+        out_3[3, k, a] = fh[a]
+        for b in range(3):
+            rot[k, a, b] = Re[a, b]
+    f_n[k] = fn
+
+
 # The step loop holds no reference counts (``_nrt=False``: it allocates nothing and
 # creates no array views; run_nlink_kernel owns the work arrays).
 @njit(_nrt=False, **JIT_OPTIONS)  # type: ignore[call-overload]  # numba's private flag
@@ -436,22 +568,8 @@ def _steps(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, dt, ca, cb, 
                      Ks, Ds, Rr, held, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, W6, u, qb,
                      qn, wv, P, Y, S)
         for st in range(6):
-            if st == 0:
-                for j in range(ny):
-                    yi[j] = y[j]
-            else:  # y + dt sum_m a_sm k_m, the sum over contiguous rows (vectorised)
-                for j in range(ny):
-                    yi[j] = 0.0
-                for m in range(st):
-                    a_sm = ca[st, m]
-                    for j in range(ny):
-                        yi[j] += a_sm * ks[m, j]
-                for j in range(ny):
-                    yi[j] = y[j] + dt * yi[j]
+            _stage_state(n, st, y, dt, ca, ks, yi, jp, q, qd, th, thd, tau)
             c = cb[1, st]
-            for i in range(n):
-                q[i], qd[i], th[i], thd[i] = yi[i], yi[n + i], yi[2 * n + i], yi[3 * n + i]
-                tau[i] = jp[0, i] * (th[i] - q[i]) + jp[1, i] * (thd[i] - qd[i])
             if fl[1] == 1:
                 for i in range(n):
                     tau_m[i] = held[i]
@@ -459,62 +577,18 @@ def _steps(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, dt, ca, cb, 
                 _control(ch, n, fl, jp, g33, gn, k, c, th, thd, q0, s0, c0, sq, cq, tau, xr, xdr,
                          Ks, Ds, Rr, tau_m, R, o, z, xe, Re, I6, gq, w, G, J, Af, piv, Bm, W6, u,
                          qb, qn, wv, P, Y, S)
-            shifted_sin_cos(n, s0, c0, q0, q, sq, cq)
-            chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
-            _body_inertias(ch, n, R, o, I6)
-            chain_jacobian(n, o, z, xe, J)
-            for a in range(3):
-                s = 0.0
-                for i in range(n):
-                    s += J[a, i] * qd[i]
-                xd[a] = s
-            fn = 0.0
-            fc[0] = fc[1] = fc[2] = 0.0
-            fh[0] = fh[1] = fh[2] = 0.0
-            if fl[7] == 1:
-                fn = _contact(ep, fl, xe, xd, fc)
-            if fl[10] == 1:
-                for a in range(3):
-                    if c == 0.0 or k + 1 >= N:
-                        p = hp[k, a]
-                    else:
-                        p = hp[k, a] + c * (hp[k + 1, a] - hp[k, a])
-                    S[0, a] = p - xe[a]
-                    S[1, a] = (hv[k, a] if fl[14] == 1 else 0.0) - xd[a]
-                for a in range(3):
-                    fh[a] = (g33[4, a, 0] * S[0, 0] + g33[4, a, 1] * S[0, 1]
-                             + g33[4, a, 2] * S[0, 2]
-                             + g33[5, a, 0] * S[1, 0] + g33[5, a, 1] * S[1, 1]
-                             + g33[5, a, 2] * S[1, 2])
-            # qdd = M^{-1} (tau + J^T f - C qd - g), articulated-body algorithm
+            # the plant (4.1)-(4.5): qdd = M^{-1} (tau + J^T f - C qd - g) by the
+            # articulated-body algorithm
+            _stage_kinematics(ch, n, s0, c0, q0, q, qd, sq, cq, R, o, z, xe, Re, I6, J, xd)
+            fn = _external_force(fl, g33, ep, hp, hv, k, c, xe, xd, S, fc, fh)
             f0, f1, f2 = fc[0] + fh[0], fc[1] + fh[1], fc[2] + fh[2]
             for i in range(n):
                 h[i] = tau[i] + (J[0, i] * f0 + J[1, i] * f1 + J[2, i] * f2)
             chain_aba(ch, n, o, z, I6, qd, h, qdd, IA, pA, cA, UA, du)
-            for i in range(n):
-                ks[st, i] = qd[i]
-                ks[st, n + i] = qdd[i]
-                ks[st, 2 * n + i] = thd[i]
-                fr = 0.0
-                if fl[15] == 1:
-                    fr = jp[5, i] * thd[i] + jp[6, i] * np.tanh(thd[i] / jp[7, i])
-                ks[st, 3 * n + i] = (tau_m[i] - fr - tau[i]) / jp[2, i]
+            _derivative_row(n, fl, jp, st, qd, qdd, thd, tau, tau_m, ks)
             if st == 0:
-                for i in range(n):
-                    out_n[0, k, i] = q[i]
-                    out_n[1, k, i] = qd[i]
-                    out_n[2, k, i] = th[i]
-                    out_n[3, k, i] = thd[i]
-                    out_n[4, k, i] = tau[i]
-                    out_n[5, k, i] = tau_m[i]
-                for a in range(3):
-                    out_3[0, k, a] = xe[a]
-                    out_3[1, k, a] = xd[a]
-                    out_3[2, k, a] = -fc[a]
-                    out_3[3, k, a] = fh[a]
-                    for b in range(3):
-                        rot[k, a, b] = Re[a, b]
-                f_n[k] = fn
+                _record(n, k, q, qd, th, thd, tau, tau_m, xe, xd, fc, fh, Re, fn, out_n, out_3,
+                        rot, f_n)
                 if k == N - 1:
                     return -1
         ok = True
