@@ -45,7 +45,7 @@ from impedance_pbd.errors import InputError
 
 __all__ = ["CHAIN_STRIDE", "chain_from_arm", "chain_fk", "chain_rnea", "chain_crba",
            "chain_gravity", "chain_gravity_jacobian", "chain_jacobian",
-           "chain_forward_dynamics", "ChainDynamics"]
+           "chain_forward_dynamics", "cholesky_substitute", "ChainDynamics"]
 
 #: Numbers per joint in the packed chain: axis 3, placement rotation 9 (row-major),
 #: placement translation 3, mass 1, centre of mass 3, inertia about it 9; then, derived
@@ -363,6 +363,22 @@ def chain_crba(n, o, z, I6, M, Ic):
 
 
 @_jit
+def cholesky_substitute(n, L, b, x):
+    """``x = (L L^T)^{-1} b`` (n,) by forward and back substitution with the lower
+    Cholesky factor ``L[:n, :n]`` (its upper triangle unused); ``b`` may be ``x``."""
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * x[k]
+        x[i] = s / L[i, i]
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+
+
+@_jit
 def _cholesky_solve(n, M, b, x):
     """Solve ``M x = b`` for symmetric positive-definite ``M`` (overwritten by its factor)."""
     for j in range(n):
@@ -376,16 +392,7 @@ def _cholesky_solve(n, M, b, x):
             for k in range(j):
                 s -= M[i, k] * M[j, k]
             M[i, j] = s / d
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s -= M[i, k] * x[k]
-        x[i] = s / M[i, i]
-    for i in range(n - 1, -1, -1):
-        s = x[i]
-        for k in range(i + 1, n):
-            s -= M[k, i] * x[k]
-        x[i] = s / M[i, i]
+    cholesky_substitute(n, M, b, x)
 
 
 @_jit

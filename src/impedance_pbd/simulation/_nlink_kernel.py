@@ -43,6 +43,7 @@ from impedance_pbd.robots._chain import (
     chain_gravity,
     chain_gravity_jacobian,
     chain_jacobian,
+    cholesky_substitute,
     shifted_sin_cos,
 )
 
@@ -146,14 +147,8 @@ def _project_chol(n, m, Bm, L, v, out, y):
         s = 0.0
         for i in range(n):
             s += Bm[i, a] * v[i]
-        for k in range(a):
-            s -= L[a, k] * y[k]
-        y[a] = s / L[a, a]
-    for a in range(m - 1, -1, -1):
-        s = y[a]
-        for k in range(a + 1, m):
-            s -= L[k, a] * y[k]
-        y[a] = s / L[a, a]
+        y[a] = s
+    cholesky_substitute(m, L, y, y)
     for i in range(n):
         s = 0.0
         for a in range(m):
