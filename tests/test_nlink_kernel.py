@@ -129,3 +129,37 @@ def test_compiled_continuous_hand_friction_equals_pinocchio_loop(arm):
     gains = CartesianGainsN(stiffness=1000.0, damping=60.0, rotational_stiffness=40.0,
                             rotational_damping=4.0, inertia_scaling=0.05)
     _compare(NLinkSetup(a2, gains, env, timing="continuous", gravity_iterations=5), refs)
+
+
+def test_kernel_cache_keyed_on_chain_source(tmp_path):
+    """numba stamps a cache with its own file's hash only; the n-joint kernel's cache is
+    stamped with the chain's source too, so an edit of robots/_chain.py (compiled into
+    the kernel) invalidates it (no compilation here: the stamps are compared)."""
+    import os
+
+    from impedance_pbd.robots import _chain
+    from impedance_pbd.simulation import _nlink_kernel as K
+    from impedance_pbd.simulation._nlink_cache import key_cache_on, sources_stamp
+
+    for f in (K._steps, K._control, K.run_nlink_kernel, K._lu_factor):
+        loc = f._cache._impl.locator
+        assert type(loc).__name__.startswith("Keyed"), type(loc)
+        own, deps = loc.get_source_stamp()
+        assert deps == sources_stamp((os.path.realpath(_chain.__file__),))
+    # another module's functions keep numba's own locator
+    assert not type(_chain.chain_aba._cache._impl.locator).__name__.startswith("Keyed")
+    # a locator keyed on a scratch dependency: its stamp follows the file's content
+    from numba import njit
+
+    owner, dep = tmp_path / "owner_mod.py", tmp_path / "dep.py"
+    owner.write_text("def f(x):\n    return x + 1\n")
+    dep.write_text("a = 1\n")
+    assert key_cache_on(str(owner), (str(dep),))
+    ns: dict = {}
+    exec(compile(owner.read_text(), str(owner), "exec"), ns)
+    loc = njit(cache=True)(ns["f"])._cache._impl.locator
+    before = loc.get_source_stamp()
+    dep.write_text("a = 2  # edited\n")
+    os.utime(dep, (1.0, 1.0))  # a new time stamp even on a coarse clock
+    after = loc.get_source_stamp()
+    assert before[0] == after[0] and before[1] != after[1]

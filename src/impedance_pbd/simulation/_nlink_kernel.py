@@ -18,10 +18,16 @@ checks the two trajectories agree to 1e-9):
   :data:`impedance_pbd.simulation.DORMAND_PRINCE`.
 
 One numba specialisation (every argument a float64/int64 array of fixed rank,
-optional inputs as flags plus dummy arrays), cached on disk.  numba's cache checks
-only this file's time stamp, not that of :mod:`impedance_pbd.robots._chain`, whose
-kernels are compiled into this one: after editing the chain alone, delete this
-module's ``__pycache__/_nlink_kernel*`` entries (or touch this file).
+optional inputs as flags plus dummy arrays), cached on disk.  numba keys a cached
+function on the hash of its own file only; this module's cache is keyed also on
+that of :mod:`impedance_pbd.robots._chain`, whose kernels are compiled into it
+(:mod:`impedance_pbd.simulation._nlink_cache`), so an edit of the chain alone
+recompiles it.  (With ``NUMBA_CACHE_LOCATOR_CLASSES`` set, numba's own keys: delete
+this module's ``__pycache__/_nlink_kernel*`` entries after editing the chain.)
+
+Named steps (``_q_bar``, ``_task_wrench``, ``_stage_kinematics``, ...) are inlined
+into their caller at numba's IR level (``inline="always"``; each takes at most 30
+arguments, beyond which CPython passes ``*args``, which numba cannot inline).
 
 Speed (docs/theory.md §3.4, §4.8): the step loop allocates nothing and creates no
 array views, so it runs without reference counting; q_bar(theta) by chord-Newton
@@ -34,6 +40,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from impedance_pbd.robots import _chain
 from impedance_pbd.robots._chain import (
     JIT_OPTIONS,
     _body_inertias,
@@ -46,8 +53,12 @@ from impedance_pbd.robots._chain import (
     cholesky_substitute,
     shifted_sin_cos,
 )
+from impedance_pbd.simulation._nlink_cache import key_cache_on
 
 __all__ = ["run_nlink_kernel", "FLAG_INDEX"]
+
+# before the decorators below: their cache is keyed on the chain's source too
+key_cache_on(__file__, (_chain.__file__,))
 
 _jit = njit(**JIT_OPTIONS)
 #: the named steps of the controller and the step loop: inlined into their caller at
