@@ -43,9 +43,7 @@ from numba import njit
 from impedance_pbd.robots import _chain
 from impedance_pbd.robots._chain import (
     JIT_OPTIONS,
-    _body_inertias,
     _body_masses,
-    chain_aba,
     chain_fk_sc,
     chain_gravity,
     chain_gravity_jacobian,
@@ -65,6 +63,11 @@ _jit = njit(**JIT_OPTIONS)
 #: numba's IR level (as if written there; a call with its dozens of array arguments
 #: would cost ~14 % of the step, measured)
 _inline = njit(inline="always", **JIT_OPTIONS)
+#: the chain's kernels called only by the plant's stage, inlined likewise (their Python
+#: source compiled into the stage: 5 % of the sampled step, no compile time; the others
+#: are called from the law too, where inlined copies would cost seconds of compiling)
+_aba_inline = _inline(_chain.chain_aba.py_func)
+_body_inertias_inline = _inline(_chain._body_inertias.py_func)
 
 #: Positions of the integer options in the kernel's flag array.
 FLAG_INDEX = {name: i for i, name in enumerate((
@@ -486,7 +489,7 @@ def _stage_kinematics(ch, n, s0, c0, q0, q, qd, sq, cq, R, o, z, xe, Re, I6, J, 
     the step's ``s0``, ``c0`` at ``q0``)."""
     shifted_sin_cos(n, s0, c0, q0, q, sq, cq)
     chain_fk_sc(ch, n, sq, cq, R, o, z, xe, Re)
-    _body_inertias(ch, n, R, o, I6)
+    _body_inertias_inline(ch, n, R, o, I6)
     chain_jacobian(n, o, z, xe, J)
     for a in range(3):
         s = 0.0
@@ -590,7 +593,7 @@ def _steps(ch, n, fl, jp, g33, gn, ep, xr, xdr, Ks, Ds, Rr, hp, hv, dt, ca, cb, 
             f0, f1, f2 = fc[0] + fh[0], fc[1] + fh[1], fc[2] + fh[2]
             for i in range(n):
                 h[i] = tau[i] + (J[0, i] * f0 + J[1, i] * f1 + J[2, i] * f2)
-            chain_aba(ch, n, o, z, I6, qd, h, qdd, IA, pA, cA, UA, du)
+            _aba_inline(ch, n, o, z, I6, qd, h, qdd, IA, pA, cA, UA, du)
             _derivative_row(n, fl, jp, st, qd, qdd, thd, tau, tau_m, ks)
             if st == 0:
                 _record(n, k, q, qd, th, thd, tau, tau_m, xe, xd, fc, fh, Re, fn, out_n, out_3,
