@@ -242,35 +242,35 @@ def _q_bar(ch, n, fl, jp, th, qr, sr, cr, sq, cq, R, o, z, xe, Re, I6, gq, w, Af
             qb[i] += th[i] - qb[n + i]
     for i in range(n):
         qb[n + i] = th[i]
-    if fl[3] < 0:
-        # to convergence: a chord-Newton step q -= A_prev^{-1} (q - theta + K^{-1} g(q))
-        # with the previous call's A = I + K^{-1} dg/dq (LU in Af, piv; plain fixed point
-        # before the first); stop when the step is below 1e-14 rad (the reference's test)
-        # with the kinematics of the last evaluation (q_bar to 1e-14)
-        for _ in range(100):
-            _gravity_at(ch, n, qr, sr, cr, qb, sq, cq, R, o, z, xe, Re, I6, gq, w)
-            for i in range(n):
-                u[i] = qb[i] - th[i] + gq[i] * jp[8, i]
-            if piv[0] >= 0:
-                _lu_solve(n, Af, piv, u, qn)
-            else:
-                for i in range(n):
-                    qn[i] = u[i]
-            big = 0.0
-            for i in range(n):
-                big = max(big, abs(qn[i]))
-            if big < 1e-14:
-                return
-            for i in range(n):
-                qb[i] -= qn[i]
-    else:
-        # a fixed number of plain fixed-point iterations (gravity_iterations), as the
-        # reference
-        for _ in range(fl[3]):
-            _gravity_at(ch, n, qr, sr, cr, qb, sq, cq, R, o, z, xe, Re, I6, gq, w)
+    # to convergence (fl[3] < 0): chord-Newton steps q -= A_prev^{-1} (q - theta +
+    # K^{-1} g(q)) with the previous call's A = I + K^{-1} dg/dq (LU in Af, piv; plain
+    # fixed point before the first) until a step is below 1e-14 rad (the reference's
+    # test), at most 100; else fl[3] plain fixed-point iterations (gravity_iterations), as
+    # the reference.  Either ends with the kinematics at the final q_bar; one evaluation
+    # site, so its kernels are inlined once.
+    last = fl[3] if fl[3] >= 0 else 100
+    for it in range(last + 1):
+        _gravity_at(ch, n, qr, sr, cr, qb, sq, cq, R, o, z, xe, Re, I6, gq, w)
+        if it == last:
+            return
+        if fl[3] >= 0:
             for i in range(n):
                 qb[i] = th[i] - gq[i] / jp[0, i]
-    _gravity_at(ch, n, qr, sr, cr, qb, sq, cq, R, o, z, xe, Re, I6, gq, w)
+            continue
+        for i in range(n):
+            u[i] = qb[i] - th[i] + gq[i] * jp[8, i]
+        if piv[0] >= 0:
+            _lu_solve(n, Af, piv, u, qn)
+        else:
+            for i in range(n):
+                qn[i] = u[i]
+        big = 0.0
+        for i in range(n):
+            big = max(big, abs(qn[i]))
+        if big < 1e-14:
+            return
+        for i in range(n):
+            qb[i] -= qn[i]
 
 
 @_inline
