@@ -465,3 +465,22 @@ def test_get_robot_and_validation():
     arm = SimulationArm()
     with pytest.raises(ValueError):
         arm.joint_stiffness[0] = 1.0  # read-only: the dataclass is frozen
+
+
+@pytest.mark.parametrize("arm", [SimulationArm(), LaboratoryArm()],
+                         ids=["simulation", "laboratory"])
+def test_tip_poses_are_the_per_sample_kinematics(arm):
+    # the closed forms on arrays against forward_kinematics / end_effector_rotation (and the
+    # interface's sample-by-sample default), to round-off
+    q = np.random.default_rng(7).uniform(-3.0, 3.0, (257, 2))
+    pos, rot = arm.tip_poses(q)
+    assert pos.shape == (257, 3) and rot.shape == (257, 3, 3)
+    np.testing.assert_allclose(pos, [arm.forward_kinematics(qk) for qk in q], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(rot, [arm.end_effector_rotation(qk) for qk in q], rtol=0,
+                               atol=1e-15)
+    p0, r0 = Robot.tip_poses(arm, q)
+    np.testing.assert_array_equal(p0, [arm.forward_kinematics(qk) for qk in q])
+    np.testing.assert_allclose(pos, p0, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(rot, r0, rtol=0, atol=1e-15)
+    np.testing.assert_allclose(np.einsum("nij,nik->njk", rot, rot),
+                               np.broadcast_to(np.eye(3), rot.shape), atol=1e-14)

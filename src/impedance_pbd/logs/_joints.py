@@ -80,7 +80,7 @@ class ArmKinematics:
         # in blocks: the rotation matrices (72 bytes a sample) are held one block at a time
         for i in range(0, max(n, 1), _BLOCK):
             qb = q[i:i + _BLOCK]
-            p, rot = (_thesis_poses(self.name, self.model, qb) if thesis
+            p, rot = (self.model.tip_poses(qb) if thesis
                       else _pinocchio_poses(self.model, qb))
             pos[i:i + _BLOCK] = p
             quat[i:i + _BLOCK] = matrix_to_quat(rot)
@@ -152,55 +152,6 @@ def _chain_poses(chain, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         else:
             p = p + (R @ axis) * q[:, iq, None]
     return p + R @ pF, R @ RF
-
-
-def _thesis_poses(name: str, rb, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Tip positions and rotations of a thesis arm for every sample at once.
-
-    The closed forms of :meth:`impedance_pbd.robots.LaboratoryArm.forward_kinematics`
-    (C.1)-(C.3) and ``end_effector_rotation`` (table C.1, docs/theory.md §3.3),
-    and of :class:`impedance_pbd.robots.SimulationArm` (B.2)-(B.5)
-    (docs/theory.md §3.2), evaluated on arrays (``tests/test_logs_joints.py``
-    checks them against those per-sample methods).
-
-    Parameters
-    ----------
-    name : {"laboratory", "simulation"}
-    rb : Robot
-        The arm (its link lengths).
-    q : array, shape (n, 2)
-        Link positions, rad.
-
-    Returns
-    -------
-    position : array, shape (n, 3)
-        m, base frame.
-    rotation : array, shape (n, 3, 3)
-    """
-    q1, q2 = q[:, 0], q[:, 1]
-    c1, s1, c2, s2 = np.cos(q1), np.sin(q1), np.cos(q2), np.sin(q2)
-    n = q.shape[0]
-    pos = np.empty((n, 3))
-    rot = np.zeros((n, 3, 3))
-    if name == "laboratory":
-        a, b, l = rb.a, rb.b, rb.l
-        m = a * s2 + b * c2
-        pos[:, 0] = m * c1 - l * s1  # (C.1)
-        pos[:, 1] = -b * s2 + a * c2  # (C.2)
-        pos[:, 2] = -m * s1 - l * c1  # (C.3)
-        cb, sb = np.cos(rb.beta - q2), np.sin(rb.beta - q2)
-        rot[:, 0, 0], rot[:, 0, 1], rot[:, 0, 2] = c1 * cb, c1 * sb, -s1
-        rot[:, 1, 0], rot[:, 1, 1] = sb, -cb
-        rot[:, 2, 0], rot[:, 2, 1], rot[:, 2, 2] = -s1 * cb, -s1 * sb, -c1
-    else:
-        L, l = rb.L, rb.l
-        pos[:, 0] = L * c1 * c2 - l * s1  # (B.3)
-        pos[:, 1] = L * s1 * c2 + l * c1  # (B.4)
-        pos[:, 2] = -L * s2  # (B.5)
-        rot[:, 0, 0], rot[:, 0, 1], rot[:, 0, 2] = c1 * c2, -c1 * s2, -s1  # (B.2)
-        rot[:, 1, 0], rot[:, 1, 1], rot[:, 1, 2] = s1 * c2, -s1 * s2, c1
-        rot[:, 2, 0], rot[:, 2, 1] = -s2, -c2
-    return pos, rot
 
 
 def _pinocchio_poses(m, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -124,15 +124,14 @@ def demonstrate(task: TaskScenario) -> Demonstration:
     theta = sim.theta
     if s.encoder:
         theta = EncoderModel(counts_per_rev=s.counts_per_rev).measure(theta)
-    position = np.array([robot.forward_kinematics(th) for th in theta])
+    position, R = robot.tip_poses(theta)  # R: the sensor's rotation from the encoders
     # F/T sensor (appendix D.1): it measures, in its own frame R(q), the contact force
     # plus the tool's weight; the chain removes the weight and maps back to the base
     # frame.  The log holds the force on the environment, the sensor the reaction on
     # the tool: f_contact_on_tool = -sim.force.
     g = np.asarray(robot.gravity_vector, dtype=float)
     g_dir = g / np.linalg.norm(g)
-    R_true = np.array([robot.end_effector_rotation(q) for q in sim.q])  # sensor pose
-    R = np.array([robot.end_effector_rotation(th) for th in theta])  # from the encoders
+    R_true = robot.tip_poses(sim.q)[1]  # the sensor's true pose
     on_tool = -sim.force + s.tool_weight * g_dir
     sensor = ForceSensorModel(noise_std=s.force_noise, bias=tuple(s.force_bias),
                               seed=s.seed).measure(np.einsum("nji,nj->ni", R_true, on_tool))

@@ -186,6 +186,37 @@ class LaboratoryArm(Robot):
                          [sb, -cb, 0.0],
                          [-s1 * cb, -s1 * sb, -c1]])
 
+    def tip_poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`forward_kinematics` (C.1)-(C.3) and :meth:`end_effector_rotation`
+        (table C.1) of every sample at once.
+
+        Parameters
+        ----------
+        q : array, shape (n, 2)
+            Link positions, rad.
+
+        Returns
+        -------
+        position : array, shape (n, 3)
+            m, base frame.
+        rotation : array, shape (n, 3, 3)
+        """
+        q = np.asarray(q, dtype=float).reshape(-1, 2)
+        q1, q2 = q[:, 0], q[:, 1]
+        c1, s1, c2, s2 = np.cos(q1), np.sin(q1), np.cos(q2), np.sin(q2)
+        n = q.shape[0]
+        pos, rot = np.empty((n, 3)), np.zeros((n, 3, 3))
+        a, b, l = self.a, self.b, self.l
+        m = a * s2 + b * c2
+        pos[:, 0] = m * c1 - l * s1  # (C.1)
+        pos[:, 1] = -b * s2 + a * c2  # (C.2)
+        pos[:, 2] = -m * s1 - l * c1  # (C.3)
+        cb, sb = np.cos(self.beta - q2), np.sin(self.beta - q2)
+        rot[:, 0, 0], rot[:, 0, 1], rot[:, 0, 2] = c1 * cb, c1 * sb, -s1
+        rot[:, 1, 0], rot[:, 1, 1] = sb, -cb
+        rot[:, 2, 0], rot[:, 2, 1], rot[:, 2, 2] = -s1 * cb, -s1 * sb, -c1
+        return pos, rot
+
     def inverse_kinematics(self, x: np.ndarray, branch: int = 1,
                            tol: float = IK_TOLERANCE) -> np.ndarray:
         """Closed-form inverse kinematics (C.4)-(C.9).

@@ -153,6 +153,30 @@ class Robot(ABC):
     def end_effector_rotation(self, q: np.ndarray) -> np.ndarray:
         """Orientation of the last DH frame in the base frame, shape (3, 3)."""
 
+    def tip_poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Tip positions and end-effector rotations of a whole joint trajectory.
+
+        This default evaluates :meth:`forward_kinematics` and
+        :meth:`end_effector_rotation` sample by sample; the thesis's arms
+        override it with their closed forms on arrays (same values).
+
+        Parameters
+        ----------
+        q : array, shape (n, 2)
+            Link positions, rad.
+
+        Returns
+        -------
+        position : array, shape (n, 3)
+            m, base frame.
+        rotation : array, shape (n, 3, 3)
+            End-effector frame in the base frame.
+        """
+        q = np.asarray(q, dtype=float)
+        pos = np.array([self.forward_kinematics(qk) for qk in q]).reshape(-1, 3)
+        rot = np.array([self.end_effector_rotation(qk) for qk in q]).reshape(-1, 3, 3)
+        return pos, rot
+
     @abstractmethod
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Link inertia matrix ``M(q)``, shape (2, 2), kg m^2 (symmetric, p.d.)."""

@@ -184,6 +184,35 @@ class SimulationArm(Robot):
         """Rotation of frame 2 in the base frame, the upper-left block of (B.2), (3, 3)."""
         return self.link_transform(q)[:3, :3]
 
+    def tip_poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`forward_kinematics` (B.3)-(B.5) and :meth:`end_effector_rotation`
+        (B.2) of every sample at once.
+
+        Parameters
+        ----------
+        q : array, shape (n, 2)
+            Link positions, rad.
+
+        Returns
+        -------
+        position : array, shape (n, 3)
+            m, base frame.
+        rotation : array, shape (n, 3, 3)
+        """
+        q = np.asarray(q, dtype=float).reshape(-1, 2)
+        q1, q2 = q[:, 0], q[:, 1]
+        c1, s1, c2, s2 = np.cos(q1), np.sin(q1), np.cos(q2), np.sin(q2)
+        n = q.shape[0]
+        pos, rot = np.empty((n, 3)), np.zeros((n, 3, 3))
+        L, l = self.L, self.l
+        pos[:, 0] = L * c1 * c2 - l * s1  # (B.3)
+        pos[:, 1] = L * s1 * c2 + l * c1  # (B.4)
+        pos[:, 2] = -L * s2  # (B.5)
+        rot[:, 0, 0], rot[:, 0, 1], rot[:, 0, 2] = c1 * c2, -c1 * s2, -s1  # (B.2)
+        rot[:, 1, 0], rot[:, 1, 1], rot[:, 1, 2] = s1 * c2, -s1 * s2, c1
+        rot[:, 2, 0], rot[:, 2, 1] = -s2, -c2
+        return pos, rot
+
     def inverse_kinematics(self, x: np.ndarray, branch: int = 1,
                            tol: float = IK_TOLERANCE) -> np.ndarray:
         """Closed-form inverse kinematics (B.6)-(B.10).
