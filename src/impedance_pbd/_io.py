@@ -58,6 +58,9 @@ def to_jsonable(obj: Any) -> Any:
     if isinstance(obj, list | tuple):
         return [to_jsonable(v) for v in obj]
     if isinstance(obj, np.ndarray):
+        kind = obj.dtype.kind
+        if kind in "biu" or (kind == "f" and bool(np.isfinite(obj).all())):
+            return obj.tolist()  # nested lists of Python bool/int/float: JSON types already
         return to_jsonable(obj.tolist())
     if isinstance(obj, np.bool_):
         return bool(obj)
