@@ -11,6 +11,7 @@ Usage::
 
     python benchmarks/bench_estimator.py            # everything (about a minute)
     python benchmarks/bench_estimator.py --quick    # shorter throughput run, no hour log
+    python benchmarks/bench_estimator.py --json PATH  # also write the figures as JSON
 
 Targets (issue): >= 500,000 samples/s on one core; < 500 MB peak for the hour log.
 """
@@ -132,6 +133,7 @@ def _child(mode: str, arg: str) -> dict:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--json", metavar="PATH", help="write the figures as one JSON object")
     ap.add_argument("--child", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child:
@@ -139,24 +141,41 @@ def main() -> None:
         res = hour_stream() if mode == "stream" else hour_whole(int(arg))
         print(json.dumps(res))
         return
+    out = _report(args.quick)
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(out, fh, indent=2, sort_keys=True)
+            fh.write("\n")
+
+
+def _report(quick: bool) -> dict:
+    """Print the figures and return them (rates in samples/s, times in s, memory in MB)."""
     print("impedance-pbd recursive estimator benchmark (one core)")
     print(f"  python {sys.version.split()[0]}, numpy {np.__version__}")
-    seconds = 60.0 if args.quick else 300.0
+    seconds = 60.0 if quick else 300.0
+    out: dict = {"benchmark": "estimator", "python": sys.version.split()[0],
+                 "numpy": np.__version__, "throughput_data_s": seconds}
     print(f"throughput on {seconds:.0f} s of 1 kHz data (best of 3):")
-    for name, rate in throughput(seconds).items():
+    out["samples_per_s"] = throughput(seconds)
+    for name, rate in out["samples_per_s"].items():
         print(f"  {name:38s} {rate:12,.0f} samples/s")
-    if args.quick:
-        return
+    if quick:
+        return out
     print("one-hour 1 kHz log (3.6e6 samples), separate processes, peak RSS of the process:")
     s = _child("stream", "0")
+    s["samples_per_s"] = s["samples"] / s["wall_s"]
+    out["hour_streamed"] = s
     print(f"  streamed in 60 s chunks, decimation 1000: {s['wall_s']:.2f} s, "
           f"{s['samples'] / s['wall_s']:,.0f} samples/s, estimator state {s['state_MB']:.1f} MB, "
           f"peak RSS {s['peak_rss_MB']:.0f} MB, {s['discontinuities']} discontinuities")
     for dec in (100, 10):
         w = _child("whole", str(dec))
+        w["samples_per_s"] = w["samples"] / w["wall_s"]
+        out[f"hour_whole_decimation_{dec}"] = w
         print(f"  whole arrays, decimation {dec:4d}:          {w['wall_s']:.2f} s, "
               f"{w['samples'] / w['wall_s']:,.0f} samples/s, peak RSS {w['peak_rss_MB']:.0f} MB, "
               f"{w['kept_rows']} rows kept")
+    return out
 
 
 if __name__ == "__main__":

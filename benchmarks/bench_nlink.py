@@ -48,31 +48,32 @@ def press(timing: str, duration: float, engine: str):
     return r, time.process_time() - c0
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--duration", type=float, default=5.0,
-                    help="simulated seconds (compiled; Pinocchio-in-the-loop runs a fifth)")
-    ap.add_argument("--repeat", type=int, default=3, help="runs per case (best is kept)")
-    ap.add_argument("--json", metavar="PATH", help="write the figures as one JSON object")
-    args = ap.parse_args()
-    t0 = time.perf_counter()
-    import pinocchio
+def panda_cases(duration: float, repeat: int) -> dict:
+    """The Panda press on both engines and both timings, printed and returned.
 
-    from impedance_pbd.robots import panda
+    Parameters
+    ----------
+    duration : float
+        Simulated seconds of the compiled runs, s (Pinocchio in the loop runs a
+        fifth of it, at least 0.2 s).
+    repeat : int
+        Runs per case; the fastest (wall) run and the least CPU time are kept.
 
-    panda()
-    load = time.perf_counter() - t0
-    out = {"benchmark": "nlink-panda-press", "duration_s": args.duration, "dt_s": 1e-3,
-           "pinocchio": pinocchio.__version__, "model_load_s": round(load, 3), "cases": {}}
+    Returns
+    -------
+    dict
+        ``{"cases": {"<engine>-<timing>": {...}}, "speedup_sampled": float,
+        "compile_or_cache_load_s": float}``; times in s, forces in N.
+    """
+    out: dict = {"cases": {}}
     t0 = time.perf_counter()
     press("sampled", 0.002, "compiled")  # compile (or load the numba cache)
     out["compile_or_cache_load_s"] = round(time.perf_counter() - t0, 3)
-    for engine, duration in (("compiled", args.duration),
-                             ("pinocchio", max(0.2, args.duration / 5))):
+    for engine, span_s in (("compiled", duration), ("pinocchio", max(0.2, duration / 5))):
         for timing in ("sampled", "continuous"):
             best, cpu = None, None
-            for _ in range(max(1, args.repeat)):
-                r, c = press(timing, duration, engine)
+            for _ in range(max(1, repeat)):
+                r, c = press(timing, span_s, engine)
                 best = r if best is None or r.wall_time < best.wall_time else best
                 cpu = c if cpu is None else min(cpu, c)
             span = float(best.t[-1])
@@ -91,6 +92,26 @@ def main() -> None:
                   f"{best.f_n[-1]:.4f} N")
     out["speedup_sampled"] = round(out["cases"]["compiled-sampled"]["real_time_factor"]
                                    / out["cases"]["pinocchio-sampled"]["real_time_factor"], 1)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--duration", type=float, default=5.0,
+                    help="simulated seconds (compiled; Pinocchio-in-the-loop runs a fifth)")
+    ap.add_argument("--repeat", type=int, default=3, help="runs per case (best is kept)")
+    ap.add_argument("--json", metavar="PATH", help="write the figures as one JSON object")
+    args = ap.parse_args()
+    t0 = time.perf_counter()
+    import pinocchio
+
+    from impedance_pbd.robots import panda
+
+    panda()
+    load = time.perf_counter() - t0
+    out = {"benchmark": "nlink-panda-press", "duration_s": args.duration, "dt_s": 1e-3,
+           "pinocchio": pinocchio.__version__, "model_load_s": round(load, 3)}
+    out.update(panda_cases(args.duration, args.repeat))
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:
             json.dump(out, fh, indent=2, sort_keys=True)

@@ -3,12 +3,13 @@
 Simulated surfaces (the cases of tests/test_contact_models.py: 0.05 N force and
 10 um position noise), identified with ``identify(..., contact_models=True)``.
 
-    python benchmarks/contact_models_figure.py [--out docs/contact_models.png]
+    python benchmarks/contact_models_figure.py [--out docs/contact_models.png] [--json PATH]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -26,7 +27,9 @@ from impedance_pbd.perception import fit_contact_models  # noqa: E402
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default=str(ROOT / "docs" / "contact_models.png"))
+    ap.add_argument("--json", metavar="PATH", help="write the figures as one JSON object")
     args = ap.parse_args()
+    rows = []
     cases = [("kelvin-voigt", 1.0), ("hunt-crossley", 1.2), ("hunt-crossley", 1.5),
              ("hunt-crossley", 1.75), ("hunt-crossley", 2.0)]
     print(f"{'data':18s} {'k true':>10s} {'HC k':>10s} {'err':>6s} {'HC n [95 %]':>22s} "
@@ -39,6 +42,13 @@ def main() -> None:
         cm = seg.quality["contact_model"]
         hc, kv = cm["hunt_crossley"], cm["kelvin_voigt"]
         half = 1.96 * hc["exponent_stderr"]
+        rows.append({"data": model, "exponent_true": e, "k_true": float(sc.stiffness),
+                     "hc_k": float(hc["k"]), "hc_k_error": float(hc["k"] / sc.stiffness - 1),
+                     "hc_exponent": float(hc["exponent"]),
+                     "hc_exponent_interval_95": [float(hc["exponent"] - half),
+                                                 float(hc["exponent"] + half)],
+                     "kv_k": float(kv["k"]), "delta_bic_kv_minus_hc": float(cm["delta_bic"]),
+                     "preferred": cm["preferred"]})
         print(f"{model + ' ' + str(e):18s} {sc.stiffness:10.4g} {hc['k']:10.4g} "
               f"{100 * (hc['k'] / sc.stiffness - 1):+5.1f}% {hc['exponent']:7.4f} "
               f"[{hc['exponent'] - half:.4f}, {hc['exponent'] + half:.4f}] {kv['k']:8.4g} "
@@ -70,6 +80,11 @@ def main() -> None:
         axs[1, col].legend(fontsize=7, markerscale=8)
     fig.savefig(args.out, dpi=110)
     print(f"wrote {args.out}")
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump({"benchmark": "contact-models", "cases": rows}, fh, indent=2,
+                      sort_keys=True)
+            fh.write("\n")
 
 
 if __name__ == "__main__":

@@ -5,12 +5,13 @@ tests/test_friction.py) and the project simulator's (wipe-laboratory, mu = 0.2).
 Prints, per case, the true and estimated mu (95 % interval), b_t, and k_E / the
 normal angle from the linear fit and with the friction removed.
 
-    python benchmarks/friction_figure.py [--out docs/friction_identification.png]
+    python benchmarks/friction_figure.py [--out docs/friction_identification.png] [--json PATH]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import sys
 from pathlib import Path
@@ -42,7 +43,9 @@ def _angle(a, b) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default=str(ROOT / "docs" / "friction_identification.png"))
+    ap.add_argument("--json", metavar="PATH", help="write the figures as one JSON object")
     args = ap.parse_args()
+    fig_out: dict = {"benchmark": "friction", "cases": {}, "replay": {}}
     rows = []
     tracks = {}
     for name, spec in FRICTION_CASES.items():
@@ -63,6 +66,12 @@ def main() -> None:
     for label, mu, seg, k_true, n_true, lg in rows:
         q = seg.quality["friction"]
         lo, hi = q["mu_interval"]
+        fig_out["cases"][label] = {
+            "mu_true": float(mu), "mu": float(q["mu"]), "mu_interval_95": [float(lo), float(hi)],
+            "b_t": float(q["b_t"]), "k_E_linear": float(seg.environment_stiffness),
+            "k_E_friction": float(q["environment_stiffness"]), "k_E_true": float(k_true),
+            "normal_angle_linear_deg": _angle(seg.normal, n_true),
+            "normal_angle_friction_deg": _angle(q["normal"], n_true)}
         print(f"{label:32s} {mu:5.2f} {q['mu']:8.4f} [{lo:.4f}, {hi:.4f}] {q['b_t']:8.3f} "
               f"{seg.environment_stiffness:8.1f} {q['environment_stiffness']:8.1f} "
               f"{k_true:8.0f} {_angle(seg.normal, n_true):5.2f}° "
@@ -116,6 +125,12 @@ def main() -> None:
     r = friction_compensation_effect(task, log)
     for key in ("uncompensated", "compensated"):
         pe, fe = r[key]["position_error"], r[key]["force_error"]
+        fig_out["replay"][key] = {
+            "tangential_error_max_m": float(pe["max"]), "tangential_error_rms_m": float(pe["rms"]),
+            "tangential_error_steady_m": float(pe["steady"]),
+            "normal_force_error_rms_N": float(fe["rms"]),
+            "normal_force_error_steady_N": float(fe["steady"]),
+            "contact_losses": int(r[key]["contact_losses"])}
         print(f"replay {key:14s}: tangential error max {pe['max'] * 1e3:.2f} mm, rms "
               f"{pe['rms'] * 1e3:.2f} mm, steady {pe['steady'] * 1e3:.2f} mm; normal force "
               f"error rms {fe['rms']:.2f} N, steady {fe['steady']:.2f} N, "
@@ -146,6 +161,11 @@ def main() -> None:
     out2 = str(Path(args.out).with_name("friction_compensation.png"))
     fig.savefig(out2, dpi=110)
     print(f"wrote {out2}")
+    if args.json:
+        fig_out["mu_identified_wipe_laboratory"] = float(r["mu"])
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(fig_out, fh, indent=2, sort_keys=True)
+            fh.write("\n")
 
 
 if __name__ == "__main__":

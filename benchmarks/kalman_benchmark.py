@@ -10,11 +10,13 @@ library default), ``identify`` after the 50 Hz prefilter (the CLI's default)
 and ``identify(..., velocity="kalman")``.
 
     python benchmarks/kalman_benchmark.py [--seeds 12] [--out docs/kalman_velocity.png]
+        [--json PATH]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 import numpy as np
@@ -82,12 +84,37 @@ def run(seeds: int) -> tuple[dict, dict]:
     return table, raw
 
 
+def _figures(seeds: int, table: dict, raw: dict) -> dict:
+    """The printed figures as one JSON-ready object (B in N s/m, M in kg, quanta in m)."""
+    out: dict = {"benchmark": "kalman-velocity", "seeds": seeds, "truth": TRUTH,
+                 "force_noise_N": FORCE_NOISE, "quanta": {}}
+    for quantum in QUANTA:
+        row = {}
+        for m in METHODS:
+            e = raw[quantum][m]
+            row[m] = {"B_rms": float(table[quantum][m][0]), "M_rms": float(table[quantum][m][1]),
+                      "B_bias": float(e[:, 0].mean()), "M_bias": float(e[:, 1].mean()),
+                      "B_std": float(e[:, 0].std(ddof=1)) if seeds > 1 else None,
+                      "M_std": float(e[:, 1].std(ddof=1)) if seeds > 1 else None}
+        dd = np.abs(raw[quantum]["kalman"][:, 0]) - np.abs(raw[quantum][METHODS[1]][:, 0])
+        row["paired_abs_B_error_kalman_minus_prefiltered"] = {
+            "mean": float(dd.mean()),
+            "stderr": float(dd.std(ddof=1) / np.sqrt(dd.size)) if seeds > 1 else None}
+        out["quanta"][f"{quantum:g}"] = row
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=12)
     ap.add_argument("--out", default=str(ROOT / "docs" / "kalman_velocity.png"))
+    ap.add_argument("--json", metavar="PATH", help="write the figures as one JSON object")
     args = ap.parse_args()
     table, raw = run(args.seeds)
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(_figures(args.seeds, table, raw), fh, indent=2, sort_keys=True)
+            fh.write("\n")
     print(f"RMS error over {args.seeds} seeds (B = {TRUTH['B']} N s/m, M = {TRUTH['M']} kg)")
     for quantum, row in table.items():
         print(f"quantum {quantum * 1e3:.2f} mm: " + "; ".join(

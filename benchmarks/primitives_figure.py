@@ -7,12 +7,13 @@ nominal replay, with the constrained setpoints re-solved for the moved posture
 position error and normal force error, RMS over the contact and in the steady
 window).
 
-    python benchmarks/primitives_figure.py [--out docs/primitives_generalise.png]
+    python benchmarks/primitives_figure.py [--out docs/primitives_generalise.png] [--json PATH]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 from dataclasses import replace
 from pathlib import Path
 
@@ -25,9 +26,13 @@ from impedance_pbd.pipeline._primitives import generalised_replay
 ROOT = Path(__file__).resolve().parents[1]
 
 
+STARTS = ((0.05, 0, 0), (-0.05, 0, 0), (0, 0, 0.05), (0.03, 0, 0.04))  # offsets, m
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--out", default=str(ROOT / "docs" / "primitives_generalise.png"))
+    ap.add_argument("--json", metavar="PATH", help="write the figures as one JSON object")
     args = ap.parse_args()
     # the nominal surface only (the criterion compares nominal replays)
     task = replace(load_task("wipe-laboratory"), perturbation=())
@@ -36,6 +41,13 @@ def main() -> None:
     nom = replay_task(task, plan, log)[0][0]
     e0 = nom.evaluation
     p0, f0 = e0.position_error, e0.force_error
+    keys = ("tangential_steady", "tangential_rms", "force_steady", "force_rms")
+    fig_out: dict = {"benchmark": "primitives-generalise",
+                     "starts_offset_m": [list(off) for off in STARTS],
+                     "nominal": {"tangential_steady_m": float(p0.steady),
+                                 "tangential_rms_m": float(p0.rms),
+                                 "force_steady_N": float(f0.steady), "force_rms_N": float(f0.rms)},
+                     "relative_to_nominal": {}}
     print(f"nominal: tangential steady {p0.steady * 1e3:.3f} mm, rms {p0.rms * 1e3:.3f} mm; "
           f"force steady {f0.steady:.3f} N, rms {f0.rms:.3f} N")
 
@@ -44,16 +56,16 @@ def main() -> None:
         return (pe.steady / p0.steady - 1, pe.rms / p0.rms - 1, fe.steady / f0.steady - 1,
                 fe.rms / f0.rms - 1, ev.contact_losses)
 
-    starts = ((0.05, 0, 0), (-0.05, 0, 0), (0, 0, 0.05), (0.03, 0, 0.04))
     shown = {}
     for repose in (True, False):
         how = "re-solved for the posture" if repose else "translated only"
+        table = fig_out["relative_to_nominal"]["resolved" if repose else "translated"] = {}
         print("| surface moved along x | tangential steady / RMS | normal force steady / RMS "
               f"| contact losses |   ({how})")
         for sx in (-0.03, -0.02, 0.0, 0.02, 0.03):
             shift = np.array([sx, 0.0, 0.0])
             rows = []
-            for off in starts:
+            for off in STARTS:
                 r = generalised_replay(task, log, plan.setpoint[0] + shift + np.array(off),
                                        shift, repose=repose)
                 rows.append(rel(r["replays"][0].evaluation))
@@ -62,8 +74,13 @@ def main() -> None:
             a = np.array(rows)
             rng = [f"{lo:+.1%} … {hi:+.1%}".replace("%", " %") for lo, hi in
                    zip(a[:, :4].min(0), a[:, :4].max(0), strict=True)]
-            loss = ", ".join(f"{int(v)} from {off}" for v, off in zip(a[:, 4], starts,
+            loss = ", ".join(f"{int(v)} from {off}" for v, off in zip(a[:, 4], STARTS,
                                                                       strict=True) if v)
+            table[f"{sx:+.2f}"] = {
+                "surface_shift_x_m": sx,
+                **{k: [float(lo), float(hi)] for k, lo, hi in
+                   zip(keys, a[:, :4].min(0), a[:, :4].max(0), strict=True)},
+                "contact_losses": [int(v) for v in a[:, 4]]}
             print(f"| {sx * 1e2:+.0f} cm | {rng[0]} / {rng[1]} | {rng[2]} / {rng[3]} | "
                   f"{loss or 0} |")
     r, raw = shown[True], shown[False]
@@ -98,6 +115,10 @@ def main() -> None:
     ax["force"].legend(fontsize=7)
     fig.savefig(args.out, dpi=110)
     print(f"wrote {args.out}")
+    if args.json:
+        with open(args.json, "w", encoding="utf-8") as fh:
+            json.dump(fig_out, fh, indent=2, sort_keys=True)
+            fh.write("\n")
 
 
 if __name__ == "__main__":
