@@ -109,3 +109,32 @@ def test_default_unchanged_and_option_checked():
             np.testing.assert_equal(sa[k], sb[k])
     with pytest.raises(InputError, match="velocity"):
         identify(log, prm, velocity="spline")
+
+
+@pytest.mark.filterwarnings("ignore:Degrees of freedom:RuntimeWarning",
+                            "ignore:invalid value:RuntimeWarning")
+def test_benchmark_writes_its_figures_as_json(tmp_path, monkeypatch, capsys):
+    """``kalman_benchmark.py --json PATH`` (issue 11): one JSON object of numbers."""
+    import json
+
+    path = tmp_path / "kalman.json"
+    monkeypatch.setattr(sys, "argv", ["kalman_benchmark.py", "--seeds", "1", "--out",
+                                      str(tmp_path / "k.png"), "--json", str(path)])
+    kb.main()
+    out = json.loads(path.read_text("utf-8"))
+    assert out["seeds"] == 1 and out["truth"] == kb.TRUTH
+    assert set(out["quanta"]) == {f"{q:g}" for q in kb.QUANTA}
+    for row in out["quanta"].values():
+        for m in kb.METHODS:
+            r = row[m]
+            # one seed: the RMS error is the magnitude of the one error
+            assert r["B_rms"] == pytest.approx(abs(r["B_bias"]), rel=1e-12)
+            assert r["M_rms"] == pytest.approx(abs(r["M_bias"]), rel=1e-12)
+            assert r["B_std"] is None and r["M_std"] is None
+        # the Kalman estimates within 1 % of B and 5 % of M of the known model (3.5)
+        assert row["kalman"]["B_rms"] < 0.01 * kb.TRUTH["B"]
+        assert row["kalman"]["M_rms"] < 0.05 * kb.TRUTH["M"]
+        d = row["paired_abs_B_error_kalman_minus_prefiltered"]["mean"]
+        assert d == pytest.approx(row["kalman"]["B_rms"]
+                                  - row["tustin + 50 Hz prefilter"]["B_rms"], abs=1e-12)
+    assert "RMS error over 1 seeds" in capsys.readouterr().out

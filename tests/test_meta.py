@@ -110,3 +110,27 @@ def test_annotation_check_can_fail(monkeypatch):
     found = dict(_public_callables("thesis"))
     assert _unannotated(found["untyped"]) == ["x", "args", "kw", "return"]
     assert _unannotated(found["Untyped.method"]) == ["return"]
+
+
+def _defines_json_option(source: str) -> bool:
+    """True when the script's argparse parser has a ``--json`` option (issue 11)."""
+    import ast
+
+    for node in ast.walk(ast.parse(source)):
+        if (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
+                and node.func.attr == "add_argument" and node.args
+                and isinstance(node.args[0], ast.Constant) and node.args[0].value == "--json"):
+            return True
+    return False
+
+
+def test_every_benchmark_script_takes_json():
+    from pathlib import Path
+
+    scripts = sorted((Path(__file__).resolve().parents[1] / "benchmarks").glob("*.py"))
+    assert len(scripts) >= 12
+    missing = [p.name for p in scripts if not _defines_json_option(p.read_text("utf-8"))]
+    assert not missing, f"benchmarks without --json PATH: {missing}"
+    # the check itself can fail
+    assert not _defines_json_option("import argparse\nargparse.ArgumentParser()"
+                                    ".add_argument('--out')\n")
