@@ -359,6 +359,11 @@ def _thin_lines(fig) -> list:
     return saved
 
 
+#: PNG encoding: zlib level 1 instead of Pillow's 6 (measured on the demo's 10 figures:
+#: 1.1 instead of 1.8 s of CPU to draw and encode them, 880 instead of 805 kB)
+_PNG = {"compress_level": 1}
+
+
 def _print_png_once(fig, buf) -> None:
     """``fig.savefig(buf, format="png")`` for a figure with fixed margins, drawn once.
 
@@ -372,7 +377,7 @@ def _print_png_once(fig, buf) -> None:
 
     old = fig.canvas
     try:
-        FigureCanvasAgg(fig).print_png(buf, metadata={"Software": None})
+        FigureCanvasAgg(fig).print_png(buf, metadata={"Software": None}, pil_kwargs=_PNG)
     finally:
         fig.set_canvas(old)
 
@@ -416,7 +421,8 @@ def figure_to_png(fig: Figure, path: str | os.PathLike | None = None) -> Path | 
                     and fig.dpi == matplotlib.rcParams["savefig.dpi"]:
                 _print_png_once(fig, buf)
             else:
-                fig.savefig(buf, format="png", metadata={"Software": None}, **tight)
+                fig.savefig(buf, format="png", metadata={"Software": None}, pil_kwargs=_PNG,
+                            **tight)
         finally:
             for line, xd, yd in saved:
                 line.set_data(xd, yd)
