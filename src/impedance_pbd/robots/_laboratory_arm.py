@@ -10,7 +10,7 @@ import numpy as np
 from impedance_pbd.defaults import IK_TOLERANCE
 from impedance_pbd.errors import InputError
 from impedance_pbd.robots._kernels import LAB_ARM, LAB_ARM_LAYOUT, LAB_ARM_MASS
-from impedance_pbd.robots._robot import Robot, as_vector, check_branch
+from impedance_pbd.robots._robot import Robot, as_vector, check_branch, joint_trajectory_terms
 
 __all__ = ["LaboratoryArm"]
 
@@ -187,25 +187,8 @@ class LaboratoryArm(Robot):
                          [-s1 * cb, -s1 * sb, -c1]])
 
     def tip_poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`forward_kinematics` (C.1)-(C.3) and :meth:`end_effector_rotation`
-        (table C.1) of every sample at once.
-
-        Parameters
-        ----------
-        q : array, shape (n, 2)
-            Link positions, rad.
-
-        Returns
-        -------
-        position : array, shape (n, 3)
-            m, base frame.
-        rotation : array, shape (n, 3, 3)
-        """
-        q = np.asarray(q, dtype=float).reshape(-1, 2)
-        q1, q2 = q[:, 0], q[:, 1]
-        c1, s1, c2, s2 = np.cos(q1), np.sin(q1), np.cos(q2), np.sin(q2)
-        n = q.shape[0]
-        pos, rot = np.empty((n, 3)), np.zeros((n, 3, 3))
+        """:meth:`Robot.tip_poses` by the closed forms (C.1)-(C.3) and table C.1 on arrays."""
+        q2, c1, s1, c2, s2, pos, rot = joint_trajectory_terms(q)
         a, b, l = self.a, self.b, self.l
         m = a * s2 + b * c2
         pos[:, 0] = m * c1 - l * s1  # (C.1)

@@ -13,6 +13,27 @@ from impedance_pbd.errors import InputError
 __all__ = ["Robot"]
 
 
+def joint_trajectory_terms(q: np.ndarray) -> tuple[np.ndarray, ...]:
+    """What the 2-joint closed forms on arrays start from (``Robot.tip_poses``).
+
+    Parameters
+    ----------
+    q : array, shape (n, 2)
+        Link positions, rad.
+
+    Returns
+    -------
+    tuple
+        ``q2, c1, s1, c2, s2`` (each shape (n,)) and empty ``position`` (n, 3)
+        and zero ``rotation`` (n, 3, 3) arrays to fill.
+    """
+    q = np.asarray(q, dtype=float).reshape(-1, 2)
+    q1, q2 = q[:, 0], q[:, 1]
+    n = q.shape[0]
+    return (q2, np.cos(q1), np.sin(q1), np.cos(q2), np.sin(q2), np.empty((n, 3)),
+            np.zeros((n, 3, 3)))
+
+
 def as_vector(value, size: int, name: str) -> np.ndarray:
     """Return ``value`` as a finite float64 vector of shape ``(size,)``.
 

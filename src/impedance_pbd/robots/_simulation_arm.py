@@ -10,7 +10,7 @@ import numpy as np
 from impedance_pbd.defaults import IK_TOLERANCE
 from impedance_pbd.errors import InputError
 from impedance_pbd.robots._kernels import SIM_ARM, SIM_ARM_LAYOUT
-from impedance_pbd.robots._robot import Robot, as_vector, check_branch
+from impedance_pbd.robots._robot import Robot, as_vector, check_branch, joint_trajectory_terms
 
 __all__ = ["SimulationArm"]
 
@@ -185,25 +185,8 @@ class SimulationArm(Robot):
         return self.link_transform(q)[:3, :3]
 
     def tip_poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """:meth:`forward_kinematics` (B.3)-(B.5) and :meth:`end_effector_rotation`
-        (B.2) of every sample at once.
-
-        Parameters
-        ----------
-        q : array, shape (n, 2)
-            Link positions, rad.
-
-        Returns
-        -------
-        position : array, shape (n, 3)
-            m, base frame.
-        rotation : array, shape (n, 3, 3)
-        """
-        q = np.asarray(q, dtype=float).reshape(-1, 2)
-        q1, q2 = q[:, 0], q[:, 1]
-        c1, s1, c2, s2 = np.cos(q1), np.sin(q1), np.cos(q2), np.sin(q2)
-        n = q.shape[0]
-        pos, rot = np.empty((n, 3)), np.zeros((n, 3, 3))
+        """:meth:`Robot.tip_poses` by the closed forms (B.2)-(B.5) on arrays."""
+        q2, c1, s1, c2, s2, pos, rot = joint_trajectory_terms(q)
         L, l = self.L, self.l
         pos[:, 0] = L * c1 * c2 - l * s1  # (B.3)
         pos[:, 1] = L * s1 * c2 + l * c1  # (B.4)
