@@ -23,8 +23,8 @@ Per sample ``k`` (``d`` identified components, ``n = 1 + 3d``):
 8. detection (model mismatch or force threshold), reset of ``R, Q, F``.
 
 Each step is a small function inlined (``inline="always"``) into the loop
-:func:`_samples`; the configuration crosses in a vector indexed by the
-``C_*`` constants, the scalar state in one record of the structured dtype
+:func:`_samples`; the configuration crosses in one record of the
+structured dtype :data:`CONFIG`, the scalar state in one record of the structured dtype
 :data:`STATE` (read and written by field name, ``st.ucum``), the last two
 samples in the named tuple :data:`History`, and the rest in three more named
 tuples (:data:`_Ring`, :data:`_Out`, :data:`_Work`).  The loop is compiled
@@ -42,12 +42,21 @@ from numba import njit
 
 from impedance_pbd.perception._vsf import vsf_coefficients
 
-# --- indices into the configuration vector -----------------------------------
-C_KV, C_BV, C_XH, C_TH, C_A, C_U, C_TS = 0, 1, 2, 3, 4, 5, 6
-C_FTH, C_FLOOR, C_NSIG, C_WARM = 7, 8, 9, 10
-C_EPS, C_SFLOOR, C_DAMP, C_RCOND, C_MARGIN, C_DET, C_W = 11, 12, 13, 14, 15, 16, 17
-C_SREL, C_FMIN = 18, 19
-N_CFG = 20
+# --- the estimator's configuration: one record, its fields named once -----------
+CONFIG = np.dtype([
+    # virtual soft finger K_v (N/m), B_v (N s/m) (3.6); forgetting half-lives X_H (m),
+    # T_H (s) (3.32); confidence A (3.28); referential distance U (3.36); sample time (s)
+    ("kv", np.float64), ("bv", np.float64), ("xh", np.float64), ("th", np.float64),
+    ("a", np.float64), ("u", np.float64), ("ts", np.float64),
+    # threshold detector: force threshold (N), fixed noise floor (N; < 0: estimated),
+    # its sigmas and warm-up samples, least floor (N)
+    ("fth", np.float64), ("floor", np.float64), ("nsig", np.float64), ("warm", np.float64),
+    ("fmin", np.float64),
+    # reset eps (3.40), residual floors (absolute N^2, relative), damped least squares,
+    # rcond, post-reset margin, detector (DET_*), kappa ring length W (samples)
+    ("eps", np.float64), ("sfloor", np.float64), ("srel", np.float64), ("damp", np.float64),
+    ("rcond", np.float64), ("margin", np.float64), ("det", np.float64), ("w", np.float64),
+])
 
 # --- the estimator's scalar state: one record, its fields named once ------------
 STATE = np.dtype([
@@ -575,7 +584,7 @@ def run_estimator(
     ring = _Ring(ring_u, ring_t, ring_theta, ring_g, ring_ls)
     out = _Out(out_k, out_t, out_theta, out_sigma, out_e, out_du, out_speed, out_phi,
                out_phihat, out_kappa, out_contact, out_pos)
-    return _samples(t, pos, frc, axes, i_start, i_end, dec, cfg, state[0], hist, R, Q, F,
+    return _samples(t, pos, frc, axes, i_start, i_end, dec, cfg[0], state[0], hist, R, Q, F,
                     ring, out, o_start, ev, ev_cap, _work(axes.shape[0]))
 
 
@@ -586,28 +595,28 @@ def run_estimator(
 def _samples(t, pos, frc, axes, i_start, i_end, dec, cfg, st, hist, R, Q, F,
              ring, out, o_start, ev, ev_cap, w):  # pragma: no cover - compiled
     """The per-sample loop of :func:`run_estimator`, steps numbered as in the module docstring."""
-    K_v = cfg[C_KV]
-    ts = cfg[C_TS]
-    va, vb = vsf_coefficients(K_v, cfg[C_BV], ts)
-    du_max = ts / cfg[C_TH]
-    inv_xh = 1.0 / cfg[C_XH]
-    A = cfg[C_A]
-    detector = int(cfg[C_DET])
-    W = int(cfg[C_W])
+    K_v = cfg.kv
+    ts = cfg.ts
+    va, vb = vsf_coefficients(K_v, cfg.bv, ts)
+    du_max = ts / cfg.th
+    inv_xh = 1.0 / cfg.xh
+    A = cfg.a
+    detector = int(cfg.det)
+    W = int(cfg.w)
     c2 = 2.0 / ts
     c4 = 4.0 / (ts * ts)
-    damp = cfg[C_DAMP]
-    rcond = cfg[C_RCOND]
-    sfloor0 = cfg[C_SFLOOR]
-    srel = cfg[C_SREL]
-    U = cfg[C_U]
-    margin = cfg[C_MARGIN]
-    thr = cfg[C_FTH]
-    floor_fixed = cfg[C_FLOOR]
-    nsig = cfg[C_NSIG]
-    level_min = cfg[C_FMIN]
-    warm = cfg[C_WARM]
-    eps = cfg[C_EPS]
+    damp = cfg.damp
+    rcond = cfg.rcond
+    sfloor0 = cfg.sfloor
+    srel = cfg.srel
+    U = cfg.u
+    margin = cfg.margin
+    thr = cfg.fth
+    floor_fixed = cfg.floor
+    nsig = cfg.nsig
+    level_min = cfg.fmin
+    warm = cfg.warm
+    eps = cfg.eps
     p, f, phi, psi, Dsc, ones, L, Linv, G = w.p, w.f, w.phi, w.psi, w.Dsc, w.ones, w.L, w.Linv, w.G
     Y, Z, theta, sigma, S, Ls, Lsinv = w.Y, w.Z, w.theta, w.sigma, w.S, w.Ls, w.Lsinv
     dR, res, phihat = w.dR, w.res, w.phihat

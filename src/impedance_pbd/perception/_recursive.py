@@ -298,27 +298,27 @@ class RecursiveEstimator:
         n = p.n_regressors
         W = p.kappa_window_samples
         self._axes = np.array(p.axes, dtype=np.int64)
-        self._cfg = np.zeros(kn.N_CFG)
-        self._cfg[kn.C_KV] = p.K_v
-        self._cfg[kn.C_BV] = p.B_v
-        self._cfg[kn.C_XH] = p.X_H
-        self._cfg[kn.C_TH] = p.T_H
-        self._cfg[kn.C_A] = p.A
-        self._cfg[kn.C_U] = p.U
-        self._cfg[kn.C_TS] = p.sample_time
-        self._cfg[kn.C_FTH] = p.force_threshold
-        self._cfg[kn.C_FLOOR] = -1.0 if p.noise_floor is None else p.noise_floor
-        self._cfg[kn.C_NSIG] = p.noise_floor_sigmas
-        self._cfg[kn.C_WARM] = p.noise_floor_warmup
-        self._cfg[kn.C_EPS] = p.reset_eps
-        self._cfg[kn.C_SFLOOR] = p.residual_floor
-        self._cfg[kn.C_SREL] = p.residual_floor_relative
-        self._cfg[kn.C_DAMP] = p.damping
-        self._cfg[kn.C_RCOND] = p.rcond
-        self._cfg[kn.C_MARGIN] = p.reset_margin
-        self._cfg[kn.C_DET] = kn.DET_MODEL if p.detector == "model" else kn.DET_THRESHOLD
-        self._cfg[kn.C_W] = W
-        self._cfg[kn.C_FMIN] = p.noise_floor_fraction * p.force_threshold
+        self._cfg = np.zeros(1, dtype=kn.CONFIG)
+        self._cfg["kv"] = p.K_v
+        self._cfg["bv"] = p.B_v
+        self._cfg["xh"] = p.X_H
+        self._cfg["th"] = p.T_H
+        self._cfg["a"] = p.A
+        self._cfg["u"] = p.U
+        self._cfg["ts"] = p.sample_time
+        self._cfg["fth"] = p.force_threshold
+        self._cfg["floor"] = -1.0 if p.noise_floor is None else p.noise_floor
+        self._cfg["nsig"] = p.noise_floor_sigmas
+        self._cfg["warm"] = p.noise_floor_warmup
+        self._cfg["eps"] = p.reset_eps
+        self._cfg["sfloor"] = p.residual_floor
+        self._cfg["srel"] = p.residual_floor_relative
+        self._cfg["damp"] = p.damping
+        self._cfg["rcond"] = p.rcond
+        self._cfg["margin"] = p.reset_margin
+        self._cfg["det"] = kn.DET_MODEL if p.detector == "model" else kn.DET_THRESHOLD
+        self._cfg["w"] = W
+        self._cfg["fmin"] = p.noise_floor_fraction * p.force_threshold
         self._state = kn.initial_state()
         self._hist = kn.initial_history(d)
         self._R = np.zeros((n, n))
