@@ -27,7 +27,7 @@ Each step is a small function inlined (``inline="always"``) into the loop
 structured dtype :data:`CONFIG`, the scalar state in one record of the structured dtype
 :data:`STATE` (read and written by field name, ``st.ucum``), the last two
 samples in the named tuple :data:`History`, and the rest in three more named
-tuples (:data:`_Ring`, :data:`_Out`, :data:`_Work`).  The loop is compiled
+tuples (:data:`Ring`, :data:`Outputs`, :data:`_Work`).  The loop is compiled
 without reference counting (it allocates nothing), so the split costs no
 per-sample ``incref``/``decref`` of the arrays the steps take.
 """
@@ -522,9 +522,9 @@ def _threshold_events(st, nf, k, tk, thr, level, floor_fixed, warm, ev, n_ev):
 
 
 # Models of the last ``W`` samples (step 7): path ``u``, time, ``Theta``, ``G``, ``L_S^{-1}``.
-_Ring = namedtuple("_Ring", "u t theta g ls")
+Ring = namedtuple("Ring", "u t theta g ls")
 # Per-sample output arrays (rows ``o_start..``), the fields of ``RecursiveResult``.
-_Out = namedtuple("_Out", "k t theta sigma e du speed phi phihat kappa contact pos")
+Outputs = namedtuple("Outputs", "k t theta sigma e du speed phi phihat kappa contact pos")
 # Scratch of one sample: vectors, factors and the current estimate (``d`` axes, ``n = 1 + 3d``).
 _Work = namedtuple(
     "_Work", "p f phi psi Dsc ones L Linv G Y Z theta sigma S Ls Lsinv dR res phihat"
@@ -566,24 +566,20 @@ def _write_row(out, o, k, tk, theta, sigma, e, du, speed, phi, phihat, p, kappa,
 
 @njit(cache=True)
 def run_estimator(
-    t, pos, frc, axes, i_start, i_end, dec,
-    cfg, state, hist, R, Q, F,
-    ring_u, ring_t, ring_theta, ring_g, ring_ls,
-    out_k, out_t, out_theta, out_sigma, out_e, out_du, out_speed,
-    out_phi, out_phihat, out_kappa, out_contact, out_pos, o_start,
+    t, pos, frc, axes, i_start, i_end, dec, cfg, state, hist, R, Q, F, ring, out, o_start,
     ev, ev_cap,
 ):  # pragma: no cover - compiled; tested against the reference
     """Process samples ``i_start..i_end-1`` of the arrays; returns (i_next, o_next, n_events).
 
-    ``state`` is the one-element :data:`STATE` array (:func:`initial_state`),
-    ``hist`` the :data:`History` (:func:`initial_history`), both updated in place.
-    ``pos`` and ``frc`` are the full (n, 3) base-frame arrays; ``axes`` selects
-    the identified components.  Stops early (after a sample) when the event
-    buffer is nearly full.  Allocates the scratch and runs :func:`_samples`.
+    ``cfg`` is the one-element :data:`CONFIG` array, ``state`` the one-element
+    :data:`STATE` array (:func:`initial_state`), ``hist`` the :data:`History`
+    (:func:`initial_history`), ``ring`` the :data:`Ring` of the last ``W``
+    models and ``out`` the :data:`Outputs` rows from ``o_start`` on, all
+    updated in place.  ``pos`` and ``frc`` are the full (n, 3) base-frame
+    arrays; ``axes`` selects the identified components.  Stops early (after a
+    sample) when the event buffer is nearly full.  Allocates the scratch and
+    runs :func:`_samples`.
     """
-    ring = _Ring(ring_u, ring_t, ring_theta, ring_g, ring_ls)
-    out = _Out(out_k, out_t, out_theta, out_sigma, out_e, out_du, out_speed, out_phi,
-               out_phihat, out_kappa, out_contact, out_pos)
     return _samples(t, pos, frc, axes, i_start, i_end, dec, cfg[0], state[0], hist, R, Q, F,
                     ring, out, o_start, ev, ev_cap, _work(axes.shape[0]))
 

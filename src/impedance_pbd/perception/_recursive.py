@@ -407,14 +407,12 @@ class RecursiveEstimator:
         return tuple(new)
 
     def _call(self, t, pos, frc, i_start, i_end, dec, out, o_start):
-        (o_k, o_t, o_theta, o_sigma, o_e, o_du, o_speed, o_phi, o_phihat, o_kappa, o_contact,
-         o_pos) = out
+        ring = kn.Ring(self._ring_u, self._ring_t, self._ring_theta, self._ring_g,
+                       self._ring_ls)
         return kn.run_estimator(
-            t, pos, frc, self._axes, i_start, i_end, dec,
-            self._cfg, self._state, self._hist, self._R, self._Q, self._F,
-            self._ring_u, self._ring_t, self._ring_theta, self._ring_g, self._ring_ls,
-            o_k, o_t, o_theta, o_sigma, o_e, o_du, o_speed, o_phi, o_phihat, o_kappa,
-            o_contact, o_pos, o_start, self._ev, self._ev.shape[0],
+            t, pos, frc, self._axes, i_start, i_end, dec, self._cfg, self._state, self._hist,
+            self._R, self._Q, self._F, ring, kn.Outputs(*out), o_start, self._ev,
+            self._ev.shape[0],
         )
 
     # ------------------------------------------------------------ public API
