@@ -330,9 +330,11 @@ class RecursiveEstimator:
         self._ring_theta = np.zeros((W, n, d))
         self._ring_g = np.zeros((W, n, n))
         self._ring_ls = np.zeros((W, d, d))
+        self._ring = kn.Ring(self._ring_u, self._ring_t, self._ring_theta, self._ring_g,
+                             self._ring_ls)
         self._events: list[Discontinuity] = []
         self._t_last: float | None = None
-        self._step_out = _alloc_outputs(1, n, d)
+        self._step_out = kn.Outputs(*_alloc_outputs(1, n, d))
         self._step_in = (np.zeros(1), np.zeros((1, 3)), np.zeros((1, 3)))
         self._step_view = tuple(_readonly(a) for a in self._step_in)  # what the kernel reads
         self._ev = np.zeros((8, 5))
@@ -407,12 +409,11 @@ class RecursiveEstimator:
         return tuple(new)
 
     def _call(self, t, pos, frc, i_start, i_end, dec, out, o_start):
-        ring = kn.Ring(self._ring_u, self._ring_t, self._ring_theta, self._ring_g,
-                       self._ring_ls)
+        if not isinstance(out, kn.Outputs):
+            out = kn.Outputs(*out)
         return kn.run_estimator(
             t, pos, frc, self._axes, i_start, i_end, dec, self._cfg, self._state, self._hist,
-            self._R, self._Q, self._F, ring, kn.Outputs(*out), o_start, self._ev,
-            self._ev.shape[0],
+            self._R, self._Q, self._F, self._ring, out, o_start, self._ev, self._ev.shape[0],
         )
 
     # ------------------------------------------------------------ public API
