@@ -606,19 +606,51 @@ def write_table(columns: dict[str, np.ndarray], path: str | os.PathLike,
         pq.write_table(table, buf)
         data = buf.getvalue()
     else:
-        import pyarrow.csv as pc
-
         for name in columns:
             if any(ch in str(name) for ch in ',"\n\r'):
                 raise InputError(f"{p}: column name {name!r} cannot be written to CSV")
-        buf.write((",".join(str(k) for k in columns) + "\n").encode("utf-8"))
-        pc.write_csv(
-            table, buf, write_options=pc.WriteOptions(include_header=False, quoting_style="none")
-        )
-        data = buf.getvalue()
+        data = _csv_bytes(table)
         if fmt == "csv.gz":
             data = gzip.compress(data, compresslevel=6, mtime=0)
     return atomic_write_bytes(p, data)
+
+
+def _csv_bytes(table, first_line: str | None = None) -> bytes:
+    """The project's one CSV dialect: a header, then shortest round-trip floats."""
+    import pyarrow.csv as pc
+
+    buf = io.BytesIO()
+    if first_line is not None:
+        buf.write((first_line + "\n").encode("utf-8"))
+    buf.write((",".join(str(k) for k in table.column_names) + "\n").encode("utf-8"))
+    pc.write_csv(
+        table, buf, write_options=pc.WriteOptions(include_header=False, quoting_style="none")
+    )
+    return buf.getvalue()
+
+
+def csv_text(columns: dict[str, np.ndarray], first_line: str | None = None) -> str:
+    """Named columns as the CSV text :func:`write_table` writes (one dialect for all).
+
+    Logs, simulation results and replay plans share it: a header line, one
+    row per sample, floats in the shortest form that reads back to the same
+    double (bit for bit).
+
+    Parameters
+    ----------
+    columns : dict of str to array, shape (n,)
+        Named columns of equal length.
+    first_line : str, optional
+        A line before the header (the simulation results' ``# metadata: {json}``).
+
+    Returns
+    -------
+    str
+    """
+    import pyarrow as pa
+
+    table = pa.table({k: np.asarray(v) for k, v in columns.items()})
+    return _csv_bytes(table, first_line).decode("utf-8")
 
 
 def write_log(log: DemonstrationLog, path: str | os.PathLike) -> Path:

@@ -1,7 +1,7 @@
 """CSV and Parquet files of a :class:`~impedance_pbd.simulation.SimResult`.
 
 CSV: a first line ``# metadata: {json}``, a header line of column names, then
-one row per sample with 17 significant digits (round-trips bit for bit).
+one row per sample, floats in their shortest round-trip form (bit for bit).
 Parquet: one float64 column per signal, the metadata as JSON under the
 schema-metadata key ``impedance_pbd``.
 """
@@ -22,14 +22,14 @@ _META_PREFIX = "# metadata: "
 
 
 def exact_csv_text(names: list[str], data: np.ndarray, first_line: str | None = None) -> str:
-    """The 17-significant-digit CSV of simulation results and replay plans.
+    """The CSV of simulation results and replay plans: :func:`~impedance_pbd.logs._files.csv_text`.
 
     Parameters
     ----------
     names : list of str
         Column names, the header line.
     data : array, shape (n, len(names))
-        Rows; each value is written with 17 significant digits (reads back bit for bit).
+        Rows; every value reads back bit for bit.
     first_line : str, optional
         A line before the header (the results' ``# metadata: {json}``).
 
@@ -37,12 +37,10 @@ def exact_csv_text(names: list[str], data: np.ndarray, first_line: str | None = 
     -------
     str
     """
-    buf = io.StringIO()
-    if first_line is not None:
-        buf.write(first_line + "\n")
-    buf.write(",".join(names) + "\n")
-    np.savetxt(buf, data, delimiter=",", fmt="%.17g")
-    return buf.getvalue()
+    from impedance_pbd.logs._files import csv_text
+
+    a = np.asarray(data, dtype=float)
+    return csv_text({n: a[:, j] for j, n in enumerate(names)}, first_line)
 
 
 def write_csv(result, path) -> None:

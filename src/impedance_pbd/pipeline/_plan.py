@@ -16,8 +16,8 @@ File formats
         Kxx, Kxy, Kxz, Kyx, Kyy, Kyz, Kzx, Kzy, Kzz,
         Dxx, Dxy, Dxz, Dyx, Dyy, Dyz, Dzx, Dzy, Dzz
 
-    (s, m, m/s, -, N/m, N s/m; matrices row-major).  Floats are written with
-    17 significant digits, so a plan round-trips bit for bit.
+    (s, m, m/s, -, N/m, N s/m; matrices row-major).  Floats are written in
+    their shortest round-trip form (the logs' dialect), so a plan round-trips bit for bit.
     When the demonstration had an orientation, four more columns
     ``qx, qy, qz, qw`` follow (the demonstrated tool orientation).
 ``plan.json``
