@@ -18,9 +18,7 @@ _SRC = Path(impedance_pbd.__file__).parent
 
 # (name, value) pairs still written twice, in files this scan's branch did not own; each
 # entry names where.  Remove an entry when its copy is replaced by one constant.
-_KNOWN = {
-    ("workers", 2): "report/_pipeline_figures.py render_figures, write_pipeline_report",
-}
+_KNOWN: dict = {}
 
 
 def _literal(node: ast.AST):

@@ -25,7 +25,7 @@ __all__ = [
     "FRICTION_CONE_MU", "CONFIDENCE", "SAMPLE_TIME", "RESET_MARGIN", "MAX_KAPPA_WINDOW",
     "NUMERICAL_FLOOR", "MAX_FORCE_ERROR", "MAX_IMPACT", "MAX_CONTACT_LOSSES",
     "MAX_POSITION_ERROR", "GRAVITY", "ENV_STIFFNESS", "ENV_DAMPING", "IK_TOLERANCE",
-    "GRAVITY_ITERATIONS", "CONTROLLED_AXES",
+    "GRAVITY_ITERATIONS", "CONTROLLED_AXES", "FIGURE_WORKERS",
 ]
 
 # --- virtual soft finger and estimator (thesis section 3, experiments F.3) -------
@@ -90,3 +90,6 @@ MAX_FORCE_ERROR = 0.2  # -, steady force error / demonstrated force
 MAX_IMPACT = 50.0  # N, impact peak
 MAX_CONTACT_LOSSES = 0  # contact losses in the constrained phase
 MAX_POSITION_ERROR = 0.005  # m, steady tangential position error
+
+# --- report -----------------------------------------------------------------------
+FIGURE_WORKERS = 2  # processes drawing the report's PNG figures (forked where possible)

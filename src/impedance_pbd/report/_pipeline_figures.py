@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from impedance_pbd import defaults as D
 from impedance_pbd._geometry import AXIS_NAMES
 from impedance_pbd.report._html import (
     HtmlReport,
@@ -546,7 +547,8 @@ class FigureDrawing:
         them; the others are drawn with the rest of the report's figures).
     """
 
-    def __init__(self, workers: int = 2, stems: tuple[str, ...] | None = None) -> None:
+    def __init__(self, workers: int = D.FIGURE_WORKERS,
+                 stems: tuple[str, ...] | None = None) -> None:
         self.workers = workers
         self.stems = _IDENTIFICATION_STEMS if stems is None else tuple(stems)
         self._pool: Any = None
@@ -667,7 +669,7 @@ def _start_figures(result, workers: int, twins: bool = True):
     return stems, collect
 
 
-def render_figures(result: TaskResult, workers: int = 2) -> dict:
+def render_figures(result: TaskResult, workers: int = D.FIGURE_WORKERS) -> dict:
     """Every PNG figure of the report as bytes, by file stem, in the report's order.
 
     Parameters
@@ -689,7 +691,7 @@ def render_figures(result: TaskResult, workers: int = 2) -> dict:
 
 
 def write_pipeline_report(result: TaskResult, summary: dict, out_dir: str | os.PathLike,
-                          interactive: bool = True, workers: int = 2,
+                          interactive: bool = True, workers: int = D.FIGURE_WORKERS,
                           static_figures: bool | None = None,
                           while_drawing: Callable[[], None] | None = None,
                           drawing: FigureDrawing | None = None) -> Path:
