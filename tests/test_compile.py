@@ -131,3 +131,18 @@ def test_background_compile_without_an_interpreter_starts_nothing(fake_backgroun
     monkeypatch.setattr(_output, "_usable_cpus", lambda: 2)
     monkeypatch.setattr(_output.subprocess, "Popen", no_start)
     assert _output.background_compile(["ipbd_fake.kernels.process"]) == []
+
+
+def test_estimator_config_names_every_field_once():
+    # the packer refuses a missing or an unknown field (a zero would pass silently)
+    from impedance_pbd.perception import _kernel as kn
+
+    full = {name: float(i) for i, name in enumerate(kn.CONFIG.names)}
+    cfg = kn.pack_config(**full)
+    assert cfg.shape == (1,) and [cfg[0][n] for n in kn.CONFIG.names] == list(full.values())
+    missing = dict(full)
+    del missing["kv"]
+    with pytest.raises(KeyError, match="kv"):
+        kn.pack_config(**missing)
+    with pytest.raises(KeyError, match="typo"):
+        kn.pack_config(**full, typo=1.0)

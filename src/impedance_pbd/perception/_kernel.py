@@ -79,6 +79,34 @@ STATE = np.dtype([
 ])
 
 
+def pack_config(**fields: float) -> np.ndarray:
+    """The estimator's configuration, a one-element array of :data:`CONFIG`.
+
+    Parameters
+    ----------
+    **fields : float
+        Every field of :data:`CONFIG`, by name (units as commented there).
+
+    Returns
+    -------
+    ndarray, shape (1,), dtype CONFIG
+
+    Raises
+    ------
+    KeyError
+        When a field is missing or unknown (a programming error: a silent zero
+        would be a wrong configuration).
+    """
+    names = set(CONFIG.names or ())
+    if set(fields) != names:
+        raise KeyError(f"CONFIG fields: missing {sorted(names - set(fields))}, "
+                       f"unknown {sorted(set(fields) - names)}")
+    cfg = np.zeros(1, dtype=CONFIG)
+    for name, value in fields.items():
+        cfg[name] = value
+    return cfg
+
+
 def initial_state() -> np.ndarray:
     """The state before the first sample, a one-element array of :data:`STATE`."""
     st = np.zeros(1, dtype=STATE)

@@ -298,27 +298,14 @@ class RecursiveEstimator:
         n = p.n_regressors
         W = p.kappa_window_samples
         self._axes = np.array(p.axes, dtype=np.int64)
-        self._cfg = np.zeros(1, dtype=kn.CONFIG)
-        self._cfg["kv"] = p.K_v
-        self._cfg["bv"] = p.B_v
-        self._cfg["xh"] = p.X_H
-        self._cfg["th"] = p.T_H
-        self._cfg["a"] = p.A
-        self._cfg["u"] = p.U
-        self._cfg["ts"] = p.sample_time
-        self._cfg["fth"] = p.force_threshold
-        self._cfg["floor"] = -1.0 if p.noise_floor is None else p.noise_floor
-        self._cfg["nsig"] = p.noise_floor_sigmas
-        self._cfg["warm"] = p.noise_floor_warmup
-        self._cfg["eps"] = p.reset_eps
-        self._cfg["sfloor"] = p.residual_floor
-        self._cfg["srel"] = p.residual_floor_relative
-        self._cfg["damp"] = p.damping
-        self._cfg["rcond"] = p.rcond
-        self._cfg["margin"] = p.reset_margin
-        self._cfg["det"] = kn.DET_MODEL if p.detector == "model" else kn.DET_THRESHOLD
-        self._cfg["w"] = W
-        self._cfg["fmin"] = p.noise_floor_fraction * p.force_threshold
+        self._cfg = kn.pack_config(
+            kv=p.K_v, bv=p.B_v, xh=p.X_H, th=p.T_H, a=p.A, u=p.U, ts=p.sample_time,
+            fth=p.force_threshold, floor=-1.0 if p.noise_floor is None else p.noise_floor,
+            nsig=p.noise_floor_sigmas, warm=p.noise_floor_warmup,
+            fmin=p.noise_floor_fraction * p.force_threshold, eps=p.reset_eps,
+            sfloor=p.residual_floor, srel=p.residual_floor_relative, damp=p.damping,
+            rcond=p.rcond, margin=p.reset_margin,
+            det=kn.DET_MODEL if p.detector == "model" else kn.DET_THRESHOLD, w=W)
         self._state = kn.initial_state()
         self._hist = kn.initial_history(d)
         self._R = np.zeros((n, n))
